@@ -121,3 +121,21 @@ def analyse(state, scene):
         },
         "diagnostics": {"peak_density": float(rho.max()), "exact_peak_density": 6.0},
     }
+
+
+def peak_pressures(result, lo=0.3, hi=0.9):
+    """History check (issue 10): for the particles whose initial radius r0 lies in [lo, hi] of
+    the final shock radius, r0, the exact post-shock pressure p_s(r0) = 8 E / (25 (g+1) alpha
+    r0^3) and the history variables they carry (peak_pressure, peak_cell_pressure if declared).
+    Needs history origin_x, origin_y and peak_pressure."""
+    P = result.hydro.part
+    H = {k: P.h[v, :P.n] for v, k in enumerate(P.history)}
+    sed = exact(result.hydro.scene)
+    R = sed.shock_radius(result.state.t)
+    r0 = np.hypot(H["origin_x"], H["origin_y"])
+    sel = (r0 > lo * R) & (r0 < hi * R)
+    out = {"r0": r0[sel], "p_s": sed.post_shock_pressure_at(r0[sel]), "R": float(R)}
+    for k in ("peak_pressure", "peak_cell_pressure"):
+        if k in H:
+            out[k] = H[k][sel]
+    return out

@@ -10,9 +10,9 @@
 # transposed and the particle arrays with the roles of x/y and pi/pk swapped), like
 # _multi.advect_mm, whose concentration method it applies to the grid materials.
 
-from libc.math cimport fabs
+from libc.math cimport exp, fabs, pow
 
-from mmpc._inline cimport clamp, conc_class, conc_fill, limited, material_flux
+from mmpc._inline cimport clamp, conc_class, conc_fill, eos_p, limited, material_flux
 
 cdef int MPM = 0
 cdef int PIC = 1
@@ -49,6 +49,12 @@ cdef struct Parts:
     double* e
     long* pid
     long* lin
+    double* h      # history variables: h[v * hs + p]
+    Py_ssize_t nh
+    Py_ssize_t hs
+
+
+cdef double NONE = -1e300  # "no value yet" of a max-combined history variable
 
 
 cdef inline Py_ssize_t spawn(Parts P, Py_ssize_t src, Py_ssize_t n, double vol, int cell,
@@ -66,6 +72,9 @@ cdef inline Py_ssize_t spawn(Parts P, Py_ssize_t src, Py_ssize_t n, double vol, 
     P.pid[n] = next_id[0]
     next_id[0] += 1
     P.lin[n] = P.lin[src] if P.lin[src] >= 0 else P.pid[src]
+    cdef Py_ssize_t v
+    for v in range(P.nh):
+        P.h[v * P.hs + n] = P.h[v * P.hs + src]  # a split copies the history to both parts
     return n + 1
 
 
@@ -162,7 +171,9 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                    int[::1] start, int[::1] border, int[::1] cursor, int[:, :] has_p,
                    double[:, :, :] pV, double[:, :, :] pM, double[:, :, :] pE,
                    double[::1] avail, int[::1] cls, int[::1] onp, double[::1] ocent,
-                   int[:, :] pband, double[:, :, :] pfm, double[::1] pmf, int r0, int r1):
+                   int[:, :] pband, double[:, :, :] pfm, double[::1] pmf, int r0, int r1,
+                   double[:, ::1] ph, double[:, :, :, :] hg, double[:, :, :, :] hf,
+                   double[:, :, :, :] hp, int[::1] hmax, int ng):
     """One directional sweep with particles, on lines [r0, r1).
 
     Per face, with the donor D's content at the start of the sweep (METHOD.md §4, §5):
@@ -182,6 +193,11 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
     a daughter left behind by a split towards such a cell is an ordinary particle.
     pfm (nmat, lines, NC+1): out, the particle mass flux per material and face (for the
     books); pmf: work of length nmat.
+    History (mmpc.history): ph (nh, capacity) the particles' values; hg (nh, nmat, lines, NC)
+    the grid copy, advected here where a particle material is in grid form (interior cells, ng
+    ghost layers) with the material's mass fluxes, combined by max where hmax[v] else
+    mass-weighted; particles deleted into the grid form give it theirs, particles created from
+    grid-form inflow take the donor's. hf (nh, nmat, lines, NC+1), hp (nh, nmat, lines, NC): work.
     """
     cdef Py_ssize_t nm = vf.shape[0], NL = vf.shape[1], NC = vf.shape[2]
     cdef Py_ssize_t r, j, m, q, b0, b1, p, c
@@ -189,10 +205,14 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
     cdef double f, F, sgn, edge, pvD, pv, vpost, Sp, ratio, vm_, vd, R, tot, take, lim, sig
     cdef double mD, vsum, msum, esum, vmm, mmm, emm, vgrid, vpart, scale, pflux_m, pflux_e
     cdef long nid = next_id
-    cdef Py_ssize_t nn = n
+    cdef Py_ssize_t nn = n, nh = ph.shape[0], v
+    cdef double M0, hval
     cdef Parts P
     P.s = &ps[0]; P.o = &po[0]; P.pa = &pa[0]; P.pb = &pb[0]; P.mat = &pmat[0]
     P.vol = &pvol[0]; P.rho = &prho[0]; P.e = &pe[0]; P.pid = &pid[0]; P.lin = &plin[0]
+    P.nh = nh
+    P.hs = ph.shape[1]
+    P.h = &ph[0, 0] if nh > 0 else NULL
     bucket(pb, pa, n, NC, start, border, cursor)
     with nogil:
         # which cells hold particles of which material (start of the sweep)
@@ -210,6 +230,9 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                     fv[m, r, j] = 0.0
                     fm[m, r, j] = 0.0
                     fe[m, r, j] = 0.0
+                    if is_pmat[m]:
+                        for v in range(nh):
+                            hf[v, m, r, j] = NONE if hmax[v] else 0.0
                 if f > 0.0:
                     D = <int>clamp(j - 1, NC); A = <int>clamp(j, NC); U = <int>clamp(j - 2, NC)
                     sgn = 1.0
@@ -289,6 +312,10 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                                   &fm[m, r, j], &fe[m, r, j])
                     mf[r, j] += fm[m, r, j]
                     ef[r, j] += fe[m, r, j]
+                    if is_pmat[m] and fm[m, r, j] != 0.0:
+                        for v in range(nh):
+                            hf[v, m, r, j] = (hg[v, m, r, D] if hmax[v]
+                                              else fm[m, r, j] * hg[v, m, r, D])
                     if is_pmat[m] and (pband[r, A] >> m) & 1 and fm[m, r, j] != 0.0:
                         # conflict (b) (§6): grid-form material entering a cell where it is on
                         # particles becomes a particle there, with the flux's volume and the
@@ -303,6 +330,8 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                         P.e[nn] = fe[m, r, j] / fm[m, r, j]
                         P.pid[nn] = nid
                         P.lin[nn] = -1
+                        for v in range(nh):
+                            P.h[v * P.hs + nn] = hg[v, m, r, D]
                         nid += 1
                         nn += 1
                 if R > 0.0 and method == MPM:
@@ -320,12 +349,21 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                     pV[m, r, j] = 0.0
                     pM[m, r, j] = 0.0
                     pE[m, r, j] = 0.0
+                    for v in range(nh):
+                        hp[v, m, r, j] = NONE if hmax[v] else 0.0
         for p in range(nn):
             if pvol[p] <= 0.0:
                 continue
             pV[pmat[p], pb[p], pa[p]] += pvol[p]
             pM[pmat[p], pb[p], pa[p]] += prho[p] * pvol[p]
             pE[pmat[p], pb[p], pa[p]] += prho[p] * pvol[p] * pe[p]
+            for v in range(nh):
+                hval = P.h[v * P.hs + p]
+                if hmax[v]:
+                    if hval > hp[v, pmat[p], pb[p], pa[p]]:
+                        hp[v, pmat[p], pb[p], pa[p]] = hval
+                else:
+                    hp[v, pmat[p], pb[p], pa[p]] += prho[p] * pvol[p] * hval
         # cell update
         for r in range(r0, r1):
             for j in range(NC):
@@ -347,7 +385,8 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                         vpart += vmm
                     else:
                         vmm = vf[m, r, j] * pv + fv[m, r, j] - fv[m, r, j + 1]
-                        mmm = rho_m[m, r, j] * vf[m, r, j] * pv + fm[m, r, j] - fm[m, r, j + 1]
+                        M0 = rho_m[m, r, j] * vf[m, r, j] * pv
+                        mmm = M0 + fm[m, r, j] - fm[m, r, j + 1]
                         emm = (rho_m[m, r, j] * vf[m, r, j] * pv * e_m[m, r, j]
                                + fe[m, r, j] - fe[m, r, j + 1])
                         if pV[m, r, j] > 0.0:
@@ -356,6 +395,10 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                             mmm += pM[m, r, j]
                             emm += pE[m, r, j]
                             pV[m, r, j] = -1.0  # mark: these particles go
+                        if is_pmat[m] and ng <= j < NC - ng and mmm > 0.0:
+                            _grid_history(hg, hf, hp, hmax, nh, m, r, j, M0, mmm,
+                                          fm[m, r, j] > 0.0, fm[m, r, j + 1] < 0.0,
+                                          pV[m, r, j] < 0.0)
                         if vmm < 0.0:
                             vmm = 0.0
                         vgrid += vmm
@@ -406,6 +449,90 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                     prho[p] /= scale
 
     return nn, nid
+
+
+cdef inline void _grid_history(double[:, :, :, :] hg, double[:, :, :, :] hf,
+                               double[:, :, :, :] hp, int[::1] hmax, Py_ssize_t nh,
+                               Py_ssize_t m, Py_ssize_t r, Py_ssize_t j, double M0, double M1,
+                               bint in_left, bint in_right, bint deleted) noexcept nogil:
+    """The grid copy of material m's history in cell (r, j) after the sweep: mass-weighted
+    (the old content M0, the face fluxes, the particles deleted into it; new mass M1) or the
+    max over what the cell kept and what came in."""
+    cdef Py_ssize_t v
+    cdef double val
+    for v in range(nh):
+        if hmax[v]:
+            val = hg[v, m, r, j] if M0 > 0.0 else NONE
+            if in_left and hf[v, m, r, j] > val:
+                val = hf[v, m, r, j]
+            if in_right and hf[v, m, r, j + 1] > val:
+                val = hf[v, m, r, j + 1]
+            if deleted and hp[v, m, r, j] > val:
+                val = hp[v, m, r, j]
+            if val > NONE:
+                hg[v, m, r, j] = val
+        else:
+            val = hg[v, m, r, j] * M0 + hf[v, m, r, j] - hf[v, m, r, j + 1]
+            if deleted:
+                val += hp[v, m, r, j]
+            hg[v, m, r, j] = val / M1
+
+
+def history(int[::1] codes, double[:, ::1] ph, Py_ssize_t n, int[::1] mat, double[::1] rho,
+            double[::1] e, int[::1] pk, int[::1] pi, double[:, ::1] eosp, double[:, ::1] pcell,
+            double dt, double k, double pref, double mexp):
+    """The Lagrangian update of the particles' history variables (codes: mmpc.history) from
+    each particle's own state after the Lagrangian stage (pcell: the cell pressure)."""
+    cdef Py_ssize_t v, p
+    with nogil:
+        for v in range(codes.shape[0]):
+            for p in range(n):
+                _update(codes[v], &ph[v, p], rho[p], e[p], eosp[mat[p], 0], eosp[mat[p], 1],
+                        eosp[mat[p], 2], eosp[mat[p], 3], pcell[pk[p], pi[p]], dt, k, pref,
+                        mexp)
+
+
+def history_grid(int[::1] codes, double[:, :, :, ::1] hg, double[:, :, ::1] vf,
+                 double[:, :, ::1] rho_m, double[:, :, ::1] e_m, double[:, ::1] eosp,
+                 double[:, ::1] pcell, int[:, ::1] pband, int[::1] is_pmat, double dt,
+                 double k, double pref, double mexp, int k0, int k1, int i0, int i1):
+    """The same update for the grid copy, where a particle material is in grid form."""
+    cdef Py_ssize_t v, m, kk, i
+    with nogil:
+        for v in range(codes.shape[0]):
+            for m in range(vf.shape[0]):
+                if not is_pmat[m]:
+                    continue
+                for kk in range(k0, k1):
+                    for i in range(i0, i1):
+                        if (pband[kk, i] >> m) & 1 or vf[m, kk, i] <= 0.0 \
+                                or rho_m[m, kk, i] <= 0.0:
+                            continue
+                        _update(codes[v], &hg[v, m, kk, i], rho_m[m, kk, i], e_m[m, kk, i],
+                                eosp[m, 0], eosp[m, 1], eosp[m, 2], eosp[m, 3], pcell[kk, i],
+                                dt, k, pref, mexp)
+
+
+cdef inline void _update(int code, double* h, double rho, double e, double gam, double rho0,
+                         double c0, double nexp, double pc, double dt, double k, double pref,
+                         double mexp) noexcept nogil:
+    cdef double pr
+    if code == 0:
+        pr = eos_p(rho, e, gam, rho0, c0, nexp)
+        if pr > h[0]:
+            h[0] = pr
+    elif code == 1:
+        if rho > h[0]:
+            h[0] = rho
+    elif code == 2:
+        # d lambda/dt = k (1 - lambda) (P / P_ref)^m, exact for P held over the step
+        pr = eos_p(rho, e, gam, rho0, c0, nexp)
+        if pr > 0.0 and k > 0.0:
+            h[0] = 1.0 - (1.0 - h[0]) * exp(-k * pow(pr / pref, mexp) * dt)
+    elif code == 3:
+        if pc > h[0]:
+            h[0] = pc
+    # codes 4, 5 (origin): labels, unchanged
 
 
 def move(double dt, double[::1] x, double[::1] y, int[::1] pk, int[::1] pi, double[::1] vol,
@@ -487,13 +614,14 @@ def merge(double[::1] x, double[::1] y, int[::1] pk, int[::1] pi, int[::1] mat,
           double[::1] vol, double[::1] rho, double[::1] e, long[::1] pid, long[::1] lin,
           Py_ssize_t n, int[::1] start, int[::1] order, Py_ssize_t NX,
           double[::1] dxc, double[::1] dyc, double[:, ::1] cvol,
-          double dist, double vmin, int nmax):
+          double dist, double vmin, int nmax, double[:, ::1] ph, int[::1] hmax):
     """Merging (§7) cell by cell (start/order: bucket by key pk * NX + pi). Two particles of one
     material merge if one is the other's daughter, both are daughters of one mother, they are
     closer than dist (in cell widths), one is smaller than vmin of the cell volume, or the cell
     holds more than nmax. Mass, energy and volume are conserved; daughter + mother keeps the
     mother's position and identity, otherwise the mass-weighted position. A merged-away
-    particle gets vol = 0 (compacted by the caller). Returns the number merged away."""
+    particle gets vol = 0 (compacted by the caller). History (ph, hmax): max or mass-weighted.
+    Returns the number merged away."""
     cdef Py_ssize_t c, nk = start.shape[0] - 1, a, b, p, q, k, i, merged = 0, count, s, kk, ii
     cdef double m1, m2, dd, best
     cdef int crit, again
@@ -525,7 +653,7 @@ def merge(double[::1] x, double[::1] y, int[::1] pk, int[::1] pi, int[::1] mat,
                         elif vol[p] < vmin * cvol[k, i] or vol[q] < vmin * cvol[k, i]:
                             crit = 5
                         if crit:
-                            _merge_pair(p, q, x, y, vol, rho, e, pid, lin)
+                            _merge_pair(p, q, x, y, vol, rho, e, pid, lin, ph, hmax)
                             merged += 1
                             again = 1
                 # too many particles of one material: merge its smallest into its nearest
@@ -557,7 +685,7 @@ def merge(double[::1] x, double[::1] y, int[::1] pk, int[::1] pi, int[::1] mat,
                             best = dd
                             q = kk
                     if q >= 0:
-                        _merge_pair(q, s, x, y, vol, rho, e, pid, lin)
+                        _merge_pair(q, s, x, y, vol, rho, e, pid, lin, ph, hmax)
                         merged += 1
                         again = 1
                         break
@@ -566,9 +694,16 @@ def merge(double[::1] x, double[::1] y, int[::1] pk, int[::1] pi, int[::1] mat,
 
 cdef inline void _merge_pair(Py_ssize_t p, Py_ssize_t q, double[::1] x, double[::1] y,
                              double[::1] vol, double[::1] rho, double[::1] e, long[::1] pid,
-                             long[::1] lin) noexcept nogil:
+                             long[::1] lin, double[:, ::1] ph, int[::1] hmax) noexcept nogil:
     """Merge q into p (or p into q where q is p's mother): the survivor is slot p."""
     cdef double m1 = rho[p] * vol[p], m2 = rho[q] * vol[q], m = m1 + m2
+    cdef Py_ssize_t v
+    for v in range(ph.shape[0]):
+        if hmax[v]:
+            if ph[v, q] > ph[v, p]:
+                ph[v, p] = ph[v, q]
+        elif m > 0.0:
+            ph[v, p] = (ph[v, p] * m1 + ph[v, q] * m2) / m
     if lin[p] == pid[q]:  # q is p's mother: the result is the mother, at her position
         x[p] = x[q]
         y[p] = y[q]

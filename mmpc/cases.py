@@ -95,13 +95,28 @@ def describe(mod) -> str:
     return (mod.__doc__ or "").strip().splitlines()[0] if mod.__doc__ else ""
 
 
+# Keys every case takes (they change the scene's particles, not the case's own parameters).
+GENERIC = {
+    "history": Param("", "Lagrangian history variables on particles, a comma list of "
+                         "peak_pressure, peak_density, burn_fraction, peak_cell_pressure, "
+                         "origin_x, origin_y"),
+    "burn_k": Param(1.0, "burn_fraction rate k", lo=0.0),
+    "burn_pref": Param(1.0, "burn_fraction reference pressure", lo=0.0, lo_open=True),
+    "burn_m": Param(1.0, "burn_fraction pressure exponent", lo=0.0, hi=10.0),
+}
+
+
 def resolve_params(mod, overrides: dict) -> dict:
-    """Defaults updated by overrides (strings or values), each parsed by its Param."""
+    """Defaults updated by overrides (strings or values), each parsed by its Param. The
+    GENERIC keys are included only when given."""
     params = {k: p.default for k, p in mod.PARAMS.items()}
     for k, v in overrides.items():
+        if k in GENERIC and k not in mod.PARAMS:
+            params[k] = GENERIC[k].parse(k, v)
+            continue
         if k not in mod.PARAMS:
             raise SceneError(f"--set {k}: unknown parameter, allowed one of "
-                             f"{', '.join(mod.PARAMS)}")
+                             f"{', '.join(list(mod.PARAMS) + list(GENERIC))}")
         params[k] = mod.PARAMS[k].parse(k, v)
     return params
 
@@ -123,7 +138,8 @@ def build(mod, params: dict, method: Optional[str] = None, coverage: Optional[st
     """The case's scene with its resolved parameters recorded on it; `method` (grid, mpm, pic)
     overrides how the case's particle materials are treated."""
     import dataclasses
-    sc = mod.scene(**params)
+    generic = {k: params[k] for k in GENERIC if k in params and k not in mod.PARAMS}
+    sc = mod.scene(**{k: v for k, v in params.items() if k not in generic})
     if method is not None:
         if method != "grid" and not sc.particles.materials:
             raise SceneError(f"--method {method}: case {sc.name!r} declares no particle "
@@ -135,4 +151,13 @@ def build(mod, params: dict, method: Optional[str] = None, coverage: Optional[st
                              "materials")
         sc = dataclasses.replace(sc, particles=dataclasses.replace(sc.particles,
                                                                    coverage=coverage))
+    if generic:
+        po = sc.particles
+        burn = tuple(generic.get(k, d) for k, d in zip(("burn_k", "burn_pref", "burn_m"),
+                                                       po.burn))
+        hist = generic.get("history")
+        hist = po.history if hist is None else tuple(h.strip() for h in hist.split(",")
+                                                     if h.strip())
+        po = dataclasses.replace(po, history=hist, burn=burn)
+        sc = dataclasses.replace(sc, particles=po)
     return dataclasses.replace(sc, params=dict(params))

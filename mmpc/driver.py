@@ -11,6 +11,7 @@ from contextlib import contextmanager
 import numpy as np
 
 from . import _halo, _lagrange, _multi, _particles, _remap
+from .history import codes as history_codes
 from .scene import Scene, Void, pressure
 from .state import G, State
 
@@ -124,7 +125,9 @@ class Hydro:
         self.part = None
         if po.active:
             from .particles import ParticleStore, seed
-            self.part = ParticleStore()
+            NY, NX = self.state.rho.shape
+            nm = len(scene.materials)
+            self.part = ParticleStore(history=po.history, grid_shape=(nm, NY, NX))
             self.pmats = [scene.material_index(n) for n in po.materials]
             seed(scene, self.state, self.part, self.pmats, po.ppc, po.lattice)
             self.is_pmat = np.zeros(len(scene.materials), np.int32)
@@ -145,14 +148,20 @@ class Hydro:
             self.pband = np.zeros((NY, NX), np.int32)
             allbits = int(sum(1 << m for m in self.pmats))
             self.pband[self.state.geom.interior] = allbits  # ghosts: 0 (never particles)
+            self.hist_codes, self.hist_max = history_codes(po.history)
+            nh = len(po.history)
+            self.hfx = np.zeros((nh, nm, NY, NX + 1))
+            self.hfy = np.zeros((nh, nm, NY + 1, NX))
+            self.hp = np.zeros((nh, nm, NY, NX))
+            if nh:
+                self.init_history()
             if po.coverage == "band":
                 self.update_band()
             self.n_max = self.part.n
         self.multi = len(scene.materials) > 1 or self.part is not None
         if self.multi:
             s = self.state
-            self.eosp = np.array([m.eos.params() + (1.0 if isinstance(m.eos, Void) else 0.0,)
-                                  for m in scene.materials])
+            self.eosp = self.eosp_all()
             self.pm = np.zeros_like(s.vf)
             self.dvm = np.zeros(len(scene.materials))
             self.avail = np.zeros(len(scene.materials))
@@ -180,7 +189,8 @@ class Hydro:
         if not gas:
             adv = ("particle_sweep" if parts else
                    "advect_materials" if len(scene.materials) > 1 else "advect_cells")
-            return (["face_fluxes"] + (["particles_move"] if parts else [])
+            hist = ["particles_history"] if parts and scene.particles.history else []
+            return (["face_fluxes"] + (["particles_move"] if parts else []) + hist
                     + [f"{adv}_x", f"{adv}_y"] + (["particles_merge"] if parts else [])
                     + (["particles_band"] if parts and scene.particles.coverage == "band" else [])
                     + ["boundaries"])
@@ -190,6 +200,7 @@ class Hydro:
         names = ["eos_viscosity_dt", "pdv_predict", "accelerate"]
         names += ["particles_move"] if parts else []
         names += ["face_fluxes", "pdv_correct"] + (["particles_thermo"] if parts else [])
+        names += ["particles_history"] if parts and scene.particles.history else []
         for d in ("x", "y"):
             names += [f"{adv}_{d}", f"advect_mom_{d}"]
             if scene.numerics.ke_fix:
@@ -277,6 +288,8 @@ class Hydro:
                                       s.rho, s.e, G, G + ny, G, G + nx)
         if self.part is not None:
             self.particle_thermo(*before)
+            if self.part.nh:
+                self.update_history(dt)
         self.halo_cells("rho", "e", *self.mat_fields)
 
     # -------------------------------------------------------------- particles
@@ -299,6 +312,65 @@ class Hydro:
                 v_ratio = np.where(vf0 > 0, s.vf * (g.vol + dV) / (vf0 * g.vol), 1.0)
             de = s.e_m - e0
             _particles.thermo(P.mat, P.pk, P.pi, P.rho, P.e, P.vol, P.n, r_ratio, de, v_ratio)
+
+    def cell_pressure(self):
+        """Cell pressure sum vf_m p_m from the materials' state (for the history's start)."""
+        s, sc = self.state, self.scene
+        p = np.zeros_like(s.rho)
+        for m, mat in enumerate(sc.materials):
+            if isinstance(mat.eos, Void):
+                continue
+            with np.errstate(all="ignore"):
+                pm = np.where(s.vf[m] > 0, pressure(mat.eos, s.rho_m[m], s.e_m[m]), 0.0)
+            p += s.vf[m] * pm
+        return p
+
+    def init_history(self):
+        """History at t = 0: peaks from the initial state, burn 0, origins the positions; the
+        grid copy from each material's cell state (0 where the material is absent)."""
+        s, P, po = self.state, self.part, self.scene.particles
+        NONE = -1e300
+        n = P.n
+        pc = self.cell_pressure()
+        for v, name in enumerate(P.history):
+            P.h[v, :n] = {"burn_fraction": 0.0, "origin_x": P.x[:n],
+                          "origin_y": P.y[:n]}.get(name, NONE)
+            if name.startswith("peak_"):
+                P.hg[v] = NONE
+            else:
+                P.hg[v] = 0.0
+            if name in ("origin_x", "origin_y"):
+                g = s.geom
+                X, Y = np.meshgrid(g.xc, g.yc)
+                P.hg[v] = (X if name == "origin_x" else Y)[None]
+        eosp = self.eosp_all()
+        _particles.history(self.hist_codes, P.h, n, P.mat, P.rho, P.e, P.pk, P.pi, eosp, pc,
+                           0.0, *po.burn)
+        NY, NX = s.rho.shape
+        _particles.history_grid(self.hist_codes, P.hg, s.vf, s.rho_m, s.e_m, eosp, pc,
+                                np.zeros((NY, NX), np.int32), self.is_pmat, 0.0, *po.burn,
+                                0, NY, 0, NX)
+        P.hg[P.hg == NONE] = 0.0
+        self.pc0 = pc  # the pressure field of a run without gas dynamics (it never changes)
+
+    def eosp_all(self):
+        return np.array([m.eos.params() + (1.0 if isinstance(m.eos, Void) else 0.0,)
+                         for m in self.scene.materials])
+
+    def update_history(self, dt):
+        """The Lagrangian update of the history variables (mmpc.history): particles from their
+        own state, the grid copy where a particle material is in grid form; the cell pressure is
+        the one the step's PdV work used."""
+        s, g, P, po = self.state, self.state.geom, self.part, self.scene.particles
+        with self.timer("particles_history"):
+            eosp = self.eosp
+            pc = s.p if self.gas else self.pc0
+            _particles.history(self.hist_codes, P.h, P.n, P.mat, P.rho, P.e, P.pk, P.pi, eosp,
+                               pc, dt, *po.burn)
+            if po.coverage == "band":
+                _particles.history_grid(self.hist_codes, P.hg, s.vf, s.rho_m, s.e_m, eosp, pc,
+                                        self.pband, self.is_pmat, dt, *po.burn,
+                                        G, G + g.ny, G, G + g.nx)
 
     def particle_sweep(self, direction, first):
         s, g, P = self.state, self.state.geom, self.part
@@ -324,14 +396,18 @@ class Hydro:
                 P.lin, P.n, P.next_id, edges, self.start, border, self.cursor, has_p, *sums,
                 self.avail, self.cls, self.onp, ocent,
                 self.pband if direction == "x" else self.pband.T,
-                self.pfx if direction == "x" else self.pfy.transpose(0, 2, 1), self.pmf, r0, r1)
+                self.pfx if direction == "x" else self.pfy.transpose(0, 2, 1), self.pmf, r0, r1,
+                P.h, P.hg if direction == "x" else P.hg.transpose(0, 1, 3, 2),
+                self.hfx if direction == "x" else self.hfy.transpose(0, 1, 3, 2),
+                self.hp if direction == "x" else self.hp.transpose(0, 1, 3, 2),
+                self.hist_max, G)
             self.drop_outside()
 
     def update_band(self):
         """Band coverage (§6): particles only in each material's interface band, recomputed
         after the sweeps. Particles of cells that left the band are removed (their cell already
         holds their state, §8); cells that entered it get particles from the cell state."""
-        from .particles import band, lattice, seed_cells
+        from .particles import band, lattice, seed_cells, store_back
         s, g, P, po = self.state, self.state.geom, self.part, self.scene.particles
         with self.timer("particles_band"):
             bits = np.zeros(s.rho.shape, np.int32)
@@ -343,6 +419,8 @@ class Hydro:
             pk, pi, mat = P.pk[:n], P.pi[:n], P.mat[:n]
             keep = (bits[pk, pi] >> mat) & 1 == 1
             if not keep.all():
+                if P.nh:
+                    store_back(P, ~keep, self.hist_max)
                 P.keep(keep)
             lat = po.lattice or lattice(po.ppc)
             for m in self.pmats:
@@ -375,7 +453,8 @@ class Hydro:
             _particles.bucket(P.pk, P.pi, P.n, NX, self.start, order, self.cursor)
             merged = _particles.merge(P.x, P.y, P.pk, P.pi, P.mat, P.vol, P.rho, P.e, P.pid,
                                       P.lin, P.n, self.start, order, NX, g.dxc, g.dyc, g.vol,
-                                      po.merge_distance, po.min_volume, po.nmax)
+                                      po.merge_distance, po.min_volume, po.nmax, P.h,
+                                      self.hist_max)
             if merged:
                 P.keep(P.vol[:P.n] > 0)
         self.n_max = max(self.n_max, P.n)
@@ -388,6 +467,8 @@ class Hydro:
                                   s.vfx, s.vfy)
         if self.part is not None:
             self.move_particles(dt, s.ux, s.uy)
+            if self.part.nh:
+                self.update_history(dt)
 
     def sweep(self, direction, first):
         s, g = self.state, self.state.geom

@@ -14,14 +14,24 @@ FIELDS = {"x": np.float64, "y": np.float64, "pk": np.int32, "pi": np.int32, "mat
 
 
 class ParticleStore:
-    """Particles 0..n-1 live in the first n slots of every array; capacity grows by doubling."""
+    """Particles 0..n-1 live in the first n slots of every array; capacity grows by doubling.
+    History variables (mmpc.history) are the rows of h (nh x capacity); hg is their grid copy
+    per material and cell (nh x nmat x rows x columns), used where a material is in grid form."""
 
-    def __init__(self, cap=1024):
+    def __init__(self, cap=1024, history=(), grid_shape=None):
         self.n = 0
         self.next_id = 0
         self.cap = cap
+        from .history import names
+        self.history = names(history)  # the variables' names (their combine rules: Hydro)
         for name, dt in FIELDS.items():
             setattr(self, name, np.zeros(cap, dt))
+        self.h = np.zeros((len(self.history), cap))
+        self.hg = np.zeros((len(self.history),) + tuple(grid_shape or (0, 0, 0)))
+
+    @property
+    def nh(self):
+        return len(self.history)
 
     def ensure(self, extra: int):
         """Room for `extra` more particles (the splits of one sweep)."""
@@ -34,6 +44,9 @@ class ParticleStore:
             b = np.zeros(cap, a.dtype)
             b[:self.n] = a[:self.n]
             setattr(self, name, b)
+        h = np.zeros((self.nh, cap))
+        h[:, :self.n] = self.h[:, :self.n]
+        self.h = h
         self.cap = cap
 
     def keep(self, mask):
@@ -42,15 +55,20 @@ class ParticleStore:
         for name in FIELDS:
             a = getattr(self, name)
             a[:k] = a[:self.n][mask]
+        if self.nh:
+            self.h[:, :k] = self.h[:, :self.n][:, mask]
         self.n = k
 
-    def add(self, **cols):
+    def add(self, h=None, **cols):
+        """Append particles (columns of FIELDS but pid, lin); h: their history (nh x count)."""
         m = len(cols["x"])
         self.ensure(m)
         for name in FIELDS:
             if name in ("pid", "lin"):
                 continue
             getattr(self, name)[self.n:self.n + m] = cols[name]
+        if self.nh:
+            self.h[:, self.n:self.n + m] = 0.0 if h is None else h
         self.pid[self.n:self.n + m] = np.arange(self.next_id, self.next_id + m)
         self.lin[self.n:self.n + m] = -1
         self.next_id += m
@@ -62,7 +80,11 @@ class ParticleStore:
         return float(m.sum() if mat is None else m[self.mat[sl] == mat].sum())
 
     def arrays(self):
-        return {f"p_{name}": getattr(self, name)[:self.n].copy() for name in FIELDS}
+        out = {f"p_{name}": getattr(self, name)[:self.n].copy() for name in FIELDS}
+        if self.nh:
+            out["p_h"] = self.h[:, :self.n].copy()
+            out["p_hg"] = self.hg.copy()
+        return out
 
     def load(self, arrays, next_id):
         n = len(arrays["p_x"])
@@ -70,6 +92,9 @@ class ParticleStore:
         self.ensure(n)
         for name in FIELDS:
             getattr(self, name)[:n] = arrays[f"p_{name}"]
+        if self.nh:
+            self.h[:, :n] = arrays["p_h"]
+            self.hg[...] = arrays["p_hg"]
         self.n = n
         self.next_id = next_id
 
@@ -147,7 +172,31 @@ def seed_cells(state, store: ParticleStore, m: int, cells, lat):
             cols["pk"].append(k); cols["pi"].append(i)
             cols["mat"].append(np.full(len(k), m)); cols["vol"].append(vm)
             cols["rho"].append(state.rho_m[m][k, i]); cols["e"].append(state.e_m[m][k, i])
-    store.add(**{c: np.concatenate(v) for c, v in cols.items()})
+    h = np.tile(store.hg[:, m, k, i], (1, nsx * nsy)) if store.nh else None
+    store.add(h=h, **{c: np.concatenate(v) for c, v in cols.items()})
+
+
+def store_back(store: ParticleStore, removed, hmax):
+    """Band removal (§6) with history: the grid copy of each cell the removed particles leave
+    takes their values, by max or mass-weighted (mmpc.history), so a history survives leaving
+    the band."""
+    idx = np.nonzero(removed)[0]
+    if len(idx) == 0:
+        return
+    m, k, i = store.mat[idx], store.pk[idx], store.pi[idx]
+    mass = store.rho[idx] * store.vol[idx]
+    for v in range(store.nh):
+        hv = store.h[v, idx]
+        if hmax[v]:
+            store.hg[v][m, k, i] = -1e300
+            np.maximum.at(store.hg[v], (m, k, i), hv)
+        else:
+            H = np.zeros(store.hg[v].shape)
+            M = np.zeros(store.hg[v].shape)
+            np.add.at(H, (m, k, i), mass * hv)
+            np.add.at(M, (m, k, i), mass)
+            sel = M > 0
+            store.hg[v][sel] = H[sel] / M[sel]
 
 
 def neighbourhood(mask):

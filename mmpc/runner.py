@@ -90,10 +90,13 @@ class Output:
         cells, points = snapshot_fields(state, scene)
         if part is not None:
             n = part.n
-            io.write_points(self.out / f"particles_{j:04d}.vtp", part.x[:n], part.y[:n], {
+            arrays = {
                 "material": part.mat[:n], "volume": part.vol[:n], "density": part.rho[:n],
                 "specific_internal_energy": part.e[:n], "mass": part.rho[:n] * part.vol[:n],
-                "id": part.pid[:n], "lineage": part.lin[:n]})
+                "id": part.pid[:n], "lineage": part.lin[:n]}
+            for v, hname in enumerate(part.history):  # Lagrangian history (mmpc.history)
+                arrays[hname] = part.h[v, :n]
+            io.write_points(self.out / f"particles_{j:04d}.vtp", part.x[:n], part.y[:n], arrays)
         io.write_grid(self.out / name, g.xn[g.interior_nodes[1]], g.yn[g.interior_nodes[0]],
                       cells, points)
         self.entries.append((state.t, name))
@@ -142,6 +145,8 @@ def run(scene: Scene, out=None, *, method: str = "grid", max_steps: Optional[int
             hydro.part.load({k: v for k, v in arrays.items() if k.startswith("p_")},
                             meta["next_id"])
             hydro.n_max = meta["particles"]["max"]
+            if "_pband" in arrays:
+                hydro.pband[...] = arrays["_pband"]
         wall_before = meta["wall_s"]
         writer = Output(out, meta["entries"])
     else:
@@ -231,6 +236,7 @@ def run(scene: Scene, out=None, *, method: str = "grid", max_steps: Optional[int
                       _mass_out=hydro.mass_out, _ie_out=hydro.ie_out)
         if part is not None:
             arrays.update(part.arrays())
+            arrays["_pband"] = hydro.pband  # which cells hold which materials on particles
         meta = {"step": s.step, "n_out": n_out, "mass0": mass0, "energy0": energy0,
                 "materials0": mat0, "mass_out_m": hydro.mass_out_m.tolist(),
                 "particles": pcount, "next_id": part.next_id if part else 0,

@@ -387,7 +387,8 @@ class Particles:
     per cell at seeding (s x s for a perfect square, else ppc x 1). Merging (§7): closer than
     merge_distance cell widths, smaller than min_volume of the cell volume, or more than
     max_per_cell (0: 4 ppc) in a cell. Momentum correction (§2.2): lambda outside lam_range is
-    not applied (the stability guard)."""
+    not applied (the stability guard). history: named Lagrangian history variables carried by
+    the particles (mmpc.history.RULES); burn = (k, P_ref, m) of the burn_fraction rate law."""
     method: str = "grid"
     materials: Tuple[str, ...] = ()
     ppc: int = 1
@@ -398,8 +399,24 @@ class Particles:
     momentum_correction: bool = True
     lattice: Optional[Tuple[int, int]] = None  # (along x, along y); default from ppc
     coverage: str = "all"  # all: wherever the material is; band: only near interfaces (§6)
+    history: Tuple[str, ...] = ()
+    burn: Tuple[float, float, float] = (1.0, 1.0, 1.0)
 
     def __post_init__(self):
+        from .history import names
+        if isinstance(self.history, str):
+            object.__setattr__(self, "history", tuple(h for h in self.history.split(",") if h))
+        object.__setattr__(self, "history", tuple(h.strip() for h in self.history))
+        base = names(self.history)
+        if len(set(base)) != len(base):
+            raise SceneError(f"history: each variable once, got {', '.join(self.history)}")
+        try:
+            k, pref, mexp = self.burn
+        except (TypeError, ValueError):
+            raise SceneError(f"burn: expected (k, P_ref, m), got {self.burn!r}") from None
+        _num("burn[0] (k)", k, lo=0.0)
+        _num("burn[1] (P_ref)", pref, lo=0.0, lo_open=True)
+        _num("burn[2] (m)", mexp, lo=0.0, hi=10.0)
         _choice("method", self.method, METHODS)
         object.__setattr__(self, "materials", tuple(self.materials))
         _num("ppc", self.ppc, lo=1, hi=64, integer=True)
@@ -469,6 +486,9 @@ class Scene:
         if self.particles.active and self.particles.coverage == "band" and len(names) < 2:
             raise SceneError("particles: band coverage needs an interface, and this scene has "
                              "one material; use coverage all")
+        if self.particles.history and not self.particles.active:
+            raise SceneError("history: variables live on particles; this run has none (use "
+                             "--method mpm or pic on a case with particle materials)")
         for pm in self.particles.materials:
             if pm not in names:
                 raise SceneError(f"particles: unknown material {pm!r}, allowed one of "

@@ -4,7 +4,8 @@ index (Markdown) with mmpc's numbers beside the paper's.
 Figures: density rasters of the cross with and without particles (paper Fig. 8); rho(x) of the
 steady shock, methods against the exact solution (Fig. 9); rho against radius for all cells of
 the blast, a panel per method (Fig. 11); the shell's mean gas density against time, methods
-compared (the 16.03 / 16.49 / ~25 figure); particle counts against time.
+compared (the 16.03 / 16.49 / ~25 figure); the blast's peak pressure on particles against the
+exact Sedov p_s(r0) (history, issue 10); particle counts against time.
 `quick` runs everything at low resolution (for tests)."""
 from __future__ import annotations
 
@@ -164,6 +165,45 @@ def shell(out: Path, quick: bool):
              ["shell_mean_gas_density.png"], rows)], counts
 
 
+def history(out: Path, quick: bool):
+    """Issue 10: the blast's peak pressure carried by particles against their initial radius,
+    with the exact Sedov post-shock pressure, at several resolutions."""
+    plt = _plt()
+    from mmpc.cases import load_case
+    mod = load_case("blast")
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    rows = []
+    hist = "peak_pressure,peak_cell_pressure,origin_x,origin_y"
+    for n, c in zip((30,) if quick else (30, 60, 120), ("C0", "C1", "C2")):
+        res, _, _ = _run("blast", "mpm", nx=n, ny=n, size=3.0, outputs=1, history=hist)
+        pk = mod.peak_pressures(res, lo=0.05, hi=1.0)
+        ax.loglog(pk["r0"], pk["peak_pressure"], ".", ms=2, color=c,
+                  label=f"particles, {n} cells (dx = {3 / n:.3g})")
+        inside = (pk["r0"] > 0.3 * pk["R"]) & (pk["r0"] < 0.9 * pk["R"])
+        q = pk["peak_pressure"][inside] / pk["p_s"][inside]
+        qc = pk["peak_cell_pressure"][inside] / pk["p_s"][inside]
+        rows.append(f"{n} cells: peak / p_s over 0.3-0.9 R, median {np.median(q):.3f} "
+                    f"(particles' own state), {np.median(qc):.3f} (grid cells along the "
+                    f"path); {inside.sum()} particles")
+        R = pk["R"]
+    rr = np.geomspace(0.05 * R, R, 200)
+    sed = mod.exact(res.hydro.scene)
+    ax.loglog(rr, sed.post_shock_pressure_at(rr), "k-", lw=1, label="exact p_s(r0)")
+    for f in (0.3, 0.9):
+        ax.axvline(f * R, color="0.6", lw=0.6, ls=":")
+    ax.set_xlabel("initial radius r0")
+    ax.set_ylabel("peak pressure")
+    ax.set_title("Seed problem 3 with history peak_pressure (t = 100)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "blast_peak_pressure.png", dpi=100)
+    plt.close(fig)
+    return [("Lagrangian history: the peak pressure each particle has seen against its initial "
+             "radius, blast on a 3 x 3 box, exact Sedov p_s(r0) = 8E/(25(g+1) alpha r0^3) in "
+             "black (dotted: 0.3 and 0.9 R); the captured peak converges to it as dx falls",
+             ["blast_peak_pressure.png"], rows)]
+
+
 def particle_counts(out: Path, counts: dict):
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7, 4))
@@ -190,6 +230,7 @@ def figures(out="figures", quick=False):
         sec, cnt = fn(out, quick)
         sections += sec
         counts.update(cnt)
+    sections += history(out, quick)
     sections += particle_counts(out, counts)
     lines = ["# mmpc: the seed's problems", "",
              f"Regenerate: `mmpc figures --out {out}`" + (" --quick" if quick else ""), ""]
