@@ -19,6 +19,14 @@ cdef inline double eos_c2(double rho, double e, double p, double gam, double rho
     return c2 if c2 > 0.0 else 0.0
 
 
+cdef inline double floored(double e, double de) noexcept nogil:
+    """The part of a specific-energy change de that keeps e >= 0: all of it unless it is
+    negative and would take e below 0 (an e already below 0 is left where it is)."""
+    if de >= 0.0 or e + de >= 0.0:
+        return de
+    return -e if e > 0.0 else 0.0
+
+
 cdef inline Py_ssize_t clamp(Py_ssize_t j, Py_ssize_t n) noexcept nogil:
     if j < 0:
         return 0

@@ -8,7 +8,7 @@
 
 from libc.math cimport sqrt, fabs
 
-from mmpc._inline cimport clamp, conc_class, conc_fill, eos_c2, eos_p, material_flux
+from mmpc._inline cimport clamp, conc_class, conc_fill, eos_c2, eos_p, floored, material_flux
 
 cdef double VF_SOUND = 1e-4   # fractions below this do not limit the time step (they carry
 #                              less than 1e-4 of the cell pressure)
@@ -219,16 +219,37 @@ def advect_mm(bint first, int order, double[:, :, :] vf, double[:, :, :] rho_m,
 
 
 def ke_to_materials(double[:, ::1] dk, double[:, :, ::1] vf, double[:, :, ::1] rho_m,
-                    double[:, :, ::1] e_m, double[:, ::1] e, int k0, int k1, int i0, int i1):
+                    double[:, :, ::1] e_m, double[:, ::1] e, double[:, ::1] rho,
+                    double[:, ::1] vol, int[::1] floor, int k0, int k1, int i0, int i1):
     """The remap's kinetic-energy defect (per unit node mass, see _remap.ke_to_cells) to the
-    cells: the same specific energy to every material present, so the cell gets it mass-weighted."""
+    cells: the same specific energy to every material present, so the cell gets it
+    mass-weighted. Where floor[m] (ideal gases: e >= 0 is physical; a three-term material's e
+    may be negative), no negative share takes e_m below 0 (the cell's e is then the
+    mass-weighted sum again); returns the energy that added."""
     cdef Py_ssize_t m, k, i, nm = vf.shape[0]
-    cdef double de
+    cdef double de, dm, mm, msum, esum, added = 0.0
+    cdef bint clipped
     with nogil:
         for k in range(k0, k1):
             for i in range(i0, i1):
                 de = 0.25 * (dk[k, i] + dk[k, i + 1] + dk[k + 1, i] + dk[k + 1, i + 1])
-                e[k, i] += de
+                clipped = False
                 for m in range(nm):
                     if vf[m, k, i] > 0.0 and rho_m[m, k, i] > 0.0:  # not void
-                        e_m[m, k, i] += de
+                        dm = floored(e_m[m, k, i], de) if floor[m] else de
+                        if dm != de:
+                            clipped = True
+                            added += vf[m, k, i] * rho_m[m, k, i] * vol[k, i] * (dm - de)
+                        e_m[m, k, i] += dm
+                if not clipped:
+                    e[k, i] += de
+                    continue
+                msum = 0.0
+                esum = 0.0
+                for m in range(nm):
+                    if vf[m, k, i] > 0.0 and rho_m[m, k, i] > 0.0:
+                        mm = vf[m, k, i] * rho_m[m, k, i]
+                        msum += mm
+                        esum += mm * e_m[m, k, i]
+                e[k, i] = esum / msum if msum > 0.0 else 0.0
+    return added

@@ -12,7 +12,7 @@
 
 from libc.math cimport exp, fabs, pow
 
-from mmpc._inline cimport clamp, conc_class, conc_fill, eos_p, limited, material_flux
+from mmpc._inline cimport clamp, conc_class, conc_fill, eos_p, floored, limited, material_flux
 
 cdef int MPM = 0
 cdef int PIC = 1
@@ -725,12 +725,19 @@ cdef inline void _merge_pair(Py_ssize_t p, Py_ssize_t q, double[::1] x, double[:
 
 
 def ke_to_particles(double[:, ::1] dk, int[::1] pk, int[::1] pi, int[::1] mat,
-                    int[::1] is_pmat, double[::1] e, Py_ssize_t n):
+                    int[::1] is_pmat, double[::1] e, double[::1] rho, double[::1] vol,
+                    Py_ssize_t n, int[::1] floor):
     """The remap's kinetic-energy defect (see _remap.ke_to_cells) to the particles: each gets
-    its cell's share per unit mass, as the cell's materials do (so §8 keeps it)."""
+    its cell's share per unit mass, as the cell's materials do (so §8 keeps it); where
+    floor[material] none is taken below e = 0. Returns the energy the floor added."""
     cdef Py_ssize_t p, k, i
+    cdef double de, dp, added = 0.0
     with nogil:
         for p in range(n):
             k = pk[p]
             i = pi[p]
-            e[p] += 0.25 * (dk[k, i] + dk[k, i + 1] + dk[k + 1, i] + dk[k + 1, i + 1])
+            de = 0.25 * (dk[k, i] + dk[k, i + 1] + dk[k + 1, i] + dk[k + 1, i + 1])
+            dp = floored(e[p], de) if floor[mat[p]] else de
+            added += rho[p] * vol[p] * (dp - de)
+            e[p] += dp
+    return added

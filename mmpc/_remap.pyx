@@ -12,7 +12,7 @@
 
 from libc.math cimport fabs
 
-from mmpc._inline cimport clamp, limited
+from mmpc._inline cimport clamp, floored, limited
 
 def advect_cells_x(bint first, int order, double[:, ::1] rho, double[:, ::1] e,
                    double[:, ::1] vfx, double[:, ::1] vfy, double[:, ::1] mfx,
@@ -301,15 +301,25 @@ def advect_mom_y(bint first, int order, double[:, ::1] rho, double[:, ::1] ux,
                             - fke[k, i] + 0.5 * nflux[k, i] * kpre) / mpost[k, i]
 
 
-def ke_to_cells(double[:, ::1] dk, double[:, ::1] e, int k0, int k1, int i0, int i1):
+def ke_to_cells(double[:, ::1] dk, double[:, ::1] e, double[:, ::1] rho, double[:, ::1] vol,
+                bint floor, int k0, int k1, int i0, int i1):
     """Cells [k0, k1) x [i0, i1) take the mean of their four corners' kinetic-energy defect
     (per unit node mass): with node mass = 1/4 of the surrounding cell masses this returns to
-    the cells exactly the kinetic energy the momentum remap lost."""
+    the cells exactly the kinetic energy the momentum remap lost. With `floor`, a negative
+    share never takes e below 0 (the second-order remap's defect is not sign-definite, and cold
+    gas has nothing to give); returns the energy that added (mass x the part not taken)."""
     cdef Py_ssize_t k, i
+    cdef double de, added = 0.0
     with nogil:
         for k in range(k0, k1):
             for i in range(i0, i1):
-                e[k, i] += 0.25 * (dk[k, i] + dk[k, i + 1] + dk[k + 1, i] + dk[k + 1, i + 1])
+                de = 0.25 * (dk[k, i] + dk[k, i + 1] + dk[k + 1, i] + dk[k + 1, i + 1])
+                if floor:
+                    de = floored(e[k, i], de)
+                    added += rho[k, i] * vol[k, i] * (de - 0.25 * (
+                        dk[k, i] + dk[k, i + 1] + dk[k + 1, i] + dk[k + 1, i + 1]))
+                e[k, i] += de
+    return added
 
 
 def boundary_sums(double[:, ::1] fx, double[:, ::1] fy, int G, int nx, int ny):

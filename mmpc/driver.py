@@ -178,6 +178,11 @@ class Hydro:
         # mass and internal energy that left through each side (positive = out)
         self.mass_out = np.zeros(4)
         self.ie_out = np.zeros(4)
+        # energy the kinetic-energy return's floor added (e never taken below 0 by it) and the
+        # materials it applies to: ideal gases (a three-term material's e may be negative)
+        self.ke_floor_added = 0.0
+        self.ke_floor_m = np.array([scene.numerics.ke_floor and type(m.eos).__name__ == "IdealGas"
+                                    for m in scene.materials], np.int32)
         self.halo_cells("rho", "e", *self.mat_fields)
         self.halo_nodes(self.state.ux, self.state.uy)
 
@@ -513,14 +518,18 @@ class Hydro:
                                     g.dxc, g.dyc, g.rc, *s.w2, s.dk, ke_fix,
                                     G, G + ny + 1, G, G + nx + 1)
         if ke_fix:
+            floor = self.ke_floor_m
             with self.timer("ke_to_cells"):
                 if self.multi:
-                    _multi.ke_to_materials(s.dk, s.vf, s.rho_m, s.e_m, s.e, G, G + ny, G, G + nx)
-                if self.part is not None:
-                    P = self.part
-                    _particles.ke_to_particles(s.dk, P.pk, P.pi, P.mat, self.is_pmat, P.e, P.n)
+                    self.ke_floor_added += _multi.ke_to_materials(
+                        s.dk, s.vf, s.rho_m, s.e_m, s.e, s.rho, g.vol, floor, G, G + ny, G, G + nx)
+                    if self.part is not None:
+                        P = self.part
+                        self.ke_floor_added += _particles.ke_to_particles(
+                            s.dk, P.pk, P.pi, P.mat, self.is_pmat, P.e, P.rho, P.vol, P.n, floor)
                 else:
-                    _remap.ke_to_cells(s.dk, s.e, G, G + ny, G, G + nx)
+                    self.ke_floor_added += _remap.ke_to_cells(s.dk, s.e, s.rho, g.vol,
+                                                              floor[0], G, G + ny, G, G + nx)
             self.halo_cells("e", *[f for f in self.mat_fields if f[0] == "e_m"])
         self.halo_nodes(s.ux1, s.uy1)
 

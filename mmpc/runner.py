@@ -136,6 +136,7 @@ def run(scene: Scene, out=None, *, method: str = "grid", max_steps: Optional[int
         s.t, s.step, s.dt_prev = float(arrays["_t"]), int(meta["step"]), float(arrays["_dt_prev"])
         hydro.mass_out[:] = arrays["_mass_out"]
         hydro.ie_out[:] = arrays["_ie_out"]
+        hydro.ke_floor_added = float(arrays.get("_ke_floor", 0.0))
         # outputs already passed (the same as the saved count unless t_end changed)
         n_out = sum(1 for o in outputs if o <= s.t)
         mass0, energy0, mat0 = meta["mass0"], meta["energy0"], meta["materials0"]
@@ -225,6 +226,8 @@ def run(scene: Scene, out=None, *, method: str = "grid", max_steps: Optional[int
         } for j, m in enumerate(scene.materials)],
         "internal_energy_out": dict(zip(SIDES, hydro.ie_out.tolist())),
         "total_energy0": energy0, "total_energy": energy,
+        # energy the kinetic-energy return's floor added (Numerics.ke_floor; cold gas only)
+        "energy_floor_added": hydro.ke_floor_added,
         "particles": pcount,
         "density_min": float(rho.min()), "density_max": float(rho.max()),
         "errors": ana.get("errors", {}), "diagnostics": ana.get("diagnostics", {}),
@@ -233,7 +236,8 @@ def run(scene: Scene, out=None, *, method: str = "grid", max_steps: Optional[int
     if out is not None:
         arrays = {k: v for k, v in s.arrays().items()}
         arrays.update(_t=np.float64(s.t), _dt_prev=np.float64(s.dt_prev),
-                      _mass_out=hydro.mass_out, _ie_out=hydro.ie_out)
+                      _mass_out=hydro.mass_out, _ie_out=hydro.ie_out,
+                      _ke_floor=np.float64(hydro.ke_floor_added))
         if part is not None:
             arrays.update(part.arrays())
             arrays["_pband"] = hydro.pband  # which cells hold which materials on particles

@@ -348,6 +348,7 @@ class Numerics:
     dt_growth: float = 1.5
     subsample: int = 16
     ke_fix: bool = True
+    ke_floor: bool = True  # the returned kinetic energy never takes e below 0 (booked)
 
     def __post_init__(self):
         _choice("remap_order", self.remap_order, (1, 2))
@@ -358,6 +359,8 @@ class Numerics:
         _num("subsample", self.subsample, lo=1, integer=True)
         if not isinstance(self.ke_fix, bool):
             raise SceneError(f"ke_fix: expected true or false, got {self.ke_fix!r}")
+        if not isinstance(self.ke_floor, bool):
+            raise SceneError(f"ke_floor: expected true or false, got {self.ke_floor!r}")
 
 
 @dataclass(frozen=True)

@@ -51,6 +51,19 @@ def test_errors_fall_with_resolution(quick, problem, method, ppc):
     _, rows = quick
     e = list(curve(rows, problem, method, ppc).values())
     # the finest is well below the coarsest; each refinement does not make it worse by more
-    # than 50 % (the blast's shock radius comes from a cell centre: noisy at the half-cell level)
+    # than 50 %, except that the blast's shock radius is a cell centre: it cannot resolve
+    # better than half a cell, so below that level (0.5 dx / R) a refinement may go either way
+    # (measured: MPM-all 0.0016 at 80 cells, 0.0042 at 160, half a cell 0.027 and 0.014)
+    c = curve(rows, problem, method, ppc)
+    floor = {n: 0.0 for n in c}
+    if problem == "blast":
+        from mmpc import cases
+        from postproc.study import PROBLEMS
+        mod = cases.load_case("blast")
+        fixed = PROBLEMS["blast"][4]
+        R = mod.exact(cases.build(mod, cases.resolve_params(mod, fixed))).shock_radius(
+            fixed["t_end"])
+        floor = {n: 0.5 * fixed["size"] / n / R for n in c}
     assert e[-1] < 0.5 * e[0]
-    assert all(b < 1.5 * a for a, b in zip(e, e[1:]))
+    ns = list(c)
+    assert all(c[b] < max(1.5 * c[a], floor[b]) for a, b in zip(ns, ns[1:]))

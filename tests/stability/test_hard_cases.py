@@ -13,12 +13,12 @@ from conftest import run_case
 from mmpc.checks import InvariantError, particle_invariants
 
 MASS_TOL = 1e-12
-# specific internal energy may dip below 0 where cold gas (e = 0) takes the remap's kinetic-energy
-# return: the second-order velocity remap's defect is not sign-definite, and returning all of it
-# (exact energy conservation) can leave a cold cell slightly negative -- measured down to 9e-9 of
-# max(u^2) (Sedov with near-zero ambient, step 1). EPS_E x max(u^2, |e|) bounds it with a
-# factor 10 of room, still far below any physical energy of these runs
-EPS_E = 1e-7
+# specific internal energy of an ideal gas: e >= -EPS_E x max(u^2, |e|). With Numerics.ke_floor
+# (the default) the remap's kinetic-energy return never takes e below 0 (its second-order
+# defect is not sign-definite; before the floor, cold gas went down to -6e-7 u^2 on Noh), PdV in
+# expansion keeps e' = e (1 - (g - 1) dV/V) > 0 for dV/V <= dvol_max = 0.5 < 1/(g - 1), and
+# the remap's limited face values lie between neighbours: only round-off is left
+EPS_E = 1e-13
 VF_PRESENT = 1e-12
 
 REPORT = {}
@@ -81,19 +81,12 @@ def hard(case, method, coverage=None, **params):
     return r, w
 
 
-KE_NEGATIVE = ("open defect: the limited (second-order) velocity remap's kinetic-energy defect "
-               "is not sign-definite; returning all of it (exact energy conservation) takes "
-               "cold gas below e = 0 by ~1e-7..1e-6 of u^2")
-
-
 @pytest.mark.parametrize("geometry", [
-    pytest.param("planar", marks=pytest.mark.xfail(strict=True, reason=KE_NEGATIVE)),
-    "cylindrical", "axisymmetric"])
+    "planar", "cylindrical", "axisymmetric"])
 def test_noh(geometry):
     hard("noh", None, geometry=geometry, nx=40, ny=2 if geometry == "planar" else 40)
 
 
-@pytest.mark.xfail(strict=True, reason=KE_NEGATIVE)
 @pytest.mark.parametrize("method,coverage", [("grid", None), ("mpm", "all"), ("mpm", "band")])
 def test_sedov_near_zero_ambient(method, coverage):
     # (not PIC: with both materials on particles, cells the expanding gas leaves without a
