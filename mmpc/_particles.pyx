@@ -55,6 +55,12 @@ cdef struct Parts:
 
 
 cdef double NONE = -1e300  # "no value yet" of a max-combined history variable
+# Relative round-off of volume sums: a split whose smaller part would be below SLIVER of the
+# particle is not made (the particle goes whole), and what is left of a face's flux below
+# SLIVER of it after a filling stage is round-off, not a volume to fill (it would make a
+# daughter of ~1e-17 of a cell that merging cannot reach when alone in a cell). The volume
+# mismatch, <= SLIVER of a flux, is absorbed by the cell update's normalisation (mass exact).
+cdef double SLIVER = 1e-12
 
 
 cdef inline Py_ssize_t spawn(Parts P, Py_ssize_t src, Py_ssize_t n, double vol, int cell,
@@ -104,7 +110,7 @@ cdef inline double take_nearest(Parts P, int[::1] order, Py_ssize_t b0, Py_ssize
                 best = order[q]
         if best < 0:
             break
-        if P.vol[best] <= need:
+        if P.vol[best] <= need * (1.0 + SLIVER):
             v = P.vol[best]
             P.pa[best] = A
             P.s[best] = edge
@@ -115,7 +121,7 @@ cdef inline double take_nearest(Parts P, int[::1] order, Py_ssize_t b0, Py_ssize
         pmf[P.mat[best]] += sgn * P.rho[best] * v
         eflux[0] += sgn * P.rho[best] * v * P.e[best]
         need -= v
-    return need
+    return need if need > 0.0 else 0.0
 
 
 cdef inline double cross_fill(Parts P, int[::1] order, Py_ssize_t b0, Py_ssize_t b1, int D,
@@ -145,6 +151,9 @@ cdef inline double cross_fill(Parts P, int[::1] order, Py_ssize_t b0, Py_ssize_t
                 ((sgn > 0.0 and P.s[p] > edge) or (sgn < 0.0 and P.s[p] < edge)):
             vm = P.vol[p] * ratio
             vd = P.vol[p] - vm
+            if vd < SLIVER * P.vol[p]:
+                vm = P.vol[p]
+                vd = 0.0
             if vd > 0.0:
                 n[0] = spawn(P, p, n[0], vd, D, edge, next_id)
                 if not (band_A >> P.mat[p]) & 1:
@@ -279,6 +288,7 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                     # crossing particles go over whole; grid materials fill what is left
                     R = cross_fill(P, border, b0, b1, D, A, -1, onp, edge, R, sgn, 0, &nn,
                                    &nid, &pmf[0], &pflux_e, pband[r, A])
+                    R = R if R > SLIVER * F else 0.0
                 else:
                     # the priority rule: the acceptor is pure in a material the (mixed) donor
                     # holds and its far side does not: that material lies against the face and
@@ -291,6 +301,7 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                     if prio >= 0 and onp[prio]:
                         R = cross_fill(P, border, b0, b1, D, A, prio, onp, edge, R, sgn, 1,
                                        &nn, &nid, &pmf[0], &pflux_e, pband[r, A])
+                        R = R if R > SLIVER * F else 0.0
                         R = take_nearest(P, border, b0, b1, D, A, prio, onp, edge, R, sgn,
                                          &nn, &nid, &pmf[0], &pflux_e)
                     elif prio >= 0 and cls[prio] >= 0:
@@ -299,8 +310,10 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                         avail[prio] -= take
                         R -= take
                     # then every crossing particle; split them all if they carry too much
+                    R = R if R > SLIVER * F else 0.0
                     R = cross_fill(P, border, b0, b1, D, A, -1, onp, edge, R, sgn, 1, &nn, &nid,
                                    &pmf[0], &pflux_e, pband[r, A])
+                    R = R if R > SLIVER * F else 0.0
                 # grid materials of D (and particle materials D holds without particles)
                 R = conc_fill(avail, cls, R, sgn, fv, r, j)
                 for m in range(nm):
@@ -334,6 +347,7 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                             P.h[v * P.hs + nn] = hg[v, m, r, D]
                         nid += 1
                         nn += 1
+                R = R if R > SLIVER * F else 0.0
                 if R > 0.0 and method == MPM:
                     # still short: split D's particles nearest the face
                     R = take_nearest(P, border, b0, b1, D, A, -1, onp, edge, R, sgn, &nn, &nid,

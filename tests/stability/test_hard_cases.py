@@ -117,10 +117,7 @@ def test_density_ratio_1e4_contact(method, coverage):
     assert e["velocity_deviation"] < 1e-9 and e["pressure_deviation"] < 1e-9
 
 
-@pytest.mark.parametrize("coverage", [
-    pytest.param(c, marks=pytest.mark.xfail(
-        strict=True, reason="open defect: splits leave round-off slivers (V_p ~ 1e-15 of the "
-        "cell) that merging cannot reach when they are alone in a cell")) for c in ("all", "band")])
+@pytest.mark.parametrize("coverage", ["all", "band"])
 def test_particle_storm(coverage):
     # a frozen rotation splits the dye's particles at every face: counts stay bounded, merging
     # keeps up, and no particle gets vanishingly small
