@@ -134,11 +134,14 @@ def pdv_mm(bint predict, double dt, double[:, :, ::1] vf, double[:, :, ::1] rho_
                     e[k, i] = etot / mtot if mtot > 0.0 else 0.0
 
 
+cdef double REMNANT = 1e-9
+
+
 def advect_mm(bint first, int order, double[:, :, :] vf, double[:, :, :] rho_m,
               double[:, :, :] e_m, double[:, :] own, double[:, :] other, double[:, :] vol,
               double[:, :] mf, double[:, :] ef, double[:, :, :] fv, double[:, :, :] fm,
               double[:, :, :] fe, double[:, :] rho, double[:, :] e, double[::1] avail,
-              int[::1] cls, int r0, int r1):
+              int[::1] cls, int r0, int r1, double[:, ::1] prev):
     """One directional sweep of every material, on lines r in [r0, r1) (rows for the x sweep;
     the y sweep passes every array transposed, so a line is a column).
 
@@ -150,13 +153,22 @@ def advect_mm(bint first, int order, double[:, :, :] vf, double[:, :, :] rho_m,
     first group a material that is not also on the far side goes first (the trailing edge of a
     body: the body's material leaves before the one that follows it).
     Out: fv, fm, fe (nmat, lines, cells+1) material volume, mass, energy fluxes; mf, ef their
-    sums; vf, rho_m, e_m, rho, e updated in place. avail, cls: work arrays of length nmat.
+    sums; vf, rho_m, e_m, rho, e updated in place. avail, cls: work arrays of length nmat;
+    prev (3, nmat): work (the previous cell's old vf, rho_m, e_m).
+    A material whose remaining mass or volume is a round-off remnant of what passed through the
+    cell (below REMNANT of it: it has just left) gets its density and specific energy bounded by
+    the old values of the cell and its two neighbours, its volume following from the mass: the
+    quotient of two cancelled sums is otherwise noise (an e of 1e12 blew up the shell at the
+    symmetry plane, seen at 110^2 to t = 0.6). Mass is exact; the energy changes by the
+    remnant's mass times the correction.
     """
     cdef Py_ssize_t nm = vf.shape[0], NC = vf.shape[2], r, j, m, D, A, U, c
     cdef double f, sgn, rem, tot, take, pvD, pv, vpost, vm, mm, em, vsum, msum, esum, lim, sig
-    cdef double mD
+    cdef double mD, M0, V0, rn, en, lo, hi, olo_r, ohi_r, olo_e, rlo, rhi
     with nogil:
         for r in range(r0, r1):
+            for m in range(nm):
+                prev[0, m] = 0.0
             for j in range(NC + 1):
                 f = own[r, j]
                 if f > 0.0:
@@ -193,15 +205,52 @@ def advect_mm(bint first, int order, double[:, :, :] vf, double[:, :, :] rho_m,
                 msum = 0.0
                 esum = 0.0
                 for m in range(nm):
-                    vm = vf[m, r, j] * pv + fv[m, r, j] - fv[m, r, j + 1]
-                    mm = rho_m[m, r, j] * vf[m, r, j] * pv + fm[m, r, j] - fm[m, r, j + 1]
-                    em = (rho_m[m, r, j] * vf[m, r, j] * pv * e_m[m, r, j]
-                          + fe[m, r, j] - fe[m, r, j + 1])
+                    V0 = vf[m, r, j] * pv
+                    M0 = rho_m[m, r, j] * V0
+                    vm = V0 + fv[m, r, j] - fv[m, r, j + 1]
+                    mm = M0 + fm[m, r, j] - fm[m, r, j + 1]
+                    em = M0 * e_m[m, r, j] + fe[m, r, j] - fe[m, r, j + 1]
+                    # old state of this cell, kept for the next cell's bounds
+                    olo_r = prev[1, m]
+                    olo_e = prev[2, m]
+                    ohi_r = prev[0, m]
+                    prev[0, m] = vf[m, r, j]
+                    prev[1, m] = rho_m[m, r, j]
+                    prev[2, m] = e_m[m, r, j]
                     if vm <= 0.0:  # round-off: the material has left the cell
                         vm = 0.0
                     if vm > 0.0 and mm > 0.0:
-                        rho_m[m, r, j] = mm / vm
-                        e_m[m, r, j] = em / mm
+                        rn = mm / vm
+                        en = em / mm
+                        if (mm < REMNANT * (M0 + fabs(fm[m, r, j]) + fabs(fm[m, r, j + 1])) or
+                                vm < REMNANT * (V0 + fabs(fv[m, r, j]) + fabs(fv[m, r, j + 1]))):
+                            # bounds: the old values where the material was (j-1, j, j+1)
+                            lo = 1e300
+                            hi = -1e300
+                            rlo = 1e300
+                            rhi = -1e300
+                            if ohi_r > 0.0:  # (the previous cell's old fraction)
+                                lo = olo_e if olo_e < lo else lo
+                                hi = olo_e if olo_e > hi else hi
+                                rlo = olo_r if olo_r < rlo else rlo
+                                rhi = olo_r if olo_r > rhi else rhi
+                            if prev[0, m] > 0.0:
+                                lo = prev[2, m] if prev[2, m] < lo else lo
+                                hi = prev[2, m] if prev[2, m] > hi else hi
+                                rlo = prev[1, m] if prev[1, m] < rlo else rlo
+                                rhi = prev[1, m] if prev[1, m] > rhi else rhi
+                            if j + 1 < NC and vf[m, r, j + 1] > 0.0:
+                                lo = e_m[m, r, j + 1] if e_m[m, r, j + 1] < lo else lo
+                                hi = e_m[m, r, j + 1] if e_m[m, r, j + 1] > hi else hi
+                                rlo = rho_m[m, r, j + 1] if rho_m[m, r, j + 1] < rlo else rlo
+                                rhi = rho_m[m, r, j + 1] if rho_m[m, r, j + 1] > rhi else rhi
+                            if hi >= lo:
+                                en = lo if en < lo else (hi if en > hi else en)
+                                rn = rlo if rn < rlo else (rhi if rn > rhi else rn)
+                                vm = mm / rn
+                                em = mm * en
+                        rho_m[m, r, j] = rn
+                        e_m[m, r, j] = en
                     else:  # void, or gone
                         rho_m[m, r, j] = 0.0
                         e_m[m, r, j] = 0.0

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 from pathlib import Path
 
@@ -88,11 +89,15 @@ def cmd_run(args):
     if not args.quiet:
         s = res.summary
         state = "complete" if s["complete"] else "interrupted (checkpoint written)"
+        if s.get("stopped_by"):
+            state = f"stopped by {s['stopped_by']} (checkpoint written; --restart {out})"
         print(f"{case_name}: t = {s['t']:.6g}, {s['steps']} steps, {s['wall_s']:.2f} s, {state}")
         if s["errors"]:
             print("errors: " + json.dumps(s["errors"]))
         print(f"output: {out}")
-    return 0
+    # stopped by a signal: the shell's convention, 128 + the signal's number
+    stopped = res.summary.get("stopped_by")
+    return 128 + int(getattr(signal, stopped)) if stopped else 0
 
 
 def cmd_render(args):

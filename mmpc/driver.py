@@ -166,6 +166,7 @@ class Hydro:
             self.dvm = np.zeros(len(scene.materials))
             self.avail = np.zeros(len(scene.materials))
             self.cls = np.zeros(len(scene.materials), np.int32)
+            self.prev = np.zeros((3, len(scene.materials)))
             NY, NX = s.rho.shape
             nm = len(scene.materials)
             self.fx = [np.zeros((nm, NY, NX + 1)) for _ in range(3)]  # material volume, mass, energy
@@ -487,13 +488,13 @@ class Hydro:
                 if direction == "x":
                     _multi.advect_mm(first, order, s.vf, s.rho_m, s.e_m, s.vfx, s.vfy, g.vol,
                                      s.mfx, s.efx, *self.fx, s.rho, s.e, self.avail, self.cls,
-                                     G - 1, G + ny + 1)
+                                     G - 1, G + ny + 1, self.prev)
                 else:
                     T = lambda a: a.transpose(0, 2, 1)
                     _multi.advect_mm(first, order, T(s.vf), T(s.rho_m), T(s.e_m), s.vfy.T,
                                      s.vfx.T, g.vol.T, s.mfy.T, s.efy.T,
                                      *[T(a) for a in self.fy], s.rho.T, s.e.T, self.avail,
-                                     self.cls, G - 1, G + nx + 1)
+                                     self.cls, G - 1, G + nx + 1, self.prev)
         elif direction == "x":
             with self.timer("advect_cells_x"):
                 _remap.advect_cells_x(first, order, s.rho, s.e, s.vfx, s.vfy, s.mfx, s.efx,

@@ -2,8 +2,11 @@
 from __future__ import annotations
 
 import math
+import signal
 import sys
+import threading
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Optional
@@ -108,6 +111,47 @@ def _totals(hydro: Hydro):
     return s.mass(), s.internal_energy() + s.kinetic_energy(), material_totals(s)
 
 
+@contextmanager
+def _stop_on_signals():
+    """SIGINT / SIGTERM set a flag instead of raising: the run ends after the step in progress
+    (a signal in the middle of a step would leave a half-updated state) and checkpoints."""
+    stop = {"signal": None}
+    old = {}
+    if threading.current_thread() is threading.main_thread():
+        def handler(signum, frame):
+            stop["signal"] = signum
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            old[sig] = signal.signal(sig, handler)
+    try:
+        yield stop
+    finally:
+        for sig, h in old.items():
+            signal.signal(sig, h)
+
+
+def _save_checkpoint(out, hydro, n_out, wall, writer, totals0, n_initial, scene, case, method):
+    """Every array the next step reads and the run's scalars, atomically: a crash while
+    writing leaves the previous checkpoint whole."""
+    s, part = hydro.state, hydro.part
+    mass0, energy0, mat0 = totals0
+    arrays = {k: v for k, v in s.arrays().items()}
+    arrays.update(_t=np.float64(s.t), _dt_prev=np.float64(s.dt_prev),
+                  _mass_out=hydro.mass_out, _ie_out=hydro.ie_out,
+                  _ke_floor=np.float64(hydro.ke_floor_added))
+    if part is not None:
+        arrays.update(part.arrays())
+        arrays["_pband"] = hydro.pband  # which cells hold which materials on particles
+    pcount = {"initial": n_initial, "final": part.n if part else 0,
+              "max": hydro.n_max if part else 0}
+    meta = {"step": s.step, "n_out": n_out, "mass0": mass0, "energy0": energy0,
+            "materials0": mat0, "mass_out_m": hydro.mass_out_m.tolist(),
+            "particles": pcount, "next_id": part.next_id if part else 0,
+            "wall_s": wall, "entries": writer.entries, "case": case or scene.name,
+            "method": method, "params": dict(scene.params),
+            "coverage": scene.particles.coverage if part is not None else None}
+    io.save_checkpoint(out / CHECKPOINT, arrays, meta)
+
+
 def run(scene: Scene, out=None, *, method: str = "grid", max_steps: Optional[int] = None,
         restart: bool = False, progress: bool = False, analyse: Optional[Callable] = None,
         on_step: Optional[Callable] = None, case: Optional[str] = None,
@@ -128,6 +172,8 @@ def run(scene: Scene, out=None, *, method: str = "grid", max_steps: Optional[int
     n_out = 0
     writer = None
     if restart:
+        for tmp in out.glob(".*.tmp*"):  # half-written files of a killed run (io.atomic_path)
+            tmp.unlink()
         arrays, meta = io.load_checkpoint(out / CHECKPOINT)
         for k, v in arrays.items():
             if k.startswith("_") or k.startswith("p_"):
@@ -170,30 +216,41 @@ def run(scene: Scene, out=None, *, method: str = "grid", max_steps: Optional[int
     steps_here = 0
     t0 = time.perf_counter()
     interrupted = False
-    while n_out < len(outputs):
-        target = outputs[n_out]
-        dt = hydro.choose_dt(target)
-        if not (dt > 0 and math.isfinite(dt)):
-            raise FloatingPointError(f"time step {dt!r} at t = {s.t}, step {s.step}")
-        t_before = s.t
-        hydro.step(dt)
-        if t_before + dt >= target or dt == target - t_before:
-            s.t = target  # land exactly on the output time
-        steps_here += 1
-        if on_step is not None:
-            on_step(hydro)
-        if monitor is not None:
-            monitor(hydro)
-        if bar is not None:
-            bar.update(s.t - t_before)
-            bar.set_postfix_str(f"step={s.step} dt={dt:.3g}", refresh=False)
-        if s.t == target:
-            n_out += 1
-            if writer is not None:
-                writer.write(s, scene, hydro.part)
-        if steps_here >= limit and n_out < len(outputs):
-            interrupted = True
-            break
+    stopped_by = None
+    with _stop_on_signals() as stop:
+        while n_out < len(outputs):
+            target = outputs[n_out]
+            dt = hydro.choose_dt(target)
+            if not (dt > 0 and math.isfinite(dt)):
+                raise FloatingPointError(f"time step {dt!r} at t = {s.t}, step {s.step}")
+            t_before = s.t
+            hydro.step(dt)
+            if t_before + dt >= target or dt == target - t_before:
+                s.t = target  # land exactly on the output time
+            steps_here += 1
+            if on_step is not None:
+                on_step(hydro)
+            if monitor is not None:
+                monitor(hydro)
+            if bar is not None:
+                bar.update(s.t - t_before)
+                bar.set_postfix_str(f"step={s.step} dt={dt:.3g}", refresh=False)
+            if s.t == target:
+                n_out += 1
+                if writer is not None:
+                    writer.write(s, scene, hydro.part)
+                    # with every snapshot a checkpoint: a run killed later restarts from here
+                    if n_out < len(outputs):
+                        _save_checkpoint(out, hydro, n_out, time.perf_counter() - t0 + wall_before,
+                                         writer, (mass0, energy0, mat0), n_initial, scene, case,
+                                         method)
+            if steps_here >= limit and n_out < len(outputs):
+                interrupted = True
+                break
+            if stop["signal"] is not None and n_out < len(outputs):
+                interrupted = True
+                stopped_by = signal.Signals(stop["signal"]).name
+                break
     wall = time.perf_counter() - t0 + wall_before
     if bar is not None:
         bar.close()
@@ -233,20 +290,10 @@ def run(scene: Scene, out=None, *, method: str = "grid", max_steps: Optional[int
         "errors": ana.get("errors", {}), "diagnostics": ana.get("diagnostics", {}),
         "stages": hydro.timer.report(),
     }
+    if stopped_by:
+        summary["stopped_by"] = stopped_by
     if out is not None:
-        arrays = {k: v for k, v in s.arrays().items()}
-        arrays.update(_t=np.float64(s.t), _dt_prev=np.float64(s.dt_prev),
-                      _mass_out=hydro.mass_out, _ie_out=hydro.ie_out,
-                      _ke_floor=np.float64(hydro.ke_floor_added))
-        if part is not None:
-            arrays.update(part.arrays())
-            arrays["_pband"] = hydro.pband  # which cells hold which materials on particles
-        meta = {"step": s.step, "n_out": n_out, "mass0": mass0, "energy0": energy0,
-                "materials0": mat0, "mass_out_m": hydro.mass_out_m.tolist(),
-                "particles": pcount, "next_id": part.next_id if part else 0,
-                "wall_s": wall, "entries": writer.entries, "case": case or scene.name,
-                "method": method, "params": dict(scene.params),
-                "coverage": scene.particles.coverage if part is not None else None}
-        io.save_checkpoint(out / CHECKPOINT, arrays, meta)
+        _save_checkpoint(out, hydro, n_out, wall, writer, (mass0, energy0, mat0), n_initial,
+                         scene, case, method)
         io.write_json(out / "summary.json", summary)
     return Result(s, summary, hydro)

@@ -110,11 +110,43 @@ def test_shell_past_peak_compression(method, coverage):
     assert d["t_max_mean_gas_density"] < 0.55  # the peak is passed: the gas rebounds
 
 
-@pytest.mark.parametrize("method,coverage", [("grid", None), ("mpm", "all"), ("mpm", "band")])
+PIC_EMPTY = ("classical PIC's own failure: whole particles leave a cell of pure particle "
+             "material and nothing can fill it (no grid material there), so the cell empties "
+             "(volume fractions sum to 0) -- the non-monotonicity MPM's splitting removes")
+
+
+@pytest.mark.parametrize("method,coverage", [
+    ("grid", None), ("mpm", "all"), ("mpm", "band"),
+    pytest.param("pic", "all", marks=pytest.mark.xfail(strict=True, reason=PIC_EMPTY))])
 def test_density_ratio_1e4_contact(method, coverage):
     r, w = hard("square", method, coverage, ratio=1e4, nx=40, ny=40, t_end=3.0)
     e = r.summary["errors"]
     assert e["velocity_deviation"] < 1e-9 and e["pressure_deviation"] < 1e-9
+
+
+# Long versions (-m slow): the same cases at production resolution, to their end times.
+LONG = [
+    ("noh", None, None, dict(geometry="planar", nx=400, ny=2)),
+    ("noh", None, None, dict(geometry="cylindrical", nx=120, ny=120)),
+    ("noh", None, None, dict(geometry="axisymmetric", nx=120, ny=120)),
+    ("blast", "grid", None, dict(nx=120, ny=120, size=4.0, t_end=40.0, ambient_energy=1e-12)),
+    ("blast", "mpm", "all", dict(nx=120, ny=120, size=4.0, t_end=40.0, ambient_energy=1e-12)),
+    ("blast", "mpm", "band", dict(nx=120, ny=120, size=4.0, t_end=40.0, ambient_energy=1e-12)),
+    ("sod", None, None, dict(problem="toro123", nx=1000)),
+    ("shell", "grid", None, dict(t_end=0.6)),
+    ("shell", "mpm", "all", dict(t_end=0.6)),
+    ("shell", "mpm", "band", dict(t_end=0.6)),
+    ("square", "mpm", "all", dict(ratio=1e4, nx=120, ny=120)),
+    ("square", "pic", "all", dict(ratio=1e4, nx=120, ny=120)),  # (at 120^2 no cell empties)
+]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case,method,coverage,params", LONG,
+                         ids=[f"{c}-{m or 'grid'}-{v or ''}-{'-'.join(map(str, p.values()))}"
+                              for c, m, v, p in LONG])
+def test_long(case, method, coverage, params):
+    hard(case, method, coverage, **params)
 
 
 @pytest.mark.parametrize("coverage", ["all", "band"])
