@@ -103,3 +103,59 @@ cdef inline void material_flux(int order, double fvol, double sgn, double vD, do
     if order == 2 and smooth:
         lim = limited(eU, eD, eA, fabs(fm[0]) / mD, 1.0)
     fe[0] = fm[0] * (eD + lim)
+
+
+# A material's remaining mass or volume below REMNANT of what passed through a cell in a sweep
+# is a round-off remnant (the material has just left): the quotients mass / volume and
+# energy / mass of two cancelled sums are noise there.
+cdef inline double REMNANT() noexcept nogil:
+    return 1e-9
+
+
+cdef inline void widen(double* b, double vfo, double ro, double eo) noexcept nogil:
+    """Widen the bounds b = (rho_lo, rho_hi, e_lo, e_hi) by an old cell state that held the
+    material as more than a remnant itself (vfo > 1e-9)."""
+    if vfo <= 1e-9:
+        return
+    if ro < b[0]:
+        b[0] = ro
+    if ro > b[1]:
+        b[1] = ro
+    if eo < b[2]:
+        b[2] = eo
+    if eo > b[3]:
+        b[3] = eo
+
+
+cdef inline void settle(double V0, double M0, double through_v, double through_m,
+                        double vcell, double* vm, double* mm, double* em, double* b, double* rn,
+                        double* en) noexcept nogil:
+    """A material's density rn and specific energy en in a cell after a sweep from its volume
+    vm, mass mm and energy em (V0, M0: before; through_*: the absolute face fluxes; vcell: the
+    cell's volume). A remnant -- below REMNANT of what passed through, or below 1e-12 of the
+    cell, where the quotients are noise (a water remnant of 1e-321 of a cell reached a density
+    of 1e308 in the particle storm) -- gets rn, en bounded by b (widen) and the volume mm / rn:
+    mass exact, the energy changed by the remnant's mass times the correction. No mass:
+    rn = en = 0."""
+    cdef double r
+    if vm[0] < 0.0:
+        vm[0] = 0.0
+    if mm[0] <= 0.0:
+        rn[0] = 0.0
+        en[0] = 0.0
+        return
+    if (vm[0] > REMNANT() * (V0 + through_v) and mm[0] > REMNANT() * (M0 + through_m)
+            and vm[0] > 1e-12 * vcell) or b[1] < b[0]:
+        if vm[0] > 0.0:
+            rn[0] = mm[0] / vm[0]
+            en[0] = em[0] / mm[0]
+        else:
+            rn[0] = 0.0  # (no bounds: cannot happen, mass comes from a neighbour that had it)
+            en[0] = 0.0
+        return
+    r = mm[0] / vm[0] if vm[0] > 0.0 else b[1]
+    rn[0] = b[0] if r < b[0] else (b[1] if r > b[1] else r)
+    r = em[0] / mm[0]
+    en[0] = b[2] if r < b[2] else (b[3] if r > b[3] else r)
+    vm[0] = mm[0] / rn[0]
+    em[0] = mm[0] * en[0]

@@ -8,7 +8,8 @@
 
 from libc.math cimport sqrt, fabs
 
-from mmpc._inline cimport clamp, conc_class, conc_fill, eos_c2, eos_p, floored, material_flux
+from mmpc._inline cimport (clamp, conc_class, conc_fill, eos_c2, eos_p, floored, material_flux,
+                            settle, widen)
 
 cdef double VF_SOUND = 1e-4   # fractions below this do not limit the time step (they carry
 #                              less than 1e-4 of the cell pressure)
@@ -134,9 +135,6 @@ def pdv_mm(bint predict, double dt, double[:, :, ::1] vf, double[:, :, ::1] rho_
                     e[k, i] = etot / mtot if mtot > 0.0 else 0.0
 
 
-cdef double REMNANT = 1e-9
-
-
 def advect_mm(bint first, int order, double[:, :, :] vf, double[:, :, :] rho_m,
               double[:, :, :] e_m, double[:, :] own, double[:, :] other, double[:, :] vol,
               double[:, :] mf, double[:, :] ef, double[:, :, :] fv, double[:, :, :] fm,
@@ -164,7 +162,8 @@ def advect_mm(bint first, int order, double[:, :, :] vf, double[:, :, :] rho_m,
     """
     cdef Py_ssize_t nm = vf.shape[0], NC = vf.shape[2], r, j, m, D, A, U, c
     cdef double f, sgn, rem, tot, take, pvD, pv, vpost, vm, mm, em, vsum, msum, esum, lim, sig
-    cdef double mD, M0, V0, rn, en, lo, hi, olo_r, ohi_r, olo_e, rlo, rhi
+    cdef double mD, M0, V0, rn, en
+    cdef double bnd[4]
     with nogil:
         for r in range(r0, r1):
             for m in range(nm):
@@ -210,50 +209,23 @@ def advect_mm(bint first, int order, double[:, :, :] vf, double[:, :, :] rho_m,
                     vm = V0 + fv[m, r, j] - fv[m, r, j + 1]
                     mm = M0 + fm[m, r, j] - fm[m, r, j + 1]
                     em = M0 * e_m[m, r, j] + fe[m, r, j] - fe[m, r, j + 1]
-                    # old state of this cell, kept for the next cell's bounds
-                    olo_r = prev[1, m]
-                    olo_e = prev[2, m]
-                    ohi_r = prev[0, m]
+                    # bounds from the old states of j - 1 (kept in prev), j and j + 1
+                    bnd[0] = 1e300
+                    bnd[1] = -1e300
+                    bnd[2] = 1e300
+                    bnd[3] = -1e300
+                    widen(bnd, prev[0, m], prev[1, m], prev[2, m])
+                    widen(bnd, vf[m, r, j], rho_m[m, r, j], e_m[m, r, j])
+                    if j + 1 < NC:
+                        widen(bnd, vf[m, r, j + 1], rho_m[m, r, j + 1], e_m[m, r, j + 1])
                     prev[0, m] = vf[m, r, j]
                     prev[1, m] = rho_m[m, r, j]
                     prev[2, m] = e_m[m, r, j]
-                    if vm <= 0.0:  # round-off: the material has left the cell
-                        vm = 0.0
-                    if vm > 0.0 and mm > 0.0:
-                        rn = mm / vm
-                        en = em / mm
-                        if (mm < REMNANT * (M0 + fabs(fm[m, r, j]) + fabs(fm[m, r, j + 1])) or
-                                vm < REMNANT * (V0 + fabs(fv[m, r, j]) + fabs(fv[m, r, j + 1]))):
-                            # bounds: the old values where the material was (j-1, j, j+1)
-                            lo = 1e300
-                            hi = -1e300
-                            rlo = 1e300
-                            rhi = -1e300
-                            if ohi_r > 0.0:  # (the previous cell's old fraction)
-                                lo = olo_e if olo_e < lo else lo
-                                hi = olo_e if olo_e > hi else hi
-                                rlo = olo_r if olo_r < rlo else rlo
-                                rhi = olo_r if olo_r > rhi else rhi
-                            if prev[0, m] > 0.0:
-                                lo = prev[2, m] if prev[2, m] < lo else lo
-                                hi = prev[2, m] if prev[2, m] > hi else hi
-                                rlo = prev[1, m] if prev[1, m] < rlo else rlo
-                                rhi = prev[1, m] if prev[1, m] > rhi else rhi
-                            if j + 1 < NC and vf[m, r, j + 1] > 0.0:
-                                lo = e_m[m, r, j + 1] if e_m[m, r, j + 1] < lo else lo
-                                hi = e_m[m, r, j + 1] if e_m[m, r, j + 1] > hi else hi
-                                rlo = rho_m[m, r, j + 1] if rho_m[m, r, j + 1] < rlo else rlo
-                                rhi = rho_m[m, r, j + 1] if rho_m[m, r, j + 1] > rhi else rhi
-                            if hi >= lo:
-                                en = lo if en < lo else (hi if en > hi else en)
-                                rn = rlo if rn < rlo else (rhi if rn > rhi else rn)
-                                vm = mm / rn
-                                em = mm * en
-                        rho_m[m, r, j] = rn
-                        e_m[m, r, j] = en
-                    else:  # void, or gone
-                        rho_m[m, r, j] = 0.0
-                        e_m[m, r, j] = 0.0
+                    settle(V0, M0, fabs(fv[m, r, j]) + fabs(fv[m, r, j + 1]),
+                           fabs(fm[m, r, j]) + fabs(fm[m, r, j + 1]), vpost, &vm, &mm, &em,
+                           bnd, &rn, &en)
+                    rho_m[m, r, j] = rn
+                    e_m[m, r, j] = en
                     vf[m, r, j] = vm  # volume for now; normalised below
                     vsum += vm
                     if mm > 0.0:

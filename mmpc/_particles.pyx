@@ -12,7 +12,8 @@
 
 from libc.math cimport exp, fabs, pow
 
-from mmpc._inline cimport clamp, conc_class, conc_fill, eos_p, floored, limited, material_flux
+from mmpc._inline cimport (clamp, conc_class, conc_fill, eos_p, floored, limited, material_flux,
+                            settle, widen)
 
 cdef int MPM = 0
 cdef int PIC = 1
@@ -182,7 +183,7 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                    double[::1] avail, int[::1] cls, int[::1] onp, double[::1] ocent,
                    int[:, :] pband, double[:, :, :] pfm, double[::1] pmf, int r0, int r1,
                    double[:, ::1] ph, double[:, :, :, :] hg, double[:, :, :, :] hf,
-                   double[:, :, :, :] hp, int[::1] hmax, int ng):
+                   double[:, :, :, :] hp, int[::1] hmax, int ng, double[:, ::1] prev):
     """One directional sweep with particles, on lines [r0, r1).
 
     Per face, with the donor D's content at the start of the sweep (METHOD.md §4, §5):
@@ -207,6 +208,8 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
     ghost layers) with the material's mass fluxes, combined by max where hmax[v] else
     mass-weighted; particles deleted into the grid form give it theirs, particles created from
     grid-form inflow take the donor's. hf (nh, nmat, lines, NC+1), hp (nh, nmat, lines, NC): work.
+    prev (3, nmat): work (a grid-form material's old state in the previous cell, for the bounds
+    of a round-off remnant, see _inline.settle).
     """
     cdef Py_ssize_t nm = vf.shape[0], NL = vf.shape[1], NC = vf.shape[2]
     cdef Py_ssize_t r, j, m, q, b0, b1, p, c
@@ -215,7 +218,8 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
     cdef double mD, vsum, msum, esum, vmm, mmm, emm, vgrid, vpart, scale, pflux_m, pflux_e
     cdef long nid = next_id
     cdef Py_ssize_t nn = n, nh = ph.shape[0], v
-    cdef double M0, hval
+    cdef double M0, V0, hval, thv, thm, rn, en, vf_old, rho_old, e_old
+    cdef double bnd[4]
     cdef Parts P
     P.s = &ps[0]; P.o = &po[0]; P.pa = &pa[0]; P.pb = &pb[0]; P.mat = &pmat[0]
     P.vol = &pvol[0]; P.rho = &prho[0]; P.e = &pe[0]; P.pid = &pid[0]; P.lin = &plin[0]
@@ -380,6 +384,8 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                     hp[v, pmat[p], pb[p], pa[p]] += prho[p] * pvol[p] * hval
         # cell update
         for r in range(r0, r1):
+            for m in range(nm):
+                prev[0, m] = 0.0
             for j in range(NC):
                 pv = vol[r, j] + own[r, j + 1] - own[r, j]
                 if first:
@@ -391,37 +397,57 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                 vgrid = 0.0
                 vpart = 0.0
                 for m in range(nm):
+                    vf_old = vf[m, r, j]
+                    rho_old = rho_m[m, r, j]
+                    e_old = e_m[m, r, j]
                     if is_pmat[m] and (pband[r, j] >> m) & 1:
                         # on particles here: the particles' sums (§8)
                         vmm = pV[m, r, j]
                         mmm = pM[m, r, j]
                         emm = pE[m, r, j]
                         vpart += vmm
+                        if vmm > 0.0 and mmm > 0.0:
+                            rho_m[m, r, j] = mmm / vmm
+                            e_m[m, r, j] = emm / mmm
+                        else:
+                            rho_m[m, r, j] = 0.0
+                            e_m[m, r, j] = 0.0
                     else:
-                        vmm = vf[m, r, j] * pv + fv[m, r, j] - fv[m, r, j + 1]
-                        M0 = rho_m[m, r, j] * vf[m, r, j] * pv
+                        V0 = vf[m, r, j] * pv
+                        M0 = rho_m[m, r, j] * V0
+                        vmm = V0 + fv[m, r, j] - fv[m, r, j + 1]
                         mmm = M0 + fm[m, r, j] - fm[m, r, j + 1]
-                        emm = (rho_m[m, r, j] * vf[m, r, j] * pv * e_m[m, r, j]
-                               + fe[m, r, j] - fe[m, r, j + 1])
+                        emm = M0 * e_m[m, r, j] + fe[m, r, j] - fe[m, r, j + 1]
+                        thv = fabs(fv[m, r, j]) + fabs(fv[m, r, j + 1])
+                        thm = fabs(fm[m, r, j]) + fabs(fm[m, r, j + 1])
                         if pV[m, r, j] > 0.0:
                             # conflict (a): particles that came over are deleted into the grid
                             vmm += pV[m, r, j]
                             mmm += pM[m, r, j]
                             emm += pE[m, r, j]
+                            thv += pV[m, r, j]
+                            thm += pM[m, r, j]
                             pV[m, r, j] = -1.0  # mark: these particles go
                         if is_pmat[m] and ng <= j < NC - ng and mmm > 0.0:
                             _grid_history(hg, hf, hp, hmax, nh, m, r, j, M0, mmm,
                                           fm[m, r, j] > 0.0, fm[m, r, j + 1] < 0.0,
                                           pV[m, r, j] < 0.0)
-                        if vmm < 0.0:
-                            vmm = 0.0
+                        # bounds from the old states of j - 1 (prev), j and j + 1
+                        bnd[0] = 1e300
+                        bnd[1] = -1e300
+                        bnd[2] = 1e300
+                        bnd[3] = -1e300
+                        widen(bnd, prev[0, m], prev[1, m], prev[2, m])
+                        widen(bnd, vf[m, r, j], rho_m[m, r, j], e_m[m, r, j])
+                        if j + 1 < NC:
+                            widen(bnd, vf[m, r, j + 1], rho_m[m, r, j + 1], e_m[m, r, j + 1])
+                        settle(V0, M0, thv, thm, vpost, &vmm, &mmm, &emm, bnd, &rn, &en)
+                        rho_m[m, r, j] = rn
+                        e_m[m, r, j] = en
                         vgrid += vmm
-                    if vmm > 0.0 and mmm > 0.0:
-                        rho_m[m, r, j] = mmm / vmm
-                        e_m[m, r, j] = emm / mmm
-                    else:
-                        rho_m[m, r, j] = 0.0
-                        e_m[m, r, j] = 0.0
+                    prev[0, m] = vf_old
+                    prev[1, m] = rho_old
+                    prev[2, m] = e_old
                     vf[m, r, j] = vmm
                     vsum += vmm
                     if mmm > 0.0:

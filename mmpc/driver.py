@@ -196,7 +196,9 @@ class Hydro:
             adv = ("particle_sweep" if parts else
                    "advect_materials" if len(scene.materials) > 1 else "advect_cells")
             hist = ["particles_history"] if parts and scene.particles.history else []
-            return (["face_fluxes"] + (["particles_move"] if parts else []) + hist
+            vels = {r.velocity if not callable(r.velocity) else None for r in scene.regions}
+            comp = ["advect_compression"] if len(vels) > 1 or None in vels else []
+            return (["face_fluxes"] + (["particles_move"] if parts else []) + hist + comp
                     + [f"{adv}_x", f"{adv}_y"] + (["particles_merge"] if parts else [])
                     + (["particles_band"] if parts and scene.particles.coverage == "band" else [])
                     + ["boundaries"])
@@ -406,7 +408,7 @@ class Hydro:
                 P.h, P.hg if direction == "x" else P.hg.transpose(0, 1, 3, 2),
                 self.hfx if direction == "x" else self.hfy.transpose(0, 1, 3, 2),
                 self.hp if direction == "x" else self.hp.transpose(0, 1, 3, 2),
-                self.hist_max, G)
+                self.hist_max, G, self.prev)
             self.drop_outside()
 
     def update_band(self):
@@ -466,13 +468,31 @@ class Hydro:
         self.n_max = max(self.n_max, P.n)
 
     def advect(self, dt):
-        """No gas dynamics: fluxes of the frozen velocity, then cell advection only."""
+        """No gas dynamics: fluxes of the frozen velocity, then cell advection only. Where the
+        frozen field is not divergence-free on the grid (a rotation beside a wall), the material
+        is compressed or expanded by it first, mass kept (rho *= V / (V + dV), particles too),
+        as the Lagrangian stage would: the sweeps start from the Lagrangian volume V + dV."""
         s, g = self.state, self.state.geom
         with self.timer("face_fluxes"):
             _lagrange.face_fluxes(dt, s.ux, s.uy, s.ux, s.uy, g.dxc, g.dyc, g.rc, g.ry,
                                   s.vfx, s.vfy)
         if self.part is not None:
             self.move_particles(dt, s.ux, s.uy)
+        dV = (s.vfx[:, 1:] - s.vfx[:, :-1]) + (s.vfy[1:, :] - s.vfy[:-1, :])
+        if np.any(dV[g.interior] != 0.0):
+            with self.timer("advect_compression"):
+                ratio = g.vol / (g.vol + dV)
+                ratio[~np.isfinite(ratio)] = 1.0
+                s.rho[...] *= ratio
+                if self.multi:
+                    s.rho_m[...] *= ratio[None]
+                if self.part is not None:
+                    P = self.part
+                    nm = len(self.scene.materials)
+                    r3 = np.ascontiguousarray(np.broadcast_to(ratio, (nm,) + ratio.shape))
+                    _particles.thermo(P.mat, P.pk, P.pi, P.rho, P.e, P.vol, P.n, r3,
+                                      np.zeros_like(r3), 1.0 / r3)
+            self.halo_cells("rho", *[f for f in self.mat_fields if f[0] == "rho_m"])
             if self.part.nh:
                 self.update_history(dt)
 
