@@ -17,7 +17,7 @@ directives = dict(
     initializedcheck=DEBUG,
     nonecheck=False,
 )
-KERNELS = ["lagrange", "remap", "halo", "multi", "particles"]
+KERNELS = ["lagrange", "remap", "halo", "multi", "particles", "lagmesh"]
 extensions = [
     Extension(
         f"mmpc._{name}",

@@ -1,5 +1,6 @@
 """What skipping stages saves: the same case with gas dynamics inferred off and forced on,
-timed in one run (best of `--repeat`), and the ratio.
+timed in one run (best of `--repeat`), and the ratio; and Sod with the remap against a pure
+Lagrangian run (no remap stage), per step and per run.
 
     .venv/bin/python bench/effects.py [--repeat 5] [--n 240]
 """
@@ -41,6 +42,12 @@ def main(argv=None):
         print(f"{label:16s} {off:11.3f} {on:14.3f} {on / off:6.2f} {steps:6d}")
     g, m = res[("cross", "grid")], res[("cross", "mpm")]
     print(f"cross: particles (mpm) cost {m / g:.2f}x the grid-only run")
+    nx = 4 * a.n
+    rem, s_rem = best("sod", a.repeat, None, nx=nx)
+    lag, s_lag = best("sod", a.repeat, None, nx=nx, remap="false")
+    print(f"sod {nx} cells: remap {rem:.3f} s ({s_rem} steps), Lagrangian only {lag:.3f} s "
+          f"({s_lag} steps): per step {(lag / s_lag) / (rem / s_rem):.2f}x, per run "
+          f"{lag / rem:.2f}x")
 
 
 if __name__ == "__main__":

@@ -103,6 +103,7 @@ GENERIC = {
     "burn_k": Param(1.0, "burn_fraction rate k", lo=0.0),
     "burn_pref": Param(1.0, "burn_fraction reference pressure", lo=0.0, lo_open=True),
     "burn_m": Param(1.0, "burn_fraction pressure exponent", lo=0.0, hi=10.0),
+    "remap": Param(True, "the Eulerian remap (false: a pure Lagrangian run on a moving mesh)"),
 }
 
 
@@ -151,6 +152,9 @@ def build(mod, params: dict, method: Optional[str] = None, coverage: Optional[st
                              "materials")
         sc = dataclasses.replace(sc, particles=dataclasses.replace(sc.particles,
                                                                    coverage=coverage))
+    if "remap" in generic:
+        sc = dataclasses.replace(sc, effects=dataclasses.replace(sc.effects,
+                                                                 remap=generic["remap"]))
     if generic:
         po = sc.particles
         burn = tuple(generic.get(k, d) for k, d in zip(("burn_k", "burn_pref", "burn_m"),

@@ -186,10 +186,18 @@ class Hydro:
                                     for m in scene.materials], np.int32)
         self.halo_cells("rho", "e", *self.mat_fields)
         self.halo_nodes(self.state.ux, self.state.uy)
+        self.lag = None
+        if not scene.effects.remap:
+            from .lagrangian import LagrangeMesh
+            self.lag = LagrangeMesh(scene, self.state)
+            self.lag.sync(self.state)
 
     @staticmethod
     def stage_names(scene: Scene):
         """The stages one step runs, in order (`mmpc run CASE --explain`)."""
+        if not scene.effects.remap:
+            return ["lagrange_eos_viscosity_dt", "lagrange_predict", "lagrange_forces",
+                    "lagrange_move", "lagrange_energy"]
         gas, _ = resolve_effects(scene)
         parts = scene.particles.active
         if not gas:
@@ -581,6 +589,14 @@ class Hydro:
     def step(self, dt):
         """Advance the state by dt (the Lagrangian stage, then the remap)."""
         s = self.state
+        if self.lag is not None:  # a pure Lagrangian run: the mesh moves, no remap
+            with self.timer("lagrange_step"):
+                self.lag.step(dt)
+                self.lag.sync(s)
+            s.t += dt
+            s.step += 1
+            s.dt_prev = dt
+            return
         if self.gas:
             self.lagrange(dt)
         else:
@@ -602,7 +618,11 @@ class Hydro:
     def choose_dt(self, t_target):
         """The step's dt: stability limit, growth limit, dt_max, landing on t_target."""
         c, num = self.scene.control, self.scene.numerics
-        dt = self.timestep() if self.gas else self.advection_dt()
+        if self.lag is not None:
+            with self.timer("lagrange_eos_viscosity_dt"):
+                dt = self.lag.timestep()
+        else:
+            dt = self.timestep() if self.gas else self.advection_dt()
         if self.state.dt_prev > 0:
             dt = min(dt, num.dt_growth * self.state.dt_prev)
         else:

@@ -86,10 +86,10 @@ class Output:
         self.out = out
         self.entries = list(entries or [])
 
-    def write(self, state, scene, part=None):
+    def write(self, state, scene, part=None, mesh=None):
         g = state.geom
         j = len(self.entries)
-        name = f"grid_{j:04d}.vtr"
+        name = f"grid_{j:04d}.vts" if mesh is not None else f"grid_{j:04d}.vtr"
         cells, points = snapshot_fields(state, scene)
         if part is not None:
             n = part.n
@@ -100,8 +100,11 @@ class Output:
             for v, hname in enumerate(part.history):  # Lagrangian history (mmpc.history)
                 arrays[hname] = part.h[v, :n]
             io.write_points(self.out / f"particles_{j:04d}.vtp", part.x[:n], part.y[:n], arrays)
-        io.write_grid(self.out / name, g.xn[g.interior_nodes[1]], g.yn[g.interior_nodes[0]],
-                      cells, points)
+        if mesh is not None:  # a pure Lagrangian run: the moved mesh
+            io.write_structured(self.out / name, mesh.X, mesh.Y, cells, points)
+        else:
+            io.write_grid(self.out / name, g.xn[g.interior_nodes[1]], g.yn[g.interior_nodes[0]],
+                          cells, points)
         self.entries.append((state.t, name))
         io.write_pvd(self.out / "run.pvd", self.entries)
 
@@ -141,6 +144,8 @@ def _save_checkpoint(out, hydro, n_out, wall, writer, totals0, n_initial, scene,
     if part is not None:
         arrays.update(part.arrays())
         arrays["_pband"] = hydro.pband  # which cells hold which materials on particles
+    if hydro.lag is not None:
+        arrays.update(hydro.lag.arrays())  # the moved mesh and the cell masses
     pcount = {"initial": n_initial, "final": part.n if part else 0,
               "max": hydro.n_max if part else 0}
     meta = {"step": s.step, "n_out": n_out, "mass0": mass0, "energy0": energy0,
@@ -194,6 +199,8 @@ def run(scene: Scene, out=None, *, method: str = "grid", max_steps: Optional[int
             hydro.n_max = meta["particles"]["max"]
             if "_pband" in arrays:
                 hydro.pband[...] = arrays["_pband"]
+        if hydro.lag is not None:
+            hydro.lag.load(arrays, s)
         wall_before = meta["wall_s"]
         writer = Output(out, meta["entries"])
     else:
@@ -203,7 +210,7 @@ def run(scene: Scene, out=None, *, method: str = "grid", max_steps: Optional[int
         if out is not None:
             out.mkdir(parents=True, exist_ok=True)
             writer = Output(out)
-            writer.write(s, scene, hydro.part)
+            writer.write(s, scene, hydro.part, hydro.lag)
 
     if monitor is not None:
         monitor(hydro)
@@ -238,7 +245,7 @@ def run(scene: Scene, out=None, *, method: str = "grid", max_steps: Optional[int
             if s.t == target:
                 n_out += 1
                 if writer is not None:
-                    writer.write(s, scene, hydro.part)
+                    writer.write(s, scene, hydro.part, hydro.lag)
                     # with every snapshot a checkpoint: a run killed later restarts from here
                     if n_out < len(outputs):
                         _save_checkpoint(out, hydro, n_out, time.perf_counter() - t0 + wall_before,

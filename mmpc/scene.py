@@ -369,15 +369,22 @@ class Effects:
 
     gas_dynamics: pressure forces and PdV work (off: pure advection by a frozen velocity field,
     no EOS, viscosity, forces or momentum remap). viscosity: artificial viscosity in compression.
+    remap: the Eulerian remap after each Lagrangian stage (off: a pure Lagrangian run, the mesh
+    moving with the flow; each cell must hold one material, no particles, no inflow).
     """
     gas_dynamics: Optional[bool] = None
     viscosity: bool = True
+    remap: bool = True
 
     def __post_init__(self):
         if self.gas_dynamics not in (None, True, False):
             raise SceneError(f"gas_dynamics: expected true, false or None, got {self.gas_dynamics!r}")
         if not isinstance(self.viscosity, bool):
             raise SceneError(f"viscosity: expected true or false, got {self.viscosity!r}")
+        if not isinstance(self.remap, bool):
+            raise SceneError(f"remap: expected true or false, got {self.remap!r}")
+        if not self.remap and self.gas_dynamics is False:
+            raise SceneError("remap: off needs gas dynamics (without either nothing moves)")
 
 
 METHODS = ("grid", "mpm", "pic")
@@ -489,6 +496,17 @@ class Scene:
         if self.particles.active and self.particles.coverage == "band" and len(names) < 2:
             raise SceneError("particles: band coverage needs an interface, and this scene has "
                              "one material; use coverage all")
+        if not self.effects.remap:
+            if self.particles.active:
+                raise SceneError("remap off: particles live in the remap; use --method grid")
+            for side, b in zip(("left", "right", "bottom", "top"), self.boundaries.sides()):
+                if b.kind == "inflow":
+                    raise SceneError(f"remap off: boundary {side} is an inflow, which needs the "
+                                     "remap (a Lagrangian mesh cannot take in material)")
+            for m in self.materials:
+                if isinstance(m.eos, Void):
+                    raise SceneError(f"remap off: void ({m.name!r}) cannot be meshed; use a "
+                                     "free boundary (outflow) instead")
         if self.particles.history and not self.particles.active:
             raise SceneError("history: variables live on particles; this run has none (use "
                              "--method mpm or pic on a case with particle materials)")

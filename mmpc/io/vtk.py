@@ -41,19 +41,66 @@ def write_grid(path, xn, yn, cell_data: dict, point_data: dict):
             raise OSError(f"could not write {path}")
 
 
+def write_structured(path, X, Y, cell_data: dict, point_data: dict):
+    """One snapshot of a moving (Lagrangian) mesh: node coordinates X, Y (ny+1, nx+1), cells
+    (ny, nx) arrays, points (ny+1, nx+1[, 3]) arrays; x fastest (.vts)."""
+    from vtkmodules.util.numpy_support import numpy_to_vtk
+    from vtkmodules.vtkCommonCore import vtkPoints
+    from vtkmodules.vtkCommonDataModel import vtkStructuredGrid
+    from vtkmodules.vtkIOXML import vtkXMLStructuredGridWriter
+
+    ny1, nx1 = X.shape
+    grid = vtkStructuredGrid()
+    grid.SetDimensions(nx1, ny1, 1)
+    xyz = np.zeros((ny1 * nx1, 3))
+    xyz[:, 0] = np.ravel(X)
+    xyz[:, 1] = np.ravel(Y)
+    pts = vtkPoints()
+    pts.SetData(numpy_to_vtk(xyz, deep=True))
+    grid.SetPoints(pts)
+    for data, target in ((cell_data, grid.GetCellData()), (point_data, grid.GetPointData())):
+        for name, a in data.items():
+            a = np.asarray(a, dtype=float)
+            flat = a.reshape(-1, a.shape[-1]) if a.ndim == 3 else a.ravel()
+            v = numpy_to_vtk(np.ascontiguousarray(flat), deep=True)
+            v.SetName(name)
+            target.AddArray(v)
+    with atomic_path(path) as tmp:
+        w = vtkXMLStructuredGridWriter()
+        w.SetFileName(str(tmp))
+        w.SetInputData(grid)
+        w.SetDataModeToAppended()
+        w.EncodeAppendedDataOff()
+        w.SetCompressorTypeToZLib()
+        if w.Write() != 1:
+            raise OSError(f"could not write {path}")
+
+
 def read_grid(path):
     """Read a snapshot: dict with 'x', 'y' node coordinates and every cell/point array,
     cell arrays shaped (ny, nx), point arrays (ny+1, nx+1[, 3])."""
     from vtkmodules.util.numpy_support import vtk_to_numpy
-    from vtkmodules.vtkIOXML import vtkXMLRectilinearGridReader
+    from vtkmodules.vtkIOXML import vtkXMLRectilinearGridReader, vtkXMLStructuredGridReader
 
-    r = vtkXMLRectilinearGridReader()
-    r.SetFileName(str(path))
-    r.Update()
-    g = r.GetOutput()
-    x = vtk_to_numpy(g.GetXCoordinates()).copy()
-    y = vtk_to_numpy(g.GetYCoordinates()).copy()
-    out = {"x": x, "y": y}
+    if str(path).endswith(".vts"):  # a moving mesh: 'X', 'Y' node coordinates (ny+1, nx+1)
+        r = vtkXMLStructuredGridReader()
+        r.SetFileName(str(path))
+        r.Update()
+        g = r.GetOutput()
+        dims = [0, 0, 0]
+        g.GetDimensions(dims)
+        nx1, ny1 = dims[0], dims[1]
+        xyz = vtk_to_numpy(g.GetPoints().GetData()).reshape(ny1, nx1, 3)
+        out = {"X": xyz[..., 0].copy(), "Y": xyz[..., 1].copy()}
+        x, y = np.zeros(nx1), np.zeros(ny1)
+    else:
+        r = vtkXMLRectilinearGridReader()
+        r.SetFileName(str(path))
+        r.Update()
+        g = r.GetOutput()
+        x = vtk_to_numpy(g.GetXCoordinates()).copy()
+        y = vtk_to_numpy(g.GetYCoordinates()).copy()
+        out = {"x": x, "y": y}
     for data, shape in ((g.GetCellData(), (len(y) - 1, len(x) - 1)),
                         (g.GetPointData(), (len(y), len(x)))):
         for j in range(data.GetNumberOfArrays()):

@@ -1,0 +1,198 @@
+"""A pure Lagrangian run (Effects(remap=False)): the staggered Lagrangian stage of METHOD.md
+§2.1 on a mesh that moves with the flow, no remap. The kernels are in _lagmesh.pyx.
+
+Step (predictor-corrector, as the fixed-grid step): EOS, viscosity and dt at time n; the
+predictor moves the nodes half a step with u^n and gives p at n+1/2 (PdV with p^n + q^n);
+corner forces f_ca = (p + q) dA_c/dx_a at the predicted mesh accelerate the nodes; the mesh
+moves with the time-centred velocity; planar runs update e by the work of the same corner
+forces on the same velocities (so total energy is conserved to round-off), r-z runs by
+(p^n+1/2 + q) dV with the true volumes (area-weighted momentum, as the fixed grid). Cell
+masses never change. Each cell holds one material (the scene's interfaces must lie on faces).
+
+Boundaries: wall, symmetry and axis sides hold the normal velocity of their nodes at 0; an
+outflow side is a free surface (zero pressure outside); a pressure side pushes with its
+pressure. Inflow, void and particles are refused (they need the remap).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import _lagmesh
+from .scene import Scene, SceneError, Void
+from .state import G
+
+VF_PURE = 1e-12  # a cell is pure when one material's fraction is within this of 1
+
+
+class LagrangeMesh:
+    def __init__(self, scene: Scene, state):
+        self.scene = scene
+        g = state.geom
+        I = g.interior
+        ny, nx = g.ny, g.nx
+        vf = np.stack([state.vf[m][I] for m in range(state.nmat)])
+        self.mat = np.ascontiguousarray(np.argmax(vf, axis=0), dtype=np.int32)
+        pure = np.take_along_axis(vf, self.mat[None], 0)[0] >= 1.0 - VF_PURE
+        if not pure.all():
+            raise SceneError(f"remap off: {int((~pure).sum())} cell(s) mixed at t = 0; a "
+                             "Lagrangian mesh needs one material per cell (interfaces on cell "
+                             "faces)")
+        self.rz = not g.planar
+        X, Y = np.meshgrid(g.xn[G:G + nx + 1], g.yn[G:G + ny + 1])
+        self.X, self.Y = np.ascontiguousarray(X), np.ascontiguousarray(Y)
+        N = g.interior_nodes
+        self.ux = np.ascontiguousarray(state.ux[N])
+        self.uy = np.ascontiguousarray(state.uy[N])
+        self.rho = np.ascontiguousarray(state.rho[I])
+        self.e = np.ascontiguousarray(state.e[I])
+        self.eosp = np.array([m.eos.params() for m in scene.materials])
+        self.A = np.zeros((ny, nx))
+        self.V = np.zeros((ny, nx))
+        _lagmesh.geometry(self.X, self.Y, self.A, self.V, self.rz)
+        self.mass = self.rho * self.V
+        self.p = np.zeros((ny, nx))
+        self.cs = np.zeros((ny, nx))
+        self.q = np.zeros((ny, nx))
+        self.Fx = np.zeros((ny + 1, nx + 1))
+        self.Fy = np.zeros((ny + 1, nx + 1))
+        self.M = np.zeros((ny + 1, nx + 1))
+        b = scene.boundaries
+        # nodes whose x (y) velocity the sides hold at 0
+        self.fix_x = np.zeros((ny + 1, nx + 1), bool)
+        self.fix_y = np.zeros((ny + 1, nx + 1), bool)
+        if b.left.reflective:
+            self.fix_x[:, 0] = True
+        if b.right.reflective:
+            self.fix_x[:, -1] = True
+        if b.bottom.reflective:
+            self.fix_y[0, :] = True
+        if b.top.reflective:
+            self.fix_y[-1, :] = True
+        self.p_ext = [s.pressure if s.kind == "pressure" else 0.0 for s in b.sides()]
+        self.ux[self.fix_x] = 0.0
+        self.uy[self.fix_y] = 0.0
+
+    # ------------------------------------------------------------------ the step
+    def timestep(self):
+        num, c = self.scene.numerics, self.scene.control
+        dt, _, _ = _lagmesh.eos_visc_dt(self.rho, self.e, self.mat, self.eosp, self.X, self.Y,
+                                        self.ux, self.uy, self.A, self.p, self.cs, self.q,
+                                        num.q_quad, num.q_lin, c.cfl, num.dvol_max,
+                                        self.scene.effects.viscosity)
+        return dt
+
+    def _pressure(self, rho, e):
+        p = np.empty_like(rho)
+        for m, mat in enumerate(self.scene.materials):
+            sel = self.mat == m
+            gam, rho0, c0, n = self.eosp[m]
+            pm = (gam - 1.0) * rho[sel] * e[sel]
+            if c0 > 0.0:
+                pm = pm + rho0 * c0 * c0 / n * ((rho[sel] / rho0) ** n - 1.0)
+            p[sel] = pm
+        return p
+
+    def _external(self, X, Y):
+        """Forces of pressure sides on their boundary nodes: -p_ext x half of each edge's
+        outward normal (length = the edge's) to each of its two nodes."""
+        for side, pe in enumerate(self.p_ext):
+            if pe == 0.0:
+                continue
+            if side == 0:    # left: nodes [:, 0] upwards; outward normal (dy, -dx) -> (-, )
+                xs, ys, sl = X[:, 0], Y[:, 0], (slice(None), 0)
+                sgn = -1.0
+            elif side == 1:
+                xs, ys, sl = X[:, -1], Y[:, -1], (slice(None), -1)
+                sgn = 1.0
+            elif side == 2:
+                xs, ys, sl = X[0, :], Y[0, :], (0, slice(None))
+                sgn = 1.0
+            else:
+                xs, ys, sl = X[-1, :], Y[-1, :], (-1, slice(None))
+                sgn = -1.0
+            dx, dy = np.diff(xs), np.diff(ys)
+            # normal of the edge (dx, dy) turned clockwise: (dy, -dx); sgn makes it outward
+            nx_, ny_ = sgn * dy, -sgn * dx
+            fx = np.zeros(len(xs))
+            fy = np.zeros(len(xs))
+            fx[:-1] -= 0.5 * pe * nx_
+            fx[1:] -= 0.5 * pe * nx_
+            fy[:-1] -= 0.5 * pe * ny_
+            fy[1:] -= 0.5 * pe * ny_
+            self.Fx[sl] += fx
+            self.Fy[sl] += fy
+
+    def step(self, dt):
+        rz = self.rz
+        X0, Y0, V0 = self.X, self.Y, self.V.copy()
+        ux0, uy0 = self.ux.copy(), self.uy.copy()
+        # predictor: half a step with u^n, p at n + 1/2
+        Xh = X0 + 0.5 * dt * ux0
+        Yh = Y0 + 0.5 * dt * uy0
+        Ah = np.empty_like(self.A)
+        Vh = np.empty_like(self.V)
+        _lagmesh.geometry(Xh, Yh, Ah, Vh, rz)
+        eh = self.e - (self.p + self.q) * (Vh - V0) / self.mass
+        ph = self._pressure(self.mass / Vh, eh)
+        # forces at the predicted mesh; node masses at time n (area-weighted in r-z)
+        _lagmesh.corner_forces(Xh, Yh, ph, self.q, self.Fx, self.Fy)
+        self._external(Xh, Yh)
+        _lagmesh.node_mass(self.rho, self.A, self.M)
+        self.ux = ux0 + dt * self.Fx / self.M
+        self.uy = uy0 + dt * self.Fy / self.M
+        self.ux[self.fix_x] = 0.0
+        self.uy[self.fix_y] = 0.0
+        # move the mesh with the time-centred velocity
+        self.X = X0 + 0.5 * dt * (ux0 + self.ux)
+        self.Y = Y0 + 0.5 * dt * (uy0 + self.uy)
+        _lagmesh.geometry(self.X, self.Y, self.A, self.V, rz)
+        if (self.V <= 0.0).any():
+            k, i = np.argwhere(self.V <= 0.0)[0]
+            raise FloatingPointError(f"remap off: cell ({k}, {i}) turned inside out (the mesh "
+                                     "tangled); a pure Lagrangian run cannot continue")
+        if rz:
+            self.e = self.e - (ph + self.q) * (self.V - V0) / self.mass
+        else:
+            _lagmesh.compatible_energy(dt, Xh, Yh, ph, self.q, ux0, uy0, self.ux, self.uy,
+                                       self.mass, self.e)
+        self.rho = self.mass / self.V
+
+    # ------------------------------------------------------------------ the state
+    def sync(self, state):
+        """Copy the mesh's fields into the state's interior (outputs, checks, checkpoints)."""
+        g = state.geom
+        I, N = g.interior, g.interior_nodes
+        # the state's totals (mass, energies) and the cases' analyses see the moved mesh
+        g.vol[I] = self.V
+        state.mesh_xy = (self.X, self.Y)
+        state.rho[I] = self.rho
+        state.e[I] = self.e
+        state.ux[N] = self.ux
+        state.uy[N] = self.uy
+        if state.nmat > 1:
+            for m in range(state.nmat):
+                sel = self.mat == m
+                state.vf[m][I] = sel
+                state.rho_m[m][I] = np.where(sel, self.rho, 0.0)
+                state.e_m[m][I] = np.where(sel, self.e, 0.0)
+
+    def arrays(self):
+        return {"_lag_X": self.X, "_lag_Y": self.Y, "_lag_mass": self.mass}
+
+    def load(self, arrays, state):
+        g = state.geom
+        I, N = g.interior, g.interior_nodes
+        self.X = np.ascontiguousarray(arrays["_lag_X"])
+        self.Y = np.ascontiguousarray(arrays["_lag_Y"])
+        self.mass = np.ascontiguousarray(arrays["_lag_mass"])
+        self.rho = np.ascontiguousarray(state.rho[I])
+        self.e = np.ascontiguousarray(state.e[I])
+        self.ux = np.ascontiguousarray(state.ux[N])
+        self.uy = np.ascontiguousarray(state.uy[N])
+        _lagmesh.geometry(self.X, self.Y, self.A, self.V, self.rz)
+
+    def centroids(self):
+        """Cell centres (mean of the four corners) of the moved mesh."""
+        X, Y = self.X, self.Y
+        return (0.25 * (X[:-1, :-1] + X[:-1, 1:] + X[1:, :-1] + X[1:, 1:]),
+                0.25 * (Y[:-1, :-1] + Y[:-1, 1:] + Y[1:, :-1] + Y[1:, 1:]))

@@ -1,0 +1,138 @@
+"""A pure Lagrangian run (Effects(remap=False), `--set remap=false`): the mesh moves with the
+flow, no remap stage runs (issue 9). Against exact solutions, conservation, boundaries,
+refusals, output and restart."""
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, run_case
+from mmpc import (Boundaries, Boundary, Control, Effects, Everywhere, Grid, IdealGas, Material,
+                  Rect, Region, Scene, SceneError, run)
+from mmpc.driver import Hydro
+
+ROUND = 1e-13  # sums over a few hundred cells of exactly cancelling terms
+
+
+def test_sod_converges_and_conserves_to_round_off():
+    # planar: the energy update uses the work of the very corner forces that accelerate the
+    # nodes, so total energy is conserved to round-off; cell masses never change
+    errs = []
+    for n in (100, 200, 400):
+        r = run_case("sod", nx=n, remap=False)
+        s = r.summary
+        assert abs(s["total_energy"] / s["total_energy0"] - 1) <= ROUND
+        m0 = sum(m["mass0"] for m in s["materials"])
+        assert abs(sum(m["mass"] for m in s["materials"]) / m0 - 1) <= ROUND
+        errs.append(s["errors"]["L1_density"])
+    # measured 0.0051 / 0.0028 / 0.0014: first order at the discontinuities, as the remap's
+    # 0.0045 / 0.0025 / 0.0013
+    order = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    print("Lagrangian Sod L1", errs, "orders", order)
+    assert errs[-1] < 0.002 and np.all(order > 0.8)
+
+
+def test_no_remap_stage_and_explain():
+    from mmpc import cases
+    mod = cases.load_case("sod")
+    sc = cases.build(mod, cases.resolve_params(mod, {"remap": "false"}))
+    names = Hydro.stage_names(sc)
+    assert not any("advect" in n or "remap" in n or "sweep" in n for n in names)
+    r = run(sc)
+    ran = {st["name"] for st in r.summary["stages"]}
+    assert not any("advect" in n or "sweep" in n or n.startswith("pdv") for n in ran)
+    p = subprocess.run([sys.executable, "-m", "mmpc.cli", "run", "sod", "--set", "remap=false",
+                        "--explain"], capture_output=True, text=True, cwd=ROOT)
+    assert p.returncode == 0 and "lagrange_forces" in p.stdout and "advect" not in p.stdout
+
+
+def test_two_materials_keep_a_sharp_contact():
+    # sod2 (gammas 1.4 / 1.67): the interface lies on a face and stays there: never a mixed
+    # cell; the contact is the moved face, within a tenth of a cell of the exact one
+    r = run_case("sod2", remap=False)
+    e = r.summary["errors"]
+    assert e["mixed_cells"] == 0
+    assert abs(e["contact_position"] - e["contact_position_exact"]) < 0.1 * 1.0 / 100
+    assert abs(r.summary["total_energy"] / r.summary["total_energy0"] - 1) <= ROUND
+
+
+def box(geometry="planar", sides=("wall", "wall", "wall", "wall"), e=2.5, nx=8, ny=8):
+    return Scene(grid=Grid(0.0, 1.0, 0.0, 1.0, nx, ny, geometry),
+                 materials=[Material("gas", IdealGas(1.4))],
+                 regions=[Region(Everywhere(), "gas", 1.0, e)], control=Control(t_end=0.5),
+                 boundaries=Boundaries(*sides), effects=Effects(remap=False))
+
+
+def test_equilibria_stay_at_rest():
+    # uniform gas at P = 1 in a closed box (planar, r-z with the axis), and against a pressure
+    # side holding P = 1 outside (a wrong normal there would push or pull the gas)
+    cases = [box(), box("axisymmetric", ("wall", "wall", "axis", "wall")),
+             box(sides=("wall", Boundary("pressure", pressure=1.0), "wall", "wall"))]
+    for sc in cases:
+        r = run(sc)
+        L = r.hydro.lag
+        assert np.abs(L.ux).max() <= 1e-12 and np.abs(L.uy).max() <= 1e-12
+        assert np.abs(L.rho - 1.0).max() <= 1e-12
+
+
+def test_pressure_side_drives_the_gas():
+    # P = 2 outside the right side, 1 inside: the right side moves in (x velocity < 0 there),
+    # and a free (outflow) side lets the gas out (x velocity > 0)
+    pushed = run(box(sides=("wall", Boundary("pressure", pressure=2.0), "wall", "wall")))
+    free = run(box(sides=("wall", "outflow", "wall", "wall")))
+    assert pushed.hydro.lag.ux[:, -1].max() < 0 and free.hydro.lag.ux[:, -1].min() > 0
+    assert free.hydro.lag.X[:, -1].min() > 1.0 > pushed.hydro.lag.X[:, -1].max()
+
+
+def test_rz_axial_flow_matches_planar():
+    # Sod along the axis of an r-z strip: the flow is 1D in x, the r-z factors cancel, and the
+    # run equals the planar one (area-weighted forces, volumes r x area)
+    def tube(geometry):
+        g = Grid(0.0, 1.0, 0.0, 0.02, 100, 2, geometry)
+        e = lambda rho, p: p / (0.4 * rho)
+        return Scene(grid=g, materials=[Material("gas", IdealGas(1.4))],
+                     regions=[Region(Everywhere(), "gas", 0.125, e(0.125, 0.1)),
+                              Region(Rect(0.0, 0.5, -1.0, 1.0), "gas", 1.0, e(1.0, 1.0))],
+                     control=Control(t_end=0.2),
+                     boundaries=Boundaries("wall", "wall",
+                                           "axis" if geometry == "axisymmetric" else "wall",
+                                           "wall"),
+                     effects=Effects(remap=False))
+    a, b = run(tube("planar")).hydro.lag, run(tube("axisymmetric")).hydro.lag
+    assert np.abs(a.rho - b.rho).max() <= 1e-10
+    assert np.abs(a.X - b.X).max() <= 1e-12
+
+
+@pytest.mark.parametrize("args, word", [
+    (["noh", "--set", "remap=false"], "inflow"),
+    (["blast", "--set", "remap=false"], "particles"),
+    (["shell", "--method", "grid", "--set", "remap=false"], "void"),
+    (["blast", "--method", "grid", "--set", "remap=false"], "mixed"),
+    (["cross", "--method", "grid", "--set", "remap=false"], "inflow"),
+    (["sod", "--set", "remap=maybe"], "remap"),
+])
+def test_refusals_are_one_line_status_2(args, word, tmp_path):
+    p = subprocess.run([sys.executable, "-m", "mmpc.cli", "run", *args, "--out",
+                        str(tmp_path / "o")], capture_output=True, text=True, cwd=ROOT)
+    assert p.returncode == 2, p.stderr
+    err = p.stderr.strip().splitlines()
+    assert len(err) == 1 and word in err[0]
+
+
+def test_snapshots_are_moving_meshes_and_restart_is_exact(tmp_path):
+    from mmpc import cases
+    from mmpc.io import read_grid, read_series
+    mod = cases.load_case("sod")
+    sc = cases.build(mod, cases.resolve_params(mod, {"remap": "false", "outputs": 3}))
+    full = run(sc, tmp_path / "full")
+    series = read_series(tmp_path / "full")
+    assert all(str(f).endswith(".vts") for _, f in series)
+    last = read_grid(series[-1][1])
+    assert np.allclose(last["X"], full.hydro.lag.X)
+    assert last["density"].shape == (sc.grid.ny, sc.grid.nx)
+    assert np.abs(last["X"] - read_grid(series[0][1])["X"]).max() > 0.01  # it moved
+    run(sc, tmp_path / "part", max_steps=30)
+    resumed = run(sc, tmp_path / "part", restart=True)
+    assert np.array_equal(full.hydro.lag.X, resumed.hydro.lag.X)
+    assert np.array_equal(full.hydro.lag.rho, resumed.hydro.lag.rho)
