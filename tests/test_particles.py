@@ -231,3 +231,20 @@ def test_blast_mpm_radius_and_symmetry():
     assert e["shock_radius_half_max_spread"] <= 1.5 * grid["shock_radius_half_max_spread"] + 0.01
     for m in r.summary["materials"]:
         assert abs(m["mass"] / m["mass0"] - 1) <= ROUND
+
+
+@pytest.mark.xfail(strict=True, reason="open defect: in 2D the MPM's volume-fraction error grows "
+                   "as the advective Courant number falls (square, pure advection, cfl 0.5 / "
+                   "0.25 / 0.1: MPM 0.021 / 0.073 / 0.50 against grid 0.078 / 0.24 / 0.18): "
+                   "lumpy edges and light leaking into the body")
+def test_square_small_courant_mpm_not_worse_than_grid():
+    import dataclasses
+    from mmpc import cases, run
+    from mmpc.scene import Effects
+    mod = cases.load_case("square")
+    err = {}
+    for method in ("grid", "mpm"):
+        sc = cases.build(mod, cases.resolve_params(mod, {"cfl": 0.1}), method)
+        sc = dataclasses.replace(sc, effects=Effects(gas_dynamics=False))
+        err[method] = run(sc, analyse=mod.analyse).summary["errors"]["L1_vf"]
+    assert err["mpm"] <= err["grid"] / 3  # the 2D target, at any Courant number
