@@ -639,15 +639,24 @@ def move(double dt, double[::1] x, double[::1] y, int[::1] pk, int[::1] pi, doub
 
 def thermo(int[::1] mat, int[::1] pk, int[::1] pi, double[::1] rho, double[::1] e,
            double[::1] vol, Py_ssize_t n, double[:, :, ::1] r_ratio, double[:, :, ::1] de,
-           double[:, :, ::1] v_ratio):
+           double[:, :, ::1] v_ratio, int[::1] floor):
     """Formulas (1)-(3): each particle follows its material's Lagrangian change in its cell:
-    rho_p *= rho_m'/rho_m, e_p += e_m' - e_m, V_p *= V_m'/V_m (mass kept; energy sums match)."""
+    rho_p *= rho_m'/rho_m, e_p += e_m' - e_m, V_p *= V_m'/V_m (mass kept; energy sums match).
+    Formula (2) is additive: a particle colder than its material's mean can be taken below
+    e = 0 by an expansion; where floor[material] (ideal gases) it stops at 0. Returns the
+    energy that added (mass x the part not taken)."""
     cdef Py_ssize_t p
+    cdef double d, added = 0.0
     with nogil:
         for p in range(n):
             rho[p] *= r_ratio[mat[p], pk[p], pi[p]]
-            e[p] += de[mat[p], pk[p], pi[p]]
             vol[p] *= v_ratio[mat[p], pk[p], pi[p]]
+            d = de[mat[p], pk[p], pi[p]]
+            if floor[mat[p]]:
+                d = floored(e[p], d)
+                added += rho[p] * vol[p] * (d - de[mat[p], pk[p], pi[p]])
+            e[p] += d
+    return added
 
 
 def merge(double[::1] x, double[::1] y, int[::1] pk, int[::1] pi, int[::1] mat,

@@ -327,7 +327,8 @@ class Hydro:
                 r_ratio = np.where(rho0 > 0, s.rho_m / np.where(rho0 > 0, rho0, 1.0), 1.0)
                 v_ratio = np.where(vf0 > 0, s.vf * (g.vol + dV) / (vf0 * g.vol), 1.0)
             de = s.e_m - e0
-            _particles.thermo(P.mat, P.pk, P.pi, P.rho, P.e, P.vol, P.n, r_ratio, de, v_ratio)
+            self.ke_floor_added += _particles.thermo(P.mat, P.pk, P.pi, P.rho, P.e, P.vol, P.n,
+                                                     r_ratio, de, v_ratio, self.ke_floor_m)
 
     def cell_pressure(self):
         """Cell pressure sum vf_m p_m from the materials' state (for the history's start)."""
@@ -499,7 +500,7 @@ class Hydro:
                     nm = len(self.scene.materials)
                     r3 = np.ascontiguousarray(np.broadcast_to(ratio, (nm,) + ratio.shape))
                     _particles.thermo(P.mat, P.pk, P.pi, P.rho, P.e, P.vol, P.n, r3,
-                                      np.zeros_like(r3), 1.0 / r3)
+                                      np.zeros_like(r3), 1.0 / r3, self.ke_floor_m)
             self.halo_cells("rho", *[f for f in self.mat_fields if f[0] == "rho_m"])
             if self.part.nh:
                 self.update_history(dt)

@@ -348,7 +348,7 @@ class Numerics:
     dt_growth: float = 1.5
     subsample: int = 16
     ke_fix: bool = True
-    ke_floor: bool = True  # the returned kinetic energy never takes e below 0 (booked)
+    ke_floor: bool = True  # KE return, particles' formula (2): ideal-gas e never below 0 (booked)
 
     def __post_init__(self):
         _choice("remap_order", self.remap_order, (1, 2))
