@@ -11,12 +11,14 @@ from mmpc.scene import (Boundary, Control, Grid, IdealGas, Numerics, Particles, 
                         ThreeTerm)
 
 KEYS = ["nx", "ny", "t_end", "cfl", "ppc", "outputs", "remap_order", "gas_dynamics", "bogus",
-        "", "nx ", "NX", "size"]
+        "", "nx ", "NX", "size", "history", "remap", "burn_k", "burn_m", "burn_pref"]
 VALUES = st.one_of(
     st.integers(-10**6, 10**6).map(str),
     st.floats(allow_nan=True, allow_infinity=True).map(repr),
     st.sampled_from(["nan", "inf", "-inf", "", "1e400", "0x10", "1_0", "true", "on", "auto",
-                     "-0", "1.5", "abc", "2=3", " 7 "]),
+                     "-0", "1.5", "abc", "2=3", " 7 ", "false", "peak_pressure",
+                     "peak_pressure:max", "origin_x,origin_x", "burn_fraction,peak_density",
+                     "peak_pressure:", ","]),
     st.text(max_size=8),
 )
 TRIED = {"set": 0, "scene": 0}
