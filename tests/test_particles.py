@@ -236,7 +236,8 @@ def test_blast_mpm_radius_and_symmetry():
 @pytest.mark.xfail(strict=True, reason="open defect: in 2D the MPM's volume-fraction error grows "
                    "as the advective Courant number falls (square, pure advection, cfl 0.5 / "
                    "0.25 / 0.1: MPM 0.021 / 0.073 / 0.50 against grid 0.078 / 0.24 / 0.18): "
-                   "lumpy edges and light leaking into the body")
+                   "lumpy edges and light leaking into the body; the small-volume merge "
+                   "(min_volume 0.02) is the lever (0.10 without it), but the shell needs it")
 def test_square_small_courant_mpm_not_worse_than_grid():
     import dataclasses
     from mmpc import cases, run
