@@ -13,13 +13,15 @@ import numpy as np
 
 # method label -> (method, coverage, remap_order)
 METHODS = {"grid-donor": ("grid", None, 1), "grid-2nd": ("grid", None, 2),
-           "pic": ("pic", "all", 2), "mpm-all": ("mpm", "all", 2), "mpm-band": ("mpm", "band", 2)}
+           "pic": ("pic", "all", 2), "mpm-all": ("mpm", "all", 2), "mpm-band": ("mpm", "band", 2),
+           # a pure Lagrangian run (no remap; the mesh moves with the flow)
+           "lagrangian": ("grid", None, 2)}
 
 # problem -> (error key, target error, methods, resolutions (quick, full), fixed params, ppcs)
 PROBLEMS = {
     "cross": ("L1_density", (0.05, 0.01), ["grid-donor", "grid-2nd", "pic", "mpm-all", "mpm-band"],
               ([15, 30, 60, 120], [30, 60, 120, 240]), {}, [1, 4, 9]),
-    "sod": ("L1_density", 0.003, ["grid-donor", "grid-2nd"],
+    "sod": ("L1_density", 0.003, ["grid-donor", "grid-2nd", "lagrangian"],
             ([50, 100, 200, 400], [100, 200, 400, 800]), {}, [None]),
     "shock1d": ("L1_density", 0.5, ["grid-donor", "grid-2nd", "pic", "mpm-all"],
                 ([25, 50, 100, 200], [50, 100, 200, 400]), {}, [4]),
@@ -50,6 +52,8 @@ def one(problem, label, n, ppc, fixed):
         params["ppc"] = ppc
     if "outputs" in mod.PARAMS:
         params["outputs"] = 1
+    if label == "lagrangian":
+        params["remap"] = False
     m = None if method == "grid" and not getattr(mod, "METHOD", None) else method
     sc = cases.build(mod, cases.resolve_params(mod, params), m,
                      coverage if m not in (None, "grid") else None)

@@ -45,6 +45,7 @@ def test_cross_mpm_at_n_beats_grid_at_2n(quick):
 @pytest.mark.parametrize("problem,method,ppc", [
     ("cross", "grid-2nd", ""), ("cross", "mpm-all", "1"), ("cross", "mpm-all", "4"),
     ("cross", "mpm-band", "4"), ("sod", "grid-donor", ""), ("sod", "grid-2nd", ""),
+    ("sod", "lagrangian", ""),
     ("shock1d", "grid-2nd", ""), ("shock1d", "mpm-all", "4"), ("blast", "grid-2nd", ""),
     ("blast", "mpm-all", "1")])
 def test_errors_fall_with_resolution(quick, problem, method, ppc):
