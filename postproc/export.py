@@ -13,18 +13,23 @@ import numpy as np
 def grid_mesh(snap):
     """meshio.Mesh of a grid snapshot (read_grid dict): quads, cell data, point velocity."""
     import meshio
-    x, y = snap["x"], snap["y"]
-    nx, ny = len(x) - 1, len(y) - 1
-    X, Y = np.meshgrid(x, y)
+    if "X" in snap:  # a moving (Lagrangian) mesh: node coordinates (ny+1, nx+1)
+        X, Y = snap["X"], snap["Y"]
+        ny, nx = X.shape[0] - 1, X.shape[1] - 1
+    else:
+        x, y = snap["x"], snap["y"]
+        nx, ny = len(x) - 1, len(y) - 1
+        X, Y = np.meshgrid(x, y)
     pts = np.column_stack([X.ravel(), Y.ravel(), np.zeros(X.size)])
     k, i = np.meshgrid(np.arange(ny), np.arange(nx), indexing="ij")
     n0 = (k * (nx + 1) + i).ravel()
     quads = np.column_stack([n0, n0 + 1, n0 + nx + 2, n0 + nx + 1])
+    coords = ("x", "y", "X", "Y")
     cell_data = {name: [a.ravel()] for name, a in snap.items()
-                 if name not in ("x", "y") and a.shape == (ny, nx)}
+                 if name not in coords and a.shape == (ny, nx)}
     point_data = {name: a.reshape(-1, a.shape[-1]) if a.ndim == 3 else a.ravel()
                   for name, a in snap.items()
-                  if name not in ("x", "y") and a.shape[:2] == (ny + 1, nx + 1)}
+                  if name not in coords and a.shape[:2] == (ny + 1, nx + 1)}
     return meshio.Mesh(pts, [("quad", quads)], cell_data=cell_data, point_data=point_data)
 
 
@@ -71,6 +76,10 @@ def export(run_dir, fmt="xdmf", out=None):
                 meshio.write(path, particle_mesh(read_points(parts[j][1])))
                 written.append(path)
         return written
+    if str(series[0][1]).endswith(".vts"):
+        # an XDMF time series here holds one mesh; a Lagrangian run's mesh moves
+        raise SceneError("--format xdmf: this run's mesh moves (remap off); use --format vtu "
+                         "(one file per snapshot, each with its own nodes)")
     first = grid_mesh(read_grid(series[0][1]))
     with _cwd(out):  # meshio writes the .h5 beside the working directory
         with meshio.xdmf.TimeSeriesWriter("grid.xdmf") as w:

@@ -136,3 +136,21 @@ def test_snapshots_are_moving_meshes_and_restart_is_exact(tmp_path):
     resumed = run(sc, tmp_path / "part", restart=True)
     assert np.array_equal(full.hydro.lag.X, resumed.hydro.lag.X)
     assert np.array_equal(full.hydro.lag.rho, resumed.hydro.lag.rho)
+
+
+def test_render_and_export_a_moving_mesh(tmp_path):
+    import meshio
+    from postproc.export import export
+    from postproc.render import render_raster
+    from mmpc import cases
+    mod = cases.load_case("sod2")
+    sc = cases.build(mod, cases.resolve_params(mod, {"remap": "false", "outputs": 2}))
+    r = run(sc, tmp_path / "run")
+    png = render_raster(tmp_path / "run", out=tmp_path / "d.png", size=(300, 300))
+    assert png.stat().st_size > 3000
+    files = export(tmp_path / "run", "vtu")
+    m = meshio.read(files[-1])
+    # the exported nodes are the moved ones
+    assert np.allclose(m.points[:, 0].reshape(r.hydro.lag.X.shape), r.hydro.lag.X)
+    with pytest.raises(SceneError, match="mesh moves"):
+        export(tmp_path / "run", "xdmf")
