@@ -94,15 +94,28 @@ def eos_visc_dt(double[:, ::1] rho, double[:, ::1] e, int[:, ::1] mat, double[:,
     return dt, mk, mi
 
 
+cdef inline void hourglass(double[:, ::1] ux, double[:, ::1] uy, Py_ssize_t k, Py_ssize_t i,
+                           double w, double* hx, double* hy) noexcept nogil:
+    """The viscous force of the cell's hourglass mode on each corner: -w (G . u) G / 4 with
+    G = (1, -1, 1, -1) over the corners (the mode the corner forces of one pressure cannot
+    see); w = kappa rho c sqrt(A)."""
+    cdef double gx = ux[k, i] - ux[k, i + 1] + ux[k + 1, i + 1] - ux[k + 1, i]
+    cdef double gy = uy[k, i] - uy[k, i + 1] + uy[k + 1, i + 1] - uy[k + 1, i]
+    hx[0] = -0.25 * w * gx
+    hy[0] = -0.25 * w * gy
+
+
 def corner_forces(double[:, ::1] X, double[:, ::1] Y, double[:, ::1] p, double[:, ::1] q,
-                  double[:, ::1] Fx, double[:, ::1] Fy):
-    """Node forces F_a = sum over the cells c around a of (p_c + q_c) dA_c/dx_a."""
+                  double[:, ::1] Fx, double[:, ::1] Fy, double[:, ::1] hw, double[:, ::1] ux,
+                  double[:, ::1] uy):
+    """Node forces F_a = sum over the cells c around a of (p_c + q_c) dA_c/dx_a, plus the
+    hourglass viscosity (weights hw per cell, on velocities ux, uy; hw = 0: none)."""
     cdef Py_ssize_t k, i, a, b, d, ny = p.shape[0], nx = p.shape[1]
     cdef int kk[4]
     cdef int ii[4]
     cdef double x[4]
     cdef double y[4]
-    cdef double s
+    cdef double s, hx, hy, g
     with nogil:
         Fx[:, :] = 0.0
         Fy[:, :] = 0.0
@@ -114,11 +127,13 @@ def corner_forces(double[:, ::1] X, double[:, ::1] Y, double[:, ::1] p, double[:
                 kk[2] = k + 1; ii[2] = i + 1
                 kk[3] = k + 1; ii[3] = i
                 s = 0.5 * (p[k, i] + q[k, i])
+                hourglass(ux, uy, k, i, hw[k, i], &hx, &hy)
                 for a in range(4):
                     b = (a + 1) % 4
                     d = (a + 3) % 4
-                    Fx[kk[a], ii[a]] += s * (y[b] - y[d])
-                    Fy[kk[a], ii[a]] -= s * (x[b] - x[d])
+                    g = 1.0 if a % 2 == 0 else -1.0
+                    Fx[kk[a], ii[a]] += s * (y[b] - y[d]) + g * hx
+                    Fy[kk[a], ii[a]] -= s * (x[b] - x[d]) - g * hy
 
 
 def node_mass(double[:, ::1] rho, double[:, ::1] A, double[:, ::1] M):
@@ -140,7 +155,7 @@ def node_mass(double[:, ::1] rho, double[:, ::1] A, double[:, ::1] M):
 def compatible_energy(double dt, double[:, ::1] X, double[:, ::1] Y, double[:, ::1] p,
                       double[:, ::1] q, double[:, ::1] ux0, double[:, ::1] uy0,
                       double[:, ::1] ux1, double[:, ::1] uy1, double[:, ::1] mass,
-                      double[:, ::1] e):
+                      double[:, ::1] e, double[:, ::1] hw):
     """Planar: e_c -= dt sum_a f_ca . (u_a^n + u_a^n+1) / 2 / m_c with the corner forces of
     corner_forces on the same (X, Y, p, q): the work the nodes receive is exactly what the
     cells give, so total energy is conserved to round-off."""
@@ -151,7 +166,7 @@ def compatible_energy(double dt, double[:, ::1] X, double[:, ::1] Y, double[:, :
     cdef double v0[4]
     cdef double u1[4]
     cdef double v1[4]
-    cdef double s, w
+    cdef double s, w, hx, hy, g
     with nogil:
         for k in range(ny):
             for i in range(nx):
@@ -159,10 +174,12 @@ def compatible_energy(double dt, double[:, ::1] X, double[:, ::1] Y, double[:, :
                 corners(ux0, uy0, k, i, u0, v0)
                 corners(ux1, uy1, k, i, u1, v1)
                 s = 0.5 * (p[k, i] + q[k, i])
+                hourglass(ux0, uy0, k, i, hw[k, i], &hx, &hy)
                 w = 0.0
                 for a in range(4):
                     b = (a + 1) % 4
                     d = (a + 3) % 4
-                    w += s * ((y[b] - y[d]) * 0.5 * (u0[a] + u1[a])
-                              - (x[b] - x[d]) * 0.5 * (v0[a] + v1[a]))
+                    g = 1.0 if a % 2 == 0 else -1.0
+                    w += (s * (y[b] - y[d]) + g * hx) * 0.5 * (u0[a] + u1[a]) \
+                        + (-s * (x[b] - x[d]) + g * hy) * 0.5 * (v0[a] + v1[a])
                 e[k, i] -= dt * w / mass[k, i]

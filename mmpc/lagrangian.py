@@ -4,8 +4,10 @@
 Step (predictor-corrector, as the fixed-grid step): EOS, viscosity and dt at time n; the
 predictor moves the nodes half a step with u^n and gives p at n+1/2 (PdV with p^n + q^n);
 corner forces f_ca = (p + q) dA_c/dx_a at the predicted mesh accelerate the nodes; the mesh
-moves with the time-centred velocity; planar runs update e by the work of the same corner
-forces on the same velocities (so total energy is conserved to round-off), r-z runs by
+moves with the time-centred velocity; a viscous hourglass force (Numerics.hourglass x rho c
+sqrt(A) on the mode (1, -1, 1, -1) of the corner velocities, which one pressure per cell cannot
+resist) damps the checkerboard; planar runs update e by the work of the same corner forces on
+the same velocities (so total energy is conserved to round-off, the hourglass work included), r-z runs by
 (p^n+1/2 + q) dV with the true volumes (area-weighted momentum, as the fixed grid). Cell
 masses never change. Each cell holds one material (the scene's interfaces must lie on faces).
 
@@ -135,9 +137,13 @@ class LagrangeMesh:
         eh = self.e - (self.p + self.q) * (Vh - V0) / self.mass
         ph = self._pressure(self.mass / Vh, eh)
         # forces at the predicted mesh; node masses at time n (area-weighted in r-z)
-        _lagmesh.corner_forces(Xh, Yh, ph, self.q, self.Fx, self.Fy)
+        # hourglass viscosity on the velocities at n (kappa rho c sqrt(A) per cell)
+        hw = np.ascontiguousarray(self.scene.numerics.hourglass * self.rho * self.cs
+                                  * np.sqrt(np.abs(self.A)))
+        _lagmesh.corner_forces(Xh, Yh, ph, self.q, self.Fx, self.Fy, hw, ux0, uy0)
         self._external(Xh, Yh)
         _lagmesh.node_mass(self.rho, self.A, self.M)
+        mpl = self.rho * self.A  # planar cell masses at n (area-weighted momentum)
         self.ux = ux0 + dt * self.Fx / self.M
         self.uy = uy0 + dt * self.Fy / self.M
         self.ux[self.fix_x] = 0.0
@@ -152,9 +158,13 @@ class LagrangeMesh:
                                      "tangled); a pure Lagrangian run cannot continue")
         if rz:
             self.e = self.e - (ph + self.q) * (self.V - V0) / self.mass
+            # the hourglass work as heat, per planar mass (the forces are area-weighted)
+            z = np.zeros_like(self.e)
+            _lagmesh.compatible_energy(dt, Xh, Yh, z, z, ux0, uy0, self.ux, self.uy, mpl,
+                                       self.e, hw)
         else:
             _lagmesh.compatible_energy(dt, Xh, Yh, ph, self.q, ux0, uy0, self.ux, self.uy,
-                                       self.mass, self.e)
+                                       self.mass, self.e, hw)
         self.rho = self.mass / self.V
 
     # ------------------------------------------------------------------ the state

@@ -349,6 +349,7 @@ class Numerics:
     subsample: int = 16
     ke_fix: bool = True
     ke_floor: bool = True  # KE return, particles' formula (2): ideal-gas e never below 0 (booked)
+    hourglass: float = 0.1  # viscous hourglass damping of pure Lagrangian runs (remap off)
 
     def __post_init__(self):
         _choice("remap_order", self.remap_order, (1, 2))
@@ -359,6 +360,7 @@ class Numerics:
         _num("subsample", self.subsample, lo=1, integer=True)
         if not isinstance(self.ke_fix, bool):
             raise SceneError(f"ke_fix: expected true or false, got {self.ke_fix!r}")
+        _num("hourglass", self.hourglass, lo=0.0, hi=1.0)
         if not isinstance(self.ke_floor, bool):
             raise SceneError(f"ke_floor: expected true or false, got {self.ke_floor!r}")
 

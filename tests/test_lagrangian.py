@@ -154,3 +154,26 @@ def test_render_and_export_a_moving_mesh(tmp_path):
     assert np.allclose(m.points[:, 0].reshape(r.hydro.lag.X.shape), r.hydro.lag.X)
     with pytest.raises(SceneError, match="mesh moves"):
         export(tmp_path / "run", "xdmf")
+
+
+def test_planar_corner_blast_stays_symmetric_with_hourglass_damping():
+    # a hot square in the corner of a box with symmetry planes: strongly 2D. Without the
+    # hourglass viscosity a mode grew from round-off and tangled the mesh at t = 0.46 (x-y
+    # asymmetry 1e1 just before); with it the run ends symmetric, measured 4e-8, and the
+    # hourglass work is in the compatible energy update, so total energy stays at round-off
+    from mmpc import Numerics
+    def sc(kappa):
+        return Scene(grid=Grid(0.0, 1.0, 0.0, 1.0, 20, 20),
+                     materials=[Material("gas", IdealGas(1.4))],
+                     regions=[Region(Everywhere(), "gas", 1.0, 1e-3),
+                              Region(Rect(0.0, 0.1, 0.0, 0.1), "gas", 1.0, 10.0)],
+                     control=Control(t_end=0.5),
+                     boundaries=Boundaries("symmetry", "wall", "symmetry", "wall"),
+                     numerics=Numerics(hourglass=kappa), effects=Effects(remap=False))
+    r = run(sc(0.1))
+    L = r.hydro.lag
+    assert r.state.t == pytest.approx(0.5)
+    assert np.abs(L.rho - L.rho.T).max() <= 1e-6 * L.rho.max()
+    assert abs(r.summary["total_energy"] / r.summary["total_energy0"] - 1) <= ROUND
+    with pytest.raises(FloatingPointError, match="tangled"):
+        run(sc(0.0))
