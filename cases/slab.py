@@ -10,7 +10,7 @@ Errors: the largest deviation of the slab's volume fraction from the exact one; 
 import numpy as np
 
 from mmpc import (Boundaries, Boundary, Control, Everywhere, Grid, IdealGas, Material,
-                  Numerics, Param, Particles, Rect, Region, Scene)
+                  Param, Particles, Rect, Region, Scene)
 from mmpc.state import cell_fractions
 
 PARAMS = {

@@ -57,7 +57,7 @@ def profile(state, scene):
     """(cell edges, density) along the tube (the strip's first row or column)."""
     g = state.geom
     rho = state.rho[g.interior]
-    mesh = getattr(state, "mesh_xy", None)  # a pure Lagrangian run: the moved nodes
+    mesh = state.mesh_xy  # a pure Lagrangian run: the moved nodes
     if scene.params.get("direction", "x") == "x":
         return (mesh[0][0, :] if mesh else g.xn[g.interior_nodes[1]]), rho[0, :]
     return (mesh[1][:, 0] if mesh else g.yn[g.interior_nodes[0]]), rho[:, 0]

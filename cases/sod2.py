@@ -38,7 +38,7 @@ def scene(nx, ny, t_end, cfl, remap_order, outputs):
 
 def analyse(state, scene):
     g = state.geom
-    mesh = getattr(state, "mesh_xy", None)  # a pure Lagrangian run: the moved nodes
+    mesh = state.mesh_xy  # a pure Lagrangian run: the moved nodes
     edges = mesh[0][0, :] if mesh else g.xn[g.interior_nodes[1]]
     rho = state.rho[g.interior][0]
     sol = riemann(*LEFT, *RIGHT, GL, GR)

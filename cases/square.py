@@ -10,7 +10,6 @@ import numpy as np
 
 from mmpc import (Boundaries, Boundary, Control, Everywhere, Grid, IdealGas, Material,
                   Numerics, Param, Particles, Rect, Region, Scene)
-from mmpc.cases import Param  # noqa: F811
 from mmpc.state import cell_fractions
 
 PARAMS = {

@@ -127,6 +127,21 @@ cdef inline void widen(double* b, double vfo, double ro, double eo) noexcept nog
         b[3] = eo
 
 
+cdef inline void remnant_bounds(double* b, double[:, ::1] prev, double[:, :, :] vf,
+                                double[:, :, :] rho_m, double[:, :, :] e_m, Py_ssize_t m,
+                                Py_ssize_t r, Py_ssize_t j) noexcept nogil:
+    """The bounds b of settle() for material m in cell (r, j) of a sweep's line: the old states
+    of j - 1 (kept in prev by the caller's cell loop), j and j + 1 where they held it."""
+    b[0] = 1e300
+    b[1] = -1e300
+    b[2] = 1e300
+    b[3] = -1e300
+    widen(b, prev[0, m], prev[1, m], prev[2, m])
+    widen(b, vf[m, r, j], rho_m[m, r, j], e_m[m, r, j])
+    if j + 1 < vf.shape[2]:
+        widen(b, vf[m, r, j + 1], rho_m[m, r, j + 1], e_m[m, r, j + 1])
+
+
 cdef inline void settle(double V0, double M0, double through_v, double through_m,
                         double vcell, double* vm, double* mm, double* em, double* b, double* rn,
                         double* en) noexcept nogil:

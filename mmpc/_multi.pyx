@@ -9,7 +9,7 @@
 from libc.math cimport sqrt, fabs
 
 from mmpc._inline cimport (clamp, conc_class, conc_fill, eos_c2, eos_p, floored, material_flux,
-                            settle, widen)
+                            remnant_bounds, settle)
 
 cdef double VF_SOUND = 1e-4   # fractions below this do not limit the time step (they carry
 #                              less than 1e-4 of the cell pressure)
@@ -209,15 +209,7 @@ def advect_mm(bint first, int order, double[:, :, :] vf, double[:, :, :] rho_m,
                     vm = V0 + fv[m, r, j] - fv[m, r, j + 1]
                     mm = M0 + fm[m, r, j] - fm[m, r, j + 1]
                     em = M0 * e_m[m, r, j] + fe[m, r, j] - fe[m, r, j + 1]
-                    # bounds from the old states of j - 1 (kept in prev), j and j + 1
-                    bnd[0] = 1e300
-                    bnd[1] = -1e300
-                    bnd[2] = 1e300
-                    bnd[3] = -1e300
-                    widen(bnd, prev[0, m], prev[1, m], prev[2, m])
-                    widen(bnd, vf[m, r, j], rho_m[m, r, j], e_m[m, r, j])
-                    if j + 1 < NC:
-                        widen(bnd, vf[m, r, j + 1], rho_m[m, r, j + 1], e_m[m, r, j + 1])
+                    remnant_bounds(bnd, prev, vf, rho_m, e_m, m, r, j)
                     prev[0, m] = vf[m, r, j]
                     prev[1, m] = rho_m[m, r, j]
                     prev[2, m] = e_m[m, r, j]

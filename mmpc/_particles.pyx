@@ -13,7 +13,7 @@
 from libc.math cimport exp, fabs, pow
 
 from mmpc._inline cimport (clamp, conc_class, conc_fill, eos_p, floored, limited, material_flux,
-                            settle, widen)
+                            remnant_bounds, settle)
 
 cdef int MPM = 0
 cdef int PIC = 1
@@ -62,6 +62,11 @@ cdef double NONE = -1e300  # "no value yet" of a max-combined history variable
 # daughter of ~1e-17 of a cell that merging cannot reach when alone in a cell). The volume
 # mismatch, <= SLIVER of a flux, is absorbed by the cell update's normalisation (mass exact).
 cdef double SLIVER = 1e-12
+
+
+cdef inline double unfilled(double R, double F) noexcept nogil:
+    """What is left of a face's flux F to fill: R, or 0 if it is only round-off of F."""
+    return R if R > SLIVER * F else 0.0
 
 
 cdef inline Py_ssize_t spawn(Parts P, Py_ssize_t src, Py_ssize_t n, double vol, int cell,
@@ -292,7 +297,7 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                     # crossing particles go over whole; grid materials fill what is left
                     R = cross_fill(P, border, b0, b1, D, A, -1, onp, edge, R, sgn, 0, &nn,
                                    &nid, &pmf[0], &pflux_e, pband[r, A])
-                    R = R if R > SLIVER * F else 0.0
+                    R = unfilled(R, F)
                 else:
                     # the priority rule: the acceptor is pure in a material the (mixed) donor
                     # holds and its far side does not: that material lies against the face and
@@ -305,7 +310,7 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                     if prio >= 0 and onp[prio]:
                         R = cross_fill(P, border, b0, b1, D, A, prio, onp, edge, R, sgn, 1,
                                        &nn, &nid, &pmf[0], &pflux_e, pband[r, A])
-                        R = R if R > SLIVER * F else 0.0
+                        R = unfilled(R, F)
                         R = take_nearest(P, border, b0, b1, D, A, prio, onp, edge, R, sgn,
                                          &nn, &nid, &pmf[0], &pflux_e)
                     elif prio >= 0 and cls[prio] >= 0:
@@ -314,10 +319,10 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                         avail[prio] -= take
                         R -= take
                     # then every crossing particle; split them all if they carry too much
-                    R = R if R > SLIVER * F else 0.0
+                    R = unfilled(R, F)
                     R = cross_fill(P, border, b0, b1, D, A, -1, onp, edge, R, sgn, 1, &nn, &nid,
                                    &pmf[0], &pflux_e, pband[r, A])
-                    R = R if R > SLIVER * F else 0.0
+                    R = unfilled(R, F)
                 # grid materials of D (and particle materials D holds without particles)
                 R = conc_fill(avail, cls, R, sgn, fv, r, j)
                 for m in range(nm):
@@ -351,7 +356,7 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                             P.h[v * P.hs + nn] = hg[v, m, r, D]
                         nid += 1
                         nn += 1
-                R = R if R > SLIVER * F else 0.0
+                R = unfilled(R, F)
                 if R > 0.0 and method == MPM:
                     # still short: split D's particles nearest the face
                     R = take_nearest(P, border, b0, b1, D, A, -1, onp, edge, R, sgn, &nn, &nid,
@@ -432,15 +437,7 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                             _grid_history(hg, hf, hp, hmax, nh, m, r, j, M0, mmm,
                                           fm[m, r, j] > 0.0, fm[m, r, j + 1] < 0.0,
                                           pV[m, r, j] < 0.0)
-                        # bounds from the old states of j - 1 (prev), j and j + 1
-                        bnd[0] = 1e300
-                        bnd[1] = -1e300
-                        bnd[2] = 1e300
-                        bnd[3] = -1e300
-                        widen(bnd, prev[0, m], prev[1, m], prev[2, m])
-                        widen(bnd, vf[m, r, j], rho_m[m, r, j], e_m[m, r, j])
-                        if j + 1 < NC:
-                            widen(bnd, vf[m, r, j + 1], rho_m[m, r, j + 1], e_m[m, r, j + 1])
+                        remnant_bounds(bnd, prev, vf, rho_m, e_m, m, r, j)
                         settle(V0, M0, thv, thm, vpost, &vmm, &mmm, &emm, bnd, &rn, &en)
                         rho_m[m, r, j] = rn
                         e_m[m, r, j] = en

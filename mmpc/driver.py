@@ -13,7 +13,7 @@ import numpy as np
 from . import _halo, _lagrange, _multi, _particles, _remap
 from .history import codes as history_codes
 from .scene import Scene, Void, pressure
-from .state import G, State
+from .state import G, State, cell_pressure
 
 SIDES = ("left", "right", "bottom", "top")
 
@@ -330,25 +330,13 @@ class Hydro:
             self.ke_floor_added += _particles.thermo(P.mat, P.pk, P.pi, P.rho, P.e, P.vol, P.n,
                                                      r_ratio, de, v_ratio, self.ke_floor_m)
 
-    def cell_pressure(self):
-        """Cell pressure sum vf_m p_m from the materials' state (for the history's start)."""
-        s, sc = self.state, self.scene
-        p = np.zeros_like(s.rho)
-        for m, mat in enumerate(sc.materials):
-            if isinstance(mat.eos, Void):
-                continue
-            with np.errstate(all="ignore"):
-                pm = np.where(s.vf[m] > 0, pressure(mat.eos, s.rho_m[m], s.e_m[m]), 0.0)
-            p += s.vf[m] * pm
-        return p
-
     def init_history(self):
         """History at t = 0: peaks from the initial state, burn 0, origins the positions; the
         grid copy from each material's cell state (0 where the material is absent)."""
         s, P, po = self.state, self.part, self.scene.particles
         NONE = -1e300
         n = P.n
-        pc = self.cell_pressure()
+        pc = cell_pressure(s, self.scene)
         for v, name in enumerate(P.history):
             P.h[v, :n] = {"burn_fraction": 0.0, "origin_x": P.x[:n],
                           "origin_y": P.y[:n]}.get(name, NONE)
@@ -425,7 +413,7 @@ class Hydro:
         after the sweeps. Particles of cells that left the band are removed (their cell already
         holds their state, §8); cells that entered it get particles from the cell state."""
         from .particles import band, lattice, seed_cells, store_back
-        s, g, P, po = self.state, self.state.geom, self.part, self.scene.particles
+        s, P, po = self.state, self.part, self.scene.particles
         with self.timer("particles_band"):
             bits = np.zeros(s.rho.shape, np.int32)
             masks = {}
@@ -451,7 +439,7 @@ class Hydro:
 
     def drop_outside(self):
         """Particles that left through an open side: booked per material and side, removed."""
-        s, g, P = self.state, self.state.geom, self.part
+        g, P = self.state.geom, self.part
         n = P.n
         pk, pi = P.pk[:n], P.pi[:n]
         out = [pi < G, pi >= G + g.nx, pk < G, pk >= G + g.ny]
@@ -463,7 +451,7 @@ class Hydro:
             P.keep(~dead)
 
     def merge_particles(self):
-        s, g, P, po = self.state, self.state.geom, self.part, self.scene.particles
+        g, P, po = self.state.geom, self.part, self.scene.particles
         with self.timer("particles_merge"):
             order = np.empty(max(P.n, 1), np.int32)
             NX = g.nx + 2 * G

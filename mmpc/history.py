@@ -11,7 +11,7 @@ A scene declares them by name (`Particles(history=("peak_pressure",))`, or
 Why peaks merge mass-weighted by default: a merge joins parcels of different Lagrangian points,
 and "max" hands the largest peak of any fragment to the whole parcel. On the blast (seed problem
 3, 30 x 30 cells on a 3 x 3 box) max-merging spread one early value, 14 x the exact p_s, to
-every shocked particle (median peak / p_s = 31); mass-weighted merging gives 0.40 there and
+every shocked particle (median peak / p_s = 31); mass-weighted merging gives 0.41 there and
 converges (0.56 at 60, 0.70 at 120 cells).
 
 Splitting copies a particle's values to both parts. Each particle material also keeps a grid

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import _lagmesh
-from .scene import Scene, SceneError, Void
+from .scene import Scene, SceneError, pressure
 from .state import G
 
 VF_PURE = 1e-12  # a cell is pure when one material's fraction is within this of 1
@@ -87,11 +87,7 @@ class LagrangeMesh:
         p = np.empty_like(rho)
         for m, mat in enumerate(self.scene.materials):
             sel = self.mat == m
-            gam, rho0, c0, n = self.eosp[m]
-            pm = (gam - 1.0) * rho[sel] * e[sel]
-            if c0 > 0.0:
-                pm = pm + rho0 * c0 * c0 / n * ((rho[sel] / rho0) ** n - 1.0)
-            p[sel] = pm
+            p[sel] = pressure(mat.eos, rho[sel], e[sel])
         return p
 
     def _external(self, X, Y):

@@ -15,8 +15,9 @@ import numpy as np
 
 from . import io
 from .driver import SIDES, Hydro
-from .scene import Scene, pressure
+from .scene import Scene
 from .state import State
+from .state import cell_pressure as state_cell_pressure
 
 CHECKPOINT = "checkpoint.npz"
 
@@ -49,14 +50,7 @@ def snapshot_fields(state: State, scene: Scene):
 
 def cell_pressure(state: State, scene: Scene):
     """Sum over materials of vf * P(rho_m, e_m) on the interior cells."""
-    I = state.geom.interior
-    if state.nmat == 1:
-        return pressure(scene.materials[0].eos, state.rho[I], state.e[I])
-    p = np.zeros(state.rho[I].shape)
-    for m, mat in enumerate(scene.materials):
-        vf = state.vf[m][I]
-        p += np.where(vf > 0, vf * pressure(mat.eos, state.rho_m[m][I], state.e_m[m][I]), 0.0)
-    return p
+    return state_cell_pressure(state, scene)[state.geom.interior]
 
 
 def material_totals(state: State):

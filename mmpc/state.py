@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .scene import Scene, Rect
+from .scene import Rect, Scene, Void, pressure
 
 G = 2  # ghost layers
 
@@ -102,6 +102,8 @@ class State:
 
     def __init__(self, scene: Scene):
         self.geom = g = Geometry(scene.grid)
+        # node coordinates (X, Y) of a pure Lagrangian run's moved mesh (remap off), else None
+        self.mesh_xy = None
         nm = len(scene.materials)
         NY, NX = g.shape
         z = lambda *s: np.zeros(s)
@@ -201,3 +203,15 @@ class State:
         """The arrays a checkpoint must hold to continue bit for bit."""
         return dict(rho=self.rho, e=self.e, ux=self.ux, uy=self.uy, vf=self.vf,
                     rho_m=self.rho_m, e_m=self.e_m)
+
+
+def cell_pressure(state: "State", scene: Scene) -> np.ndarray:
+    """Sum over the materials of vf * P(rho_m, e_m) in every cell, ghosts included."""
+    p = np.zeros_like(state.rho)
+    for m, mat in enumerate(scene.materials):
+        if isinstance(mat.eos, Void):
+            continue
+        vf = state.vf[m]
+        with np.errstate(all="ignore"):
+            p += np.where(vf > 0, vf * pressure(mat.eos, state.rho_m[m], state.e_m[m]), 0.0)
+    return p

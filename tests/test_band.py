@@ -1,5 +1,4 @@
 """Particles only where they matter: the interface band (§6)."""
-import numpy as np
 import pytest
 
 from conftest import run_case

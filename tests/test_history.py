@@ -1,7 +1,6 @@
 """Lagrangian history variables on particles (issue 10): the update rules, splitting copies,
 merging combines (mass-weighted or max), the grid copy under band coverage, output, and the
 blast's peak pressure against the exact Sedov post-shock pressure."""
-import json
 import math
 import subprocess
 import sys
@@ -11,7 +10,7 @@ import pytest
 
 from conftest import ROOT, run_case
 from mmpc import (Boundaries, Control, Everywhere, Grid, IdealGas, Material, Particles, Region,
-                  Scene, SceneError)
+                  Scene)
 from mmpc.checks import invariants
 from mmpc.driver import Hydro
 from mmpc.state import G
@@ -210,11 +209,11 @@ def test_blast_peak_pressure_follows_sedov_and_converges():
     # The scheme's own shock is smeared over ~3 cells, and the Sedov pressure falls steeply
     # behind the front (p = 0.75 p_s at xi = 0.95), so the captured peak is below p_s by an
     # amount that shrinks with dx. Measured (median ratio, particles / grid along the path):
-    # 30 cells 0.40 / 0.60, 60 cells 0.56 / 0.67, 120 cells 0.70 / 0.76. The grid's own
+    # 30 cells 0.41 / 0.62, 60 cells 0.56 / 0.67, 120 cells 0.70 / 0.76. The grid's own
     # Eulerian peak (max over time of a fixed cell) is 0.56 / 0.67 / 0.79: particles carry
     # the scheme's peak, they cannot beat it. Asserted: within the band the measurements set
     # (no peak above the exact one; at 60 cells at least half of it) and the error falls by at
-    # least 20 % per halving of dx (measured 27 % and 32 %).
+    # least 20 % per halving of dx (measured 25 % and 32 %).
     p30, c30 = blast_peaks(30)
     p60, c60 = blast_peaks(60)
     assert 0.3 < p30 < p60 < 1.0

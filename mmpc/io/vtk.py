@@ -9,6 +9,42 @@ import numpy as np
 from .atomic import atomic_path
 
 
+def _add_arrays(grid, cell_data: dict, point_data: dict):
+    """Cell (ny, nx) and point (ny+1, nx+1[, 3]) arrays onto a VTK grid, x fastest."""
+    from vtkmodules.util.numpy_support import numpy_to_vtk
+    for data, target in ((cell_data, grid.GetCellData()), (point_data, grid.GetPointData())):
+        for name, a in data.items():
+            a = np.asarray(a, dtype=float)
+            flat = a.reshape(-1, a.shape[-1]) if a.ndim == 3 else a.ravel()
+            v = numpy_to_vtk(np.ascontiguousarray(flat), deep=True)
+            v.SetName(name)
+            target.AddArray(v)
+
+
+def _points(x, y):
+    """vtkPoints at (x, y, 0) of the flattened coordinate arrays."""
+    from vtkmodules.util.numpy_support import numpy_to_vtk
+    from vtkmodules.vtkCommonCore import vtkPoints
+    xyz = np.zeros((np.size(x), 3))
+    xyz[:, 0] = np.ravel(x)
+    xyz[:, 1] = np.ravel(y)
+    pts = vtkPoints()
+    pts.SetData(numpy_to_vtk(xyz, deep=True))
+    return pts
+
+
+def _write_xml(writer, grid, path):
+    """Write grid with a vtkXML*Writer, appended and zlib-compressed, atomically."""
+    with atomic_path(path) as tmp:
+        writer.SetFileName(str(tmp))
+        writer.SetInputData(grid)
+        writer.SetDataModeToAppended()
+        writer.EncodeAppendedDataOff()
+        writer.SetCompressorTypeToZLib()
+        if writer.Write() != 1:
+            raise OSError(f"could not write {path}")
+
+
 def write_grid(path, xn, yn, cell_data: dict, point_data: dict):
     """One snapshot: cells (ny, nx) arrays, points (ny+1, nx+1[, 3]) arrays; x fastest."""
     from vtkmodules.util.numpy_support import numpy_to_vtk
@@ -17,63 +53,25 @@ def write_grid(path, xn, yn, cell_data: dict, point_data: dict):
 
     grid = vtkRectilinearGrid()
     grid.SetDimensions(len(xn), len(yn), 1)
-    keep = []
     for arr, setter in ((xn, grid.SetXCoordinates), (yn, grid.SetYCoordinates),
                         (np.zeros(1), grid.SetZCoordinates)):
-        a = np.ascontiguousarray(arr, dtype=float)
-        keep.append(a)
-        setter(numpy_to_vtk(a, deep=True))
-    for data, target in ((cell_data, grid.GetCellData()), (point_data, grid.GetPointData())):
-        for name, a in data.items():
-            a = np.asarray(a, dtype=float)
-            flat = a.reshape(-1, a.shape[-1]) if a.ndim == 3 else a.ravel()
-            v = numpy_to_vtk(np.ascontiguousarray(flat), deep=True)
-            v.SetName(name)
-            target.AddArray(v)
-    with atomic_path(path) as tmp:
-        w = vtkXMLRectilinearGridWriter()
-        w.SetFileName(str(tmp))
-        w.SetInputData(grid)
-        w.SetDataModeToAppended()
-        w.EncodeAppendedDataOff()
-        w.SetCompressorTypeToZLib()
-        if w.Write() != 1:
-            raise OSError(f"could not write {path}")
+        setter(numpy_to_vtk(np.ascontiguousarray(arr, dtype=float), deep=True))
+    _add_arrays(grid, cell_data, point_data)
+    _write_xml(vtkXMLRectilinearGridWriter(), grid, path)
 
 
 def write_structured(path, X, Y, cell_data: dict, point_data: dict):
     """One snapshot of a moving (Lagrangian) mesh: node coordinates X, Y (ny+1, nx+1), cells
     (ny, nx) arrays, points (ny+1, nx+1[, 3]) arrays; x fastest (.vts)."""
-    from vtkmodules.util.numpy_support import numpy_to_vtk
-    from vtkmodules.vtkCommonCore import vtkPoints
     from vtkmodules.vtkCommonDataModel import vtkStructuredGrid
     from vtkmodules.vtkIOXML import vtkXMLStructuredGridWriter
 
     ny1, nx1 = X.shape
     grid = vtkStructuredGrid()
     grid.SetDimensions(nx1, ny1, 1)
-    xyz = np.zeros((ny1 * nx1, 3))
-    xyz[:, 0] = np.ravel(X)
-    xyz[:, 1] = np.ravel(Y)
-    pts = vtkPoints()
-    pts.SetData(numpy_to_vtk(xyz, deep=True))
-    grid.SetPoints(pts)
-    for data, target in ((cell_data, grid.GetCellData()), (point_data, grid.GetPointData())):
-        for name, a in data.items():
-            a = np.asarray(a, dtype=float)
-            flat = a.reshape(-1, a.shape[-1]) if a.ndim == 3 else a.ravel()
-            v = numpy_to_vtk(np.ascontiguousarray(flat), deep=True)
-            v.SetName(name)
-            target.AddArray(v)
-    with atomic_path(path) as tmp:
-        w = vtkXMLStructuredGridWriter()
-        w.SetFileName(str(tmp))
-        w.SetInputData(grid)
-        w.SetDataModeToAppended()
-        w.EncodeAppendedDataOff()
-        w.SetCompressorTypeToZLib()
-        if w.Write() != 1:
-            raise OSError(f"could not write {path}")
+    grid.SetPoints(_points(X, Y))
+    _add_arrays(grid, cell_data, point_data)
+    _write_xml(vtkXMLStructuredGridWriter(), grid, path)
 
 
 def read_grid(path):
@@ -132,37 +130,22 @@ def read_series(path):
 
 def write_points(path, x, y, point_data: dict):
     """Particles as a point cloud (.vtp): one vertex per particle with its point arrays."""
-    from vtkmodules.util.numpy_support import numpy_to_vtk
-    from vtkmodules.vtkCommonCore import vtkPoints
+    from vtkmodules.util.numpy_support import numpy_to_vtk, numpy_to_vtkIdTypeArray
     from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkPolyData
     from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
 
     n = len(x)
-    xyz = np.zeros((n, 3))
-    xyz[:, 0] = x
-    xyz[:, 1] = y
-    pts = vtkPoints()
-    pts.SetData(numpy_to_vtk(xyz, deep=True))
     poly = vtkPolyData()
-    poly.SetPoints(pts)
-    from vtkmodules.util.numpy_support import numpy_to_vtkIdTypeArray
+    poly.SetPoints(_points(x, y))
     verts = vtkCellArray()
     verts.SetData(numpy_to_vtkIdTypeArray(np.arange(n + 1, dtype=np.int64), deep=True),
                   numpy_to_vtkIdTypeArray(np.arange(n, dtype=np.int64), deep=True))
     poly.SetVerts(verts)
     for name, a in point_data.items():
-        a = np.ascontiguousarray(a)
-        v = numpy_to_vtk(a, deep=True)
+        v = numpy_to_vtk(np.ascontiguousarray(a), deep=True)
         v.SetName(name)
         poly.GetPointData().AddArray(v)
-    with atomic_path(path) as tmp:
-        w = vtkXMLPolyDataWriter()
-        w.SetFileName(str(tmp))
-        w.SetInputData(poly)
-        w.SetDataModeToAppended()
-        w.EncodeAppendedDataOff()
-        if w.Write() != 1:
-            raise OSError(f"could not write {path}")
+    _write_xml(vtkXMLPolyDataWriter(), poly, path)
 
 
 def read_points(path):

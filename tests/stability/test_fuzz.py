@@ -1,7 +1,5 @@
 """Bad input: fuzzed `--set` values and scenes give a one-line error and status 2 (or run),
 never a traceback or a hang."""
-import math
-
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
