@@ -64,26 +64,34 @@ cdef inline int conc_class(double vD, double vA, double vU) noexcept nogil:
     return 3 if vU > 0.0 else 2
 
 
+cdef inline double conc_fill_class(double[::1] avail, int[::1] cls, int c, double R,
+                                   double sgn, double[:, :, :] fv, Py_ssize_t r,
+                                   Py_ssize_t j) noexcept nogil:
+    """Fill the volume R from the materials of class c, pro rata, never more of a material than
+    avail holds; adds the signed volumes to fv[:, r, j]. Returns what is still missing."""
+    cdef Py_ssize_t m, nm = avail.shape[0]
+    cdef double tot = 0.0, take
+    if R <= 0.0:
+        return R
+    for m in range(nm):
+        if cls[m] == c:
+            tot += avail[m]
+    if tot <= 0.0:
+        return R
+    take = R if R < tot else tot
+    for m in range(nm):
+        if cls[m] == c:
+            fv[m, r, j] += sgn * take * avail[m] / tot
+    return R - take
+
+
 cdef inline double conc_fill(double[::1] avail, int[::1] cls, double R, double sgn,
                              double[:, :, :] fv, Py_ssize_t r, Py_ssize_t j) noexcept nogil:
     """Fill the volume R class by class, pro rata within a class, never more of a material than
     avail holds; adds the signed volumes to fv[:, r, j]. Returns what is still missing."""
-    cdef Py_ssize_t c, m, nm = avail.shape[0]
-    cdef double tot, take
+    cdef int c
     for c in range(4):
-        if R <= 0.0:
-            break
-        tot = 0.0
-        for m in range(nm):
-            if cls[m] == c:
-                tot += avail[m]
-        if tot <= 0.0:
-            continue
-        take = R if R < tot else tot
-        for m in range(nm):
-            if cls[m] == c:
-                fv[m, r, j] += sgn * take * avail[m] / tot
-        R -= take
+        R = conc_fill_class(avail, cls, c, R, sgn, fv, r, j)
     return R
 
 
@@ -112,10 +120,10 @@ cdef inline double REMNANT() noexcept nogil:
     return 1e-9
 
 
-cdef inline void widen(double* b, double vfo, double ro, double eo) noexcept nogil:
-    """Widen the bounds b = (rho_lo, rho_hi, e_lo, e_hi) by an old cell state that held the
-    material as more than a remnant itself (vfo > 1e-9)."""
-    if vfo <= 1e-9:
+cdef inline void widen(double* b, double vfo, double ro, double eo, double thr) noexcept nogil:
+    """Widen the bounds b = (rho_lo, rho_hi, e_lo, e_hi) by an old cell state that held more
+    than the fraction thr of the material (and some mass)."""
+    if vfo <= thr or ro <= 0.0:
         return
     if ro < b[0]:
         b[0] = ro
@@ -131,15 +139,25 @@ cdef inline void remnant_bounds(double* b, double[:, ::1] prev, double[:, :, :] 
                                 double[:, :, :] rho_m, double[:, :, :] e_m, Py_ssize_t m,
                                 Py_ssize_t r, Py_ssize_t j) noexcept nogil:
     """The bounds b of settle() for material m in cell (r, j) of a sweep's line: the old states
-    of j - 1 (kept in prev by the caller's cell loop), j and j + 1 where they held it."""
-    b[0] = 1e300
-    b[1] = -1e300
-    b[2] = 1e300
-    b[3] = -1e300
-    widen(b, prev[0, m], prev[1, m], prev[2, m])
-    widen(b, vf[m, r, j], rho_m[m, r, j], e_m[m, r, j])
-    if j + 1 < vf.shape[2]:
-        widen(b, vf[m, r, j + 1], rho_m[m, r, j + 1], e_m[m, r, j + 1])
+    of j - 1 (kept in prev by the caller's cell loop), j and j + 1 where they held it as more
+    than a remnant (1e-9 of the cell); if none did, where they held any (a remnant's state was
+    bounded when it was made). Without this fallback a remnant of 4e-18 of a cell, between
+    cells without the material in the other sweep, took the raw quotient of two cancelled
+    energy sums: e = 6e12 in the grid-only shell at cfl 0.45, NaN two steps later."""
+    cdef double thr = 1e-9
+    cdef int k
+    for k in range(2):
+        b[0] = 1e300
+        b[1] = -1e300
+        b[2] = 1e300
+        b[3] = -1e300
+        widen(b, prev[0, m], prev[1, m], prev[2, m], thr)
+        widen(b, vf[m, r, j], rho_m[m, r, j], e_m[m, r, j], thr)
+        if j + 1 < vf.shape[2]:
+            widen(b, vf[m, r, j + 1], rho_m[m, r, j + 1], e_m[m, r, j + 1], thr)
+        if b[1] >= b[0]:
+            return
+        thr = 0.0
 
 
 cdef inline void settle(double V0, double M0, double through_v, double through_m,

@@ -24,6 +24,12 @@ def invariants(hydro):
         if not np.all(np.isfinite(a)):
             k, i = np.argwhere(~np.isfinite(a))[0]
             raise InvariantError(f"step {s.step}: {name} not finite at cell/node ({k}, {i})")
+    for name in ("rho_m", "e_m"):
+        a = getattr(s, name)
+        if not np.all(np.isfinite(a)):
+            m, k, i = np.argwhere(~np.isfinite(a))[0]
+            raise InvariantError(f"step {s.step}: {name} of material {m} not finite at cell "
+                                 f"({k}, {i})")
     if s.rho[I].min() < 0:
         raise InvariantError(f"step {s.step}: negative density {s.rho[I].min()}")
     vf = s.vf[(slice(None),) + I]

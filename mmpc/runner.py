@@ -229,6 +229,11 @@ def run(scene: Scene, out=None, *, method: str = "grid", max_steps: Optional[int
             if t_before + dt >= target or dt == target - t_before:
                 s.t = target  # land exactly on the output time
             steps_here += 1
+            if not (math.isfinite(float(np.sum(s.rho))) and math.isfinite(float(np.sum(s.e)))):
+                # cheap guard (two sums a step): never report a run of NaN as complete
+                raise FloatingPointError(f"density or energy not finite at t = {s.t:.6g}, "
+                                         f"step {s.step} (run with --check to find the first "
+                                         f"bad cell)")
             if on_step is not None:
                 on_step(hydro)
             if monitor is not None:

@@ -139,3 +139,23 @@ def test_particle_run_writes_particles_and_counts(tmp_path):
 def test_particles_refused_where_the_case_has_none():
     r = mmpc("run", "sod", "--method", "mpm")
     assert r.returncode == 2 and "no particle materials" in r.stderr
+
+
+def test_a_run_that_turns_nan_stops_with_one_line_and_status_1(tmp_path, monkeypatch, capsys):
+    # a fault injected after step 3 (a NaN density in one cell): the run must not go on to
+    # report NaN fields as complete; it stops that step, one line on stderr, status 1
+    from mmpc import cli
+    from mmpc.driver import Hydro
+    step = Hydro.step
+
+    def faulty(self, dt):
+        step(self, dt)
+        if self.state.step == 3:
+            self.state.rho[3, 3] = np.nan
+
+    monkeypatch.setattr(Hydro, "step", faulty)
+    rc = cli.main(["run", "sod", "--set", "nx=20", "--out", str(tmp_path / "r"), "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 1
+    assert len(err) == 1 and "not finite" in err[0] and "step 3" in err[0]
+    assert not (tmp_path / "r" / "summary.json").exists()

@@ -110,6 +110,16 @@ def test_shell_past_peak_compression(method, coverage):
     assert d["t_max_mean_gas_density"] < 0.55  # the peak is passed: the gas rebounds
 
 
+def test_shell_grid_full_resolution_small_step():
+    # seed resolution (110^2) at cfl 0.45 through the rebound: a shell remnant of 4e-18 of a
+    # cell, between cells without shell material in the other sweep, once took the raw quotient
+    # of two cancelled energy sums (e = 6e12) and the run was NaN two steps later (t = 0.228)
+    r, w = hard("shell", "grid", None, cfl=0.45)
+    d = r.summary["diagnostics"]
+    # the peak as at cfl 0.5 (20.19): the step size moves it by < 0.1 % when nothing breaks
+    assert abs(d["max_mean_gas_density"] / 20.19 - 1) < 0.01
+
+
 PIC_EMPTY = ("classical PIC's own failure: whole particles leave a cell of pure particle "
              "material and nothing can fill it (no grid material there), so the cell empties "
              "(volume fractions sum to 0) -- the non-monotonicity MPM's splitting removes")
