@@ -3,7 +3,9 @@
 - the square in pure advection at cfl 0.5 / 0.25 / 0.1: grid-only against MPM (1 per cell)
   with the default small-volume merge (min_volume 0.02) and without it;
 - the square (gas dynamics) and the cross with 4 per cell at the defaults and at (0.05, 0.005);
-- the shell's MPM peak (median over cfl 0.45 / 0.5 / 0.55) at min_volume 0 / 0.005 / 0.02.
+- the shell's MPM peak (median over cfl 0.45 / 0.5 / 0.55) at min_volume 0.005 / 0.01 / 0.02,
+  and grid-only's beside it (min_volume 0 is left out: the shell's particle count then
+  explodes and one run took 20 minutes, peak 7.2).
 
     .venv/bin/python bench/merging.py     (a few minutes)
 """
@@ -44,7 +46,12 @@ def main():
               f"{l1vf(case, 'mpm', {'ppc': 4}, merge_distance=0.05, min_volume=0.005):.4f}; "
               f"{l1vf(case, 'mpm', {}):.4f}", flush=True)
     mod = cases.load_case("shell")
-    for mv in (0.0, 0.005, 0.02):
+    peaks = [run(cases.build(mod, cases.resolve_params(mod, {"cfl": cfl}), "grid"),
+                 monitor=mod.monitor()).summary["diagnostics"]["max_mean_gas_density"]
+             for cfl in (0.45, 0.5, 0.55)]
+    print("shell grid-only peak: " + " / ".join(f"{p:.2f}" for p in peaks)
+          + f" (median {np.median(peaks):.2f})", flush=True)
+    for mv in (0.005, 0.01, 0.02):
         peaks = []
         for cfl in (0.45, 0.5, 0.55):
             sc = cases.build(mod, cases.resolve_params(mod, {"cfl": cfl}), "mpm")

@@ -12,7 +12,7 @@
 
 from libc.math cimport exp, fabs, pow
 
-from mmpc._inline cimport (clamp, conc_class, conc_fill, eos_p, floored, limited, material_flux,
+from mmpc._inline cimport (clamp, conc_class, conc_fill, conc_fill_class, eos_p, floored, limited, material_flux,
                             remnant_bounds, settle)
 
 cdef int MPM = 0
@@ -64,6 +64,16 @@ cdef double NONE = -1e300  # "no value yet" of a max-combined history variable
 cdef double SLIVER = 1e-12
 
 
+# A particle material in the acceptor fills a face's flux before the donor's grid materials that
+# are not there (the concentration method's order) unless its fraction on the donor's far side
+# reaches FRONT_FAR: then it lies on both sides of the donor, where in the donor it is unknown,
+# and the paper's order holds (grid materials first). Measured (bench/merging.py, square in pure
+# advection cfl 0.5 / 0.1, cross): 0.25 -> 0.021 / 0.245, 0.024; 0.5 -> 0.020 / 0.111, 0.025;
+# 0.75 -> 0.020 / 0.102, 0.027; 1 -> 0.023 / 0.118, 0.030; the paper's order alone (far side
+# empty, the priority rule) 0.021 / 0.50, 0.026.
+cdef double FRONT_FAR = 0.5
+
+
 cdef inline double unfilled(double R, double F) noexcept nogil:
     """What is left of a face's flux F to fill: R, or 0 if it is only round-off of F."""
     return R if R > SLIVER * F else 0.0
@@ -91,13 +101,12 @@ cdef inline Py_ssize_t spawn(Parts P, Py_ssize_t src, Py_ssize_t n, double vol, 
 
 
 cdef inline double take_nearest(Parts P, int[::1] order, Py_ssize_t b0, Py_ssize_t b1,
-                                int D, int A, int mat_only, int[::1] onp, double edge,
+                                int D, int A, int mats, double edge,
                                 double need, double sgn, Py_ssize_t* n, long* next_id,
                                 double* pmf, double* eflux) noexcept nogil:
     """Fill `need` volume by splitting D's particles that have not crossed, nearest to the
-    face first (of material mat_only, or of any particle material if mat_only < 0); daughters go
-    to A on the face; a particle smaller than what is left goes over whole. Returns the volume
-    still missing."""
+    face first, of the materials whose bits are set in mats; daughters go to A on the face; a
+    particle smaller than what is left goes over whole. Returns the volume still missing."""
     cdef Py_ssize_t q, best
     cdef double d, dbest, v
     while need > 0.0:
@@ -106,9 +115,7 @@ cdef inline double take_nearest(Parts P, int[::1] order, Py_ssize_t b0, Py_ssize
         for q in range(b0, b1):
             if P.pa[order[q]] != D or P.vol[order[q]] <= 0.0:
                 continue
-            if mat_only >= 0 and P.mat[order[q]] != mat_only:
-                continue
-            if mat_only < 0 and onp[P.mat[order[q]]] == 0:
+            if not (mats >> P.mat[order[q]]) & 1:
                 continue
             d = fabs(P.s[order[q]] - edge)
             if d < dbest:
@@ -218,7 +225,7 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
     """
     cdef Py_ssize_t nm = vf.shape[0], NL = vf.shape[1], NC = vf.shape[2]
     cdef Py_ssize_t r, j, m, q, b0, b1, p, c
-    cdef int D, A, U, prio
+    cdef int D, A, U, prio, front, allp
     cdef double f, F, sgn, edge, pvD, pv, vpost, Sp, ratio, vm_, vd, R, tot, take, lim, sig
     cdef double mD, vsum, msum, esum, vmm, mmm, emm, vgrid, vpart, scale, pflux_m, pflux_e
     cdef long nid = next_id
@@ -311,7 +318,7 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                         R = cross_fill(P, border, b0, b1, D, A, prio, onp, edge, R, sgn, 1,
                                        &nn, &nid, &pmf[0], &pflux_e, pband[r, A])
                         R = unfilled(R, F)
-                        R = take_nearest(P, border, b0, b1, D, A, prio, onp, edge, R, sgn,
+                        R = take_nearest(P, border, b0, b1, D, A, 1 << prio, edge, R, sgn,
                                          &nn, &nid, &pmf[0], &pflux_e)
                     elif prio >= 0 and cls[prio] >= 0:
                         take = R if R < avail[prio] else avail[prio]
@@ -323,8 +330,28 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                     R = cross_fill(P, border, b0, b1, D, A, -1, onp, edge, R, sgn, 1, &nn, &nid,
                                    &pmf[0], &pflux_e, pband[r, A])
                     R = unfilled(R, F)
-                # grid materials of D (and particle materials D holds without particles)
-                R = conc_fill(avail, cls, R, sgn, fv, r, j)
+                # grid materials of D (and particle materials D holds without particles) by the
+                # concentration method; under MPM D's particle materials take their place in its
+                # classes, after the grid materials of the same class, split nearest the face
+                # (front: in A, and less than half of it on D's far side -- it lies towards A;
+                # the rest goes after all grid materials, the paper's order). Between particle
+                # materials alone the positions decide: nearest the face first (below).
+                if method == MPM:
+                    front = 0
+                    for m in range(nm):
+                        if cls[m] >= 0:  # D holds a grid material: interleave by class
+                            for q in range(nm):
+                                if onp[q] and vf[q, r, A] > 0.0 and vf[q, r, U] < FRONT_FAR:
+                                    front |= 1 << q
+                            break
+                    for c in range(4):
+                        R = conc_fill_class(avail, cls, <int>c, R, sgn, fv, r, j)
+                        R = unfilled(R, F)
+                        if c == 1 and front and R > 0.0:
+                            R = take_nearest(P, border, b0, b1, D, A, front, edge, R, sgn, &nn,
+                                             &nid, &pmf[0], &pflux_e)
+                else:
+                    R = conc_fill(avail, cls, R, sgn, fv, r, j)
                 for m in range(nm):
                     if fv[m, r, j] == 0.0 or rho_m[m, r, D] <= 0.0:
                         continue
@@ -359,7 +386,11 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                 R = unfilled(R, F)
                 if R > 0.0 and method == MPM:
                     # still short: split D's particles nearest the face
-                    R = take_nearest(P, border, b0, b1, D, A, -1, onp, edge, R, sgn, &nn, &nid,
+                    allp = 0
+                    for m in range(nm):
+                        if onp[m]:
+                            allp |= 1 << m
+                    R = take_nearest(P, border, b0, b1, D, A, allp, edge, R, sgn, &nn, &nid,
                                      &pmf[0], &pflux_e)
                 for m in range(nm):
                     pfm[m, r, j] = pmf[m]
