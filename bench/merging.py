@@ -3,6 +3,10 @@
 - the square in pure advection at cfl 0.5 / 0.25 / 0.1: grid-only against MPM (1 per cell)
   with the default small-volume merge (min_volume 0.02) and without it;
 - the square (gas dynamics) and the cross with 4 per cell at the defaults and at (0.05, 0.005);
+- Particles.front_far (the far-side fraction below which a particle material in the acceptor
+  goes before the grid materials the acceptor lacks) at 0 (the paper's order and the priority
+  rule alone, as before the rule) / 0.25 / 0.5 / 0.75 / 1: the square in
+  pure advection at cfl 0.5 and 0.1, the cross (L1 of density);
 - the shell's MPM peak (median over cfl 0.45 / 0.5 / 0.55) at min_volume 0.005 / 0.01 / 0.02,
   and grid-only's beside it (min_volume 0 is left out: the shell's particle count then
   explodes and one run took 20 minutes, peak 7.2).
@@ -23,14 +27,14 @@ from mmpc import cases, run  # noqa: E402
 from mmpc.scene import Effects  # noqa: E402
 
 
-def l1vf(case, method, params, gas=None, **part):
+def l1vf(case, method, params, gas=None, key="L1_vf", **part):
     mod = cases.load_case(case)
     sc = cases.build(mod, cases.resolve_params(mod, params), method)
     if gas is not None:
         sc = dataclasses.replace(sc, effects=Effects(gas_dynamics=gas))
     if part:
         sc = dataclasses.replace(sc, particles=dataclasses.replace(sc.particles, **part))
-    return run(sc, analyse=mod.analyse).summary["errors"]["L1_vf"]
+    return run(sc, analyse=mod.analyse).summary["errors"][key]
 
 
 def main():
@@ -45,6 +49,12 @@ def main():
         print(f"  {case}: {l1vf(case, 'mpm', {'ppc': 4}):.4f} / "
               f"{l1vf(case, 'mpm', {'ppc': 4}, merge_distance=0.05, min_volume=0.005):.4f}; "
               f"{l1vf(case, 'mpm', {}):.4f}", flush=True)
+    print("front_far: square cfl 0.5 / cfl 0.1 L1(vf), cross L1(rho)")
+    for ff in (0.0, 0.25, 0.5, 0.75, 1.0):
+        cross = l1vf("cross", "mpm", {}, key="L1_density", front_far=ff)
+        print(f"  {ff:4}: {l1vf('square', 'mpm', {'cfl': 0.5}, False, front_far=ff):.4f} / "
+              f"{l1vf('square', 'mpm', {'cfl': 0.1}, False, front_far=ff):.4f}, {cross:.4f}",
+              flush=True)
     mod = cases.load_case("shell")
     peaks = [run(cases.build(mod, cases.resolve_params(mod, {"cfl": cfl}), "grid"),
                  monitor=mod.monitor()).summary["diagnostics"]["max_mean_gas_density"]

@@ -12,8 +12,8 @@
 
 from libc.math cimport exp, fabs, pow
 
-from mmpc._inline cimport (clamp, conc_class, conc_fill, conc_fill_class, eos_p, floored, limited, material_flux,
-                            remnant_bounds, settle)
+from mmpc._inline cimport (clamp, conc_class, conc_fill, conc_fill_class, eos_p, floored,
+                            material_flux, remnant_bounds, settle)
 
 cdef int MPM = 0
 cdef int PIC = 1
@@ -62,16 +62,6 @@ cdef double NONE = -1e300  # "no value yet" of a max-combined history variable
 # daughter of ~1e-17 of a cell that merging cannot reach when alone in a cell). The volume
 # mismatch, <= SLIVER of a flux, is absorbed by the cell update's normalisation (mass exact).
 cdef double SLIVER = 1e-12
-
-
-# A particle material in the acceptor fills a face's flux before the donor's grid materials that
-# are not there (the concentration method's order) unless its fraction on the donor's far side
-# reaches FRONT_FAR: then it lies on both sides of the donor, where in the donor it is unknown,
-# and the paper's order holds (grid materials first). Measured (bench/merging.py, square in pure
-# advection cfl 0.5 / 0.1, cross): 0.25 -> 0.021 / 0.245, 0.024; 0.5 -> 0.020 / 0.111, 0.025;
-# 0.75 -> 0.020 / 0.102, 0.027; 1 -> 0.023 / 0.118, 0.030; the paper's order alone (far side
-# empty, the priority rule) 0.021 / 0.50, 0.026.
-cdef double FRONT_FAR = 0.5
 
 
 cdef inline double unfilled(double R, double F) noexcept nogil:
@@ -195,7 +185,8 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                    double[::1] avail, int[::1] cls, int[::1] onp, double[::1] ocent,
                    int[:, :] pband, double[:, :, :] pfm, double[::1] pmf, int r0, int r1,
                    double[:, ::1] ph, double[:, :, :, :] hg, double[:, :, :, :] hf,
-                   double[:, :, :, :] hp, int[::1] hmax, int ng, double[:, ::1] prev):
+                   double[:, :, :, :] hp, int[::1] hmax, int ng, double[:, ::1] prev,
+                   double front_far):
     """One directional sweep with particles, on lines [r0, r1).
 
     Per face, with the donor D's content at the start of the sweep (METHOD.md §4, §5):
@@ -222,10 +213,15 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
     grid-form inflow take the donor's. hf (nh, nmat, lines, NC+1), hp (nh, nmat, lines, NC): work.
     prev (3, nmat): work (a grid-form material's old state in the previous cell, for the bounds
     of a round-off remnant, see _inline.settle).
+    front_far (Particles.front_far): where D also holds grid materials, a particle material in A
+    with less than this fraction of itself on D's far side lies towards A and fills the flux
+    before D's grid materials that A lacks (the concentration method's order); otherwise the
+    paper's order holds (grid materials first) -- on both sides of D, where it lies in D is
+    unknown. bench/merging.py measures the choice.
     """
     cdef Py_ssize_t nm = vf.shape[0], NL = vf.shape[1], NC = vf.shape[2]
     cdef Py_ssize_t r, j, m, q, b0, b1, p, c
-    cdef int D, A, U, prio, front, allp
+    cdef int D, A, U, prio, front, gridD
     cdef double f, F, sgn, edge, pvD, pv, vpost, Sp, ratio, vm_, vd, R, tot, take, lim, sig
     cdef double mD, vsum, msum, esum, vmm, mmm, emm, vgrid, vpart, scale, pflux_m, pflux_e
     cdef long nid = next_id
@@ -338,16 +334,16 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                 # materials alone the positions decide: nearest the face first (below).
                 if method == MPM:
                     front = 0
+                    gridD = 0  # D holds a grid material (cls >= 0): interleave by class
                     for m in range(nm):
-                        if cls[m] >= 0:  # D holds a grid material: interleave by class
-                            for q in range(nm):
-                                if onp[q] and vf[q, r, A] > 0.0 and vf[q, r, U] < FRONT_FAR:
-                                    front |= 1 << q
-                            break
+                        if cls[m] >= 0:
+                            gridD = 1
+                        elif onp[m] and vf[m, r, A] > 0.0 and vf[m, r, U] < front_far:
+                            front |= 1 << m
                     for c in range(4):
                         R = conc_fill_class(avail, cls, <int>c, R, sgn, fv, r, j)
                         R = unfilled(R, F)
-                        if c == 1 and front and R > 0.0:
+                        if c == 1 and gridD and front and R > 0.0:
                             R = take_nearest(P, border, b0, b1, D, A, front, edge, R, sgn, &nn,
                                              &nid, &pmf[0], &pflux_e)
                 else:
@@ -385,12 +381,8 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                         nn += 1
                 R = unfilled(R, F)
                 if R > 0.0 and method == MPM:
-                    # still short: split D's particles nearest the face
-                    allp = 0
-                    for m in range(nm):
-                        if onp[m]:
-                            allp |= 1 << m
-                    R = take_nearest(P, border, b0, b1, D, A, allp, edge, R, sgn, &nn, &nid,
+                    # still short: split D's particles nearest the face (any material)
+                    R = take_nearest(P, border, b0, b1, D, A, has_p[r, D], edge, R, sgn, &nn, &nid,
                                      &pmf[0], &pflux_e)
                 for m in range(nm):
                     pfm[m, r, j] = pmf[m]

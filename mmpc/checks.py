@@ -19,17 +19,11 @@ def invariants(hydro):
     s = hydro.state
     g = s.geom
     I = g.interior
-    for name in ("rho", "e", "ux", "uy"):
+    for name in ("rho", "e", "ux", "uy", "rho_m", "e_m"):  # (material,) cell or node
         a = getattr(s, name)
         if not np.all(np.isfinite(a)):
-            k, i = np.argwhere(~np.isfinite(a))[0]
-            raise InvariantError(f"step {s.step}: {name} not finite at cell/node ({k}, {i})")
-    for name in ("rho_m", "e_m"):
-        a = getattr(s, name)
-        if not np.all(np.isfinite(a)):
-            m, k, i = np.argwhere(~np.isfinite(a))[0]
-            raise InvariantError(f"step {s.step}: {name} of material {m} not finite at cell "
-                                 f"({k}, {i})")
+            where = tuple(int(v) for v in np.argwhere(~np.isfinite(a))[0])
+            raise InvariantError(f"step {s.step}: {name} not finite at {where}")
     if s.rho[I].min() < 0:
         raise InvariantError(f"step {s.step}: negative density {s.rho[I].min()}")
     vf = s.vf[(slice(None),) + I]

@@ -398,15 +398,19 @@ class Particles:
     particle-in-cell). materials: the names that carry particles under mpm/pic. ppc: particles
     per cell at seeding (s x s for a perfect square, else ppc x 1). Merging (§7): closer than
     merge_distance cell widths, smaller than min_volume of the cell volume, or more than
-    max_per_cell (0: 4 ppc) in a cell. Momentum correction (§2.2): lambda outside lam_range is
-    not applied (the stability guard). history: named Lagrangian history variables carried by
-    the particles (mmpc.history.RULES); burn = (k, P_ref, m) of the burn_fraction rate law."""
+    max_per_cell (0: 4 ppc) in a cell. front_far: a particle material in the acceptor fills a
+    face's flux before the donor's grid materials the acceptor lacks while less than this
+    fraction of the donor's far side holds it (see _particles.pyx). Momentum correction (§2.2):
+    lambda outside lam_range is not applied (the stability guard). history: named Lagrangian
+    history variables carried by the particles (mmpc.history.RULES); burn = (k, P_ref, m) of
+    the burn_fraction rate law."""
     method: str = "grid"
     materials: Tuple[str, ...] = ()
     ppc: int = 1
     max_per_cell: int = 0
     merge_distance: float = 0.1
     min_volume: float = 0.02
+    front_far: float = 0.5
     lam_range: Tuple[float, float] = (0.5, 2.0)
     momentum_correction: bool = True
     lattice: Optional[Tuple[int, int]] = None  # (along x, along y); default from ppc
@@ -436,6 +440,7 @@ class Particles:
         _num("max_per_cell", self.max_per_cell, lo=0, integer=True)
         _num("merge_distance", self.merge_distance, lo=0.0, hi=1.0)
         _num("min_volume", self.min_volume, lo=0.0, hi=1.0)
+        _num("front_far", self.front_far, lo=0.0, hi=1.0)
         if self.lattice is not None:
             a, b = self.lattice
             if _num("lattice[0]", a, lo=1, integer=True) * _num("lattice[1]", b, lo=1,

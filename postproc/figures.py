@@ -37,6 +37,15 @@ def _plt():
     return plt
 
 
+def save_figure(fig, path):
+    """Lay out, write atomically (a killed run leaves the old picture or the new one), close."""
+    from mmpc.io import atomic_path
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=100)
+    _plt().close(fig)
+
+
 def cross(out: Path, quick: bool):
     from postproc.render import render_raster
     n = 30 if quick else 60
@@ -76,9 +85,7 @@ def shock1d(out: Path, quick: bool):
     ax.set_ylabel("density")
     ax.set_title("Seed problem 2, t = 10")
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(out / "shock1d.png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, out / "shock1d.png")
     return [("Seed problem 2: rho(x) at t = 10, methods against the exact shock (paper Fig. 9: "
              "MPM close to PPM, PIC noisier)", ["shock1d.png"], rows)], counts
 
@@ -110,9 +117,7 @@ def blast(out: Path, quick: bool):
                     f"{100 * e['shock_radius_half_max_spread']:.1f} %, particles max "
                     f"{res.summary['particles']['max']}")
     axes[0].set_ylabel("density")
-    fig.tight_layout()
-    fig.savefig(out / "blast_rho_r.png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, out / "blast_rho_r.png")
     # the section (paper Fig. 12): cells within 2 degrees of the 45-degree ray
     fig, ax = plt.subplots(figsize=(7, 4))
     for method, style in zip(METHODS, ("-", "--", ":")):
@@ -127,9 +132,7 @@ def blast(out: Path, quick: bool):
     ax.set_xlabel("r along the 45-degree section")
     ax.set_ylabel("density")
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(out / "blast_section.png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, out / "blast_section.png")
     return [("Seed problem 3: rho against radius for all cells at t = 100, a panel per method, "
              "exact Sedov in black (paper Fig. 11: MPM close to PPM in symmetry, PIC worse)",
              ["blast_rho_r.png"], rows),
@@ -158,9 +161,7 @@ def shell(out: Path, quick: bool):
     ax.set_ylabel("gas mass / gas volume")
     ax.set_title(f"Seed problem 4, {n}x{n}")
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(out / "shell_mean_gas_density.png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, out / "shell_mean_gas_density.png")
     return [("Seed problem 4: the shell's mean gas density against time, methods compared",
              ["shell_mean_gas_density.png"], rows)], counts
 
@@ -195,9 +196,7 @@ def history(out: Path, quick: bool):
     ax.set_ylabel("peak pressure")
     ax.set_title("Seed problem 3 with history peak_pressure (t = 100)")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "blast_peak_pressure.png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, out / "blast_peak_pressure.png")
     return [("Lagrangian history: the peak pressure each particle has seen against its initial "
              "radius, blast on a 3 x 3 box, exact Sedov p_s(r0) = 8E/(25(g+1) alpha r0^3) in "
              "black (dotted: 0.3 and 0.9 R); the captured peak converges to it as dx falls",
@@ -214,9 +213,7 @@ def particle_counts(out: Path, counts: dict):
     ax.set_xlabel("t / t_end")
     ax.set_ylabel("particles / initial")
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(out / "particle_counts.png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, out / "particle_counts.png")
     return [("Particle counts against time, relative to the initial count (MPM splits and "
              "merges; PIC keeps its count)", ["particle_counts.png"], [])]
 

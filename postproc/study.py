@@ -137,9 +137,8 @@ def _curves(rows, problem):
 
 
 def plot(rows, out):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from postproc.figures import _plt, save_figure
+    plt = _plt()
     probs = [p for p in PROBLEMS if any(r["problem"] == p for r in rows)]
     fig, axes = plt.subplots(1, len(probs), figsize=(5 * len(probs), 4), squeeze=False)
     for ax, p in zip(axes[0], probs):
@@ -156,9 +155,7 @@ def plot(rows, out):
         ax.set_xlabel("wall time [s]")
         ax.set_ylabel("error")
         ax.legend(fontsize=6)
-    fig.tight_layout()
-    fig.savefig(out / "error_vs_time.png", dpi=100)
-    plt.close(fig)
+    save_figure(fig, out / "error_vs_time.png")
 
 
 def table(rows, out):

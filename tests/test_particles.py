@@ -104,11 +104,11 @@ def test_a_particle_material_in_the_acceptor_goes_before_a_grid_material_that_is
     # particle (put at 1.6), cell 2 is pure heavy, and cell 0 (cell 1's far side) holds 0.3 of
     # heavy on a particle at its centre, 0.85 (it crosses x = 1 whole, carrying the face's 0.3),
     # so the priority rule (far side empty) does not fire at x = 2. That face passes 0.3 and
-    # cell 1's particle (to 1.9) does not cross: heavy is in the acceptor and less than half of the
-    # far side (FRONT_FAR), so it fills the flux by splitting before the light, which is not in
-    # the acceptor (the concentration method's order). Exact after the shift: heavy [1, 1.3] and
-    # [1.8, 3.3], so cell 0 holds none, cell 1 0.5, cell 2 stays pure heavy -- light leaking into
-    # the body this way was the small-Courant defect of the 2D square
+    # cell 1's particle (to 1.9) does not cross: heavy is in the acceptor and less than half of
+    # the far side (Particles.front_far), so it fills the flux by splitting before the light,
+    # which is not in the acceptor (the concentration method's order). Exact after the shift:
+    # heavy [1, 1.3] and [1.8, 3.3], so cell 0 holds none, cell 1 0.5, cell 2 stays pure heavy --
+    # light leaking into the body this way was the small-Courant defect of the 2D square
     h = line(heavy=[(0.7, 1.0), (1.5, 3.0)], n=3)
     P = h.part
     for j in range(P.n):
@@ -289,7 +289,7 @@ def square_l1(cfl):
 
 def test_square_small_courant_mpm_better_than_grid():
     # cfl 0.1: many small fluxes a cell. Before particle materials took their place in the
-    # concentration method's classes (acceptor's materials first, FRONT_FAR), light leaked into
+    # concentration method's classes (acceptor's materials first, front_far), light leaked into
     # the body at its trailing edges wherever the priority rule's far-side test failed: MPM
     # 0.50 against grid 0.18. Measured now 0.111 against 0.182 (0.61); asserted below 0.8
     err = square_l1(0.1)

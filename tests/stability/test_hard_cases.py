@@ -115,9 +115,10 @@ def test_shell_grid_full_resolution_small_step():
     # cell, between cells without shell material in the other sweep, once took the raw quotient
     # of two cancelled energy sums (e = 6e12) and the run was NaN two steps later (t = 0.228)
     r, w = hard("shell", "grid", None, cfl=0.45)
-    d = r.summary["diagnostics"]
-    # the peak as at cfl 0.5 (20.19): the step size moves it by < 0.1 % when nothing breaks
-    assert abs(d["max_mean_gas_density"] / 20.19 - 1) < 0.01
+    ref = run_case("shell", method="grid").summary["diagnostics"]["max_mean_gas_density"]
+    # the peak as at cfl 0.5: the step size moves it by < 0.1 % when nothing breaks (measured
+    # 20.188 against 20.191)
+    assert abs(r.summary["diagnostics"]["max_mean_gas_density"] / ref - 1) < 0.01
 
 
 PIC_EMPTY = ("classical PIC's own failure: whole particles leave a cell of pure particle "
