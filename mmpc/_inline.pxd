@@ -135,11 +135,11 @@ cdef inline void widen(double* b, double vfo, double ro, double eo, double thr) 
         b[3] = eo
 
 
-cdef inline void remnant_bounds(double* b, double[:, ::1] prev, double[:, :, :] vf,
+cdef inline void remnant_bounds(double* b, double[:, :, ::1] prev, double[:, :, :] vf,
                                 double[:, :, :] rho_m, double[:, :, :] e_m, Py_ssize_t m,
                                 Py_ssize_t r, Py_ssize_t j) noexcept nogil:
     """The bounds b of settle() for material m in cell (r, j) of a sweep's line: the old states
-    of j - 1 (kept in prev by the caller's cell loop), j and j + 1 where they held it as more
+    of j - 1 (kept in prev[:, m, r] by the caller's cell loop), j and j + 1 where they held it as more
     than a remnant (1e-9 of the cell); if none did, where they held any (a remnant's state was
     bounded when it was made). Without this fallback a remnant of 4e-18 of a cell, between
     cells without the material in the other sweep, took the raw quotient of two cancelled
@@ -151,7 +151,7 @@ cdef inline void remnant_bounds(double* b, double[:, ::1] prev, double[:, :, :] 
         b[1] = -1e300
         b[2] = 1e300
         b[3] = -1e300
-        widen(b, prev[0, m], prev[1, m], prev[2, m], thr)
+        widen(b, prev[0, m, r], prev[1, m, r], prev[2, m, r], thr)
         widen(b, vf[m, r, j], rho_m[m, r, j], e_m[m, r, j], thr)
         if j + 1 < vf.shape[2]:
             widen(b, vf[m, r, j + 1], rho_m[m, r, j + 1], e_m[m, r, j + 1], thr)

@@ -139,7 +139,7 @@ def advect_mm(bint first, int order, double[:, :, :] vf, double[:, :, :] rho_m,
               double[:, :, :] e_m, double[:, :] own, double[:, :] other, double[:, :] vol,
               double[:, :] mf, double[:, :] ef, double[:, :, :] fv, double[:, :, :] fm,
               double[:, :, :] fe, double[:, :] rho, double[:, :] e, double[::1] avail,
-              int[::1] cls, int r0, int r1, double[:, ::1] prev):
+              int[::1] cls, int r0, int r1, double[:, :, ::1] prev):
     """One directional sweep of every material, on lines r in [r0, r1) (rows for the x sweep;
     the y sweep passes every array transposed, so a line is a column).
 
@@ -152,7 +152,7 @@ def advect_mm(bint first, int order, double[:, :, :] vf, double[:, :, :] rho_m,
     body: the body's material leaves before the one that follows it).
     Out: fv, fm, fe (nmat, lines, cells+1) material volume, mass, energy fluxes; mf, ef their
     sums; vf, rho_m, e_m, rho, e updated in place. avail, cls: work arrays of length nmat;
-    prev (3, nmat): work (the previous cell's old vf, rho_m, e_m).
+    prev (3, nmat, lines): work (the previous cell's old vf, rho_m, e_m, per line).
     A material whose remaining mass or volume is a round-off remnant of what passed through the
     cell (below REMNANT of it: it has just left) gets its density and specific energy bounded by
     the old values of the cell and its two neighbours, its volume following from the mass: the
@@ -160,15 +160,25 @@ def advect_mm(bint first, int order, double[:, :, :] vf, double[:, :, :] rho_m,
     symmetry plane, seen at 110^2 to t = 0.6). Mass is exact; the energy changes by the
     remnant's mass times the correction.
     """
-    cdef Py_ssize_t nm = vf.shape[0], NC = vf.shape[2], r, j, m, D, A, U, c
+    cdef Py_ssize_t nm = vf.shape[0], NC = vf.shape[2], r, j, m, D, A, U, c, a, b
+    cdef Py_ssize_t outer, inner
     cdef double f, sgn, rem, tot, take, pvD, pv, vpost, vm, mm, em, vsum, msum, esum, lim, sig
     cdef double mD, M0, V0, rn, en
     cdef double bnd[4]
+    # lines are independent: walk them in memory order (the y sweep's transposed arrays are
+    # contiguous across lines, so there the faces and cells go line-interleaved)
+    cdef bint along = vf.strides[2] <= vf.strides[1]
     with nogil:
-        for r in range(r0, r1):
-            for m in range(nm):
-                prev[0, m] = 0.0
-            for j in range(NC + 1):
+        outer = r1 - r0 if along else NC + 1
+        inner = NC + 1 if along else r1 - r0
+        for a in range(outer):
+            for b in range(inner):
+                if along:
+                    r = r0 + a
+                    j = b
+                else:
+                    r = r0 + b
+                    j = a
                 f = own[r, j]
                 if f > 0.0:
                     D = clamp(j - 1, NC); A = clamp(j, NC); U = clamp(j - 2, NC); sgn = 1.0
@@ -195,7 +205,19 @@ def advect_mm(bint first, int order, double[:, :, :] vf, double[:, :, :] rho_m,
                                   &fm[m, r, j], &fe[m, r, j])
                     mf[r, j] += fm[m, r, j]
                     ef[r, j] += fe[m, r, j]
-            for j in range(NC):
+        for r in range(r0, r1):
+            for m in range(nm):
+                prev[0, m, r] = 0.0
+        outer = r1 - r0 if along else NC
+        inner = NC if along else r1 - r0
+        for a in range(outer):
+            for b in range(inner):
+                if along:
+                    r = r0 + a
+                    j = b
+                else:
+                    r = r0 + b
+                    j = a
                 pv = vol[r, j] + own[r, j + 1] - own[r, j]
                 if first:
                     pv = pv + other[r + 1, j] - other[r, j]
@@ -210,9 +232,9 @@ def advect_mm(bint first, int order, double[:, :, :] vf, double[:, :, :] rho_m,
                     mm = M0 + fm[m, r, j] - fm[m, r, j + 1]
                     em = M0 * e_m[m, r, j] + fe[m, r, j] - fe[m, r, j + 1]
                     remnant_bounds(bnd, prev, vf, rho_m, e_m, m, r, j)
-                    prev[0, m] = vf[m, r, j]
-                    prev[1, m] = rho_m[m, r, j]
-                    prev[2, m] = e_m[m, r, j]
+                    prev[0, m, r] = vf[m, r, j]
+                    prev[1, m, r] = rho_m[m, r, j]
+                    prev[2, m, r] = e_m[m, r, j]
                     settle(V0, M0, fabs(fv[m, r, j]) + fabs(fv[m, r, j + 1]),
                            fabs(fm[m, r, j]) + fabs(fm[m, r, j + 1]), vpost, &vm, &mm, &em,
                            bnd, &rn, &en)

@@ -11,6 +11,7 @@
 # _multi.advect_mm, whose concentration method it applies to the grid materials.
 
 from libc.math cimport exp, fabs, pow
+from libc.stdlib cimport calloc, free, malloc
 
 from mmpc._inline cimport (clamp, conc_class, conc_fill, conc_fill_class, eos_p, floored,
                             material_flux, remnant_bounds, settle)
@@ -53,6 +54,8 @@ cdef struct Parts:
     double* h      # history variables: h[v * hs + p]
     Py_ssize_t nh
     Py_ssize_t hs
+    int* key       # per new particle: the face that made it (for the order, see particle_sweep)
+    int fkey       # the face being filled
 
 
 cdef double NONE = -1e300  # "no value yet" of a max-combined history variable
@@ -84,6 +87,7 @@ cdef inline Py_ssize_t spawn(Parts P, Py_ssize_t src, Py_ssize_t n, double vol, 
     P.pid[n] = next_id[0]
     next_id[0] += 1
     P.lin[n] = P.lin[src] if P.lin[src] >= 0 else P.pid[src]
+    P.key[n] = P.fkey
     cdef Py_ssize_t v
     for v in range(P.nh):
         P.h[v * P.hs + n] = P.h[v * P.hs + src]  # a split copies the history to both parts
@@ -185,7 +189,7 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                    double[::1] avail, int[::1] cls, int[::1] onp, double[::1] ocent,
                    int[:, :] pband, double[:, :, :] pfm, double[::1] pmf, int r0, int r1,
                    double[:, ::1] ph, double[:, :, :, :] hg, double[:, :, :, :] hf,
-                   double[:, :, :, :] hp, int[::1] hmax, int ng, double[:, ::1] prev,
+                   double[:, :, :, :] hp, int[::1] hmax, int ng, double[:, :, ::1] prev,
                    double front_far):
     """One directional sweep with particles, on lines [r0, r1).
 
@@ -211,7 +215,7 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
     ghost layers) with the material's mass fluxes, combined by max where hmax[v] else
     mass-weighted; particles deleted into the grid form give it theirs, particles created from
     grid-form inflow take the donor's. hf (nh, nmat, lines, NC+1), hp (nh, nmat, lines, NC): work.
-    prev (3, nmat): work (a grid-form material's old state in the previous cell, for the bounds
+    prev (3, nmat, lines): work (a grid-form material's old state in the previous cell, for the bounds
     of a round-off remnant, see _inline.settle).
     front_far (Particles.front_far): where D also holds grid materials, a particle material in A
     with less than this fraction of itself on D's far side lies towards A and fills the flux
@@ -228,7 +232,17 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
     cdef Py_ssize_t nn = n, nh = ph.shape[0], v
     cdef double M0, V0, hval, thv, thm, rn, en, vf_old, rho_old, e_old
     cdef double bnd[4]
+    cdef Py_ssize_t outer, inner, a, b
+    # lines are independent: walk them in memory order (the y sweep's transposed arrays are
+    # contiguous across lines, so there faces and cells go line-interleaved); the particles a
+    # sweep makes are then put in line-by-line order (reorder_new), so the result does not
+    # depend on the walk
+    cdef bint along = vf.strides[2] <= vf.strides[1]
+    cdef int* keys = <int*> malloc(pvol.shape[0] * sizeof(int))
+    if keys == NULL:
+        raise MemoryError()
     cdef Parts P
+    P.key = keys
     P.s = &ps[0]; P.o = &po[0]; P.pa = &pa[0]; P.pb = &pb[0]; P.mat = &pmat[0]
     P.vol = &pvol[0]; P.rho = &prho[0]; P.e = &pe[0]; P.pid = &pid[0]; P.lin = &plin[0]
     P.nh = nh
@@ -237,13 +251,27 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
     bucket(pb, pa, n, NC, start, border, cursor)
     with nogil:
         # which cells hold particles of which material (start of the sweep)
-        for r in range(NL):
-            for j in range(NC):
-                has_p[r, j] = 0
+        outer = NL if along else NC
+        inner = NC if along else NL
+        for a in range(outer):
+            for b in range(inner):
+                if along:
+                    has_p[a, b] = 0
+                else:
+                    has_p[b, a] = 0
         for p in range(n):
             has_p[pb[p], pa[p]] |= (1 << pmat[p])
-        for r in range(r0, r1):
-            for j in range(NC + 1):
+        outer = r1 - r0 if along else NC + 1
+        inner = NC + 1 if along else r1 - r0
+        for a in range(outer):
+            for b in range(inner):
+                if along:
+                    r = r0 + a
+                    j = b
+                else:
+                    r = r0 + b
+                    j = a
+                P.fkey = <int>(r * (NC + 1) + j)
                 f = own[r, j]
                 mf[r, j] = 0.0
                 ef[r, j] = 0.0
@@ -375,6 +403,7 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                         P.e[nn] = fe[m, r, j] / fm[m, r, j]
                         P.pid[nn] = nid
                         P.lin[nn] = -1
+                        P.key[nn] = P.fkey
                         for v in range(nh):
                             P.h[v * P.hs + nn] = hg[v, m, r, D]
                         nid += 1
@@ -388,10 +417,20 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                     pfm[m, r, j] = pmf[m]
                     mf[r, j] += pmf[m]
                 ef[r, j] += pflux_e
+        if not along and nn > n:
+            reorder_new(P, n, nn, next_id, NL * (NC + 1))
         # particle sums per cell after the sweep
+        outer = NL if along else NC
+        inner = NC if along else NL
         for m in range(nm):
-            for r in range(NL):
-                for j in range(NC):
+            for a in range(outer):
+                for b in range(inner):
+                    if along:
+                        r = a
+                        j = b
+                    else:
+                        r = b
+                        j = a
                     pV[m, r, j] = 0.0
                     pM[m, r, j] = 0.0
                     pE[m, r, j] = 0.0
@@ -413,8 +452,17 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
         # cell update
         for r in range(r0, r1):
             for m in range(nm):
-                prev[0, m] = 0.0
-            for j in range(NC):
+                prev[0, m, r] = 0.0
+        outer = r1 - r0 if along else NC
+        inner = NC if along else r1 - r0
+        for a in range(outer):
+            for b in range(inner):
+                if along:
+                    r = r0 + a
+                    j = b
+                else:
+                    r = r0 + b
+                    j = a
                 pv = vol[r, j] + own[r, j + 1] - own[r, j]
                 if first:
                     pv = pv + other[r + 1, j] - other[r, j]
@@ -465,9 +513,9 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                         rho_m[m, r, j] = rn
                         e_m[m, r, j] = en
                         vgrid += vmm
-                    prev[0, m] = vf_old
-                    prev[1, m] = rho_old
-                    prev[2, m] = e_old
+                    prev[0, m, r] = vf_old
+                    prev[1, m, r] = rho_old
+                    prev[2, m, r] = e_old
                     vf[m, r, j] = vmm
                     vsum += vmm
                     if mmm > 0.0:
@@ -507,8 +555,66 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                 pvol[p] *= scale
                 if scale > 0.0:
                     prho[p] /= scale
-
+    free(keys)
     return nn, nid
+
+
+cdef int reorder_new(Parts P, Py_ssize_t n, Py_ssize_t nn, long next_id,
+                     Py_ssize_t nkeys) noexcept nogil:
+    """Put the particles [n, nn) a sweep made in the order of their faces' keys (stable: in
+    the order each face made them) and number them from next_id in that order: the order and
+    ids a line-by-line walk gives. Returns -1 if out of memory (the order is then kept)."""
+    cdef Py_ssize_t k, p, q, cnt = nn - n, v
+    cdef int* start = <int*> calloc(nkeys + 1, sizeof(int))
+    cdef int* dest = <int*> malloc(cnt * sizeof(int))
+    cdef double* td = <double*> malloc(cnt * sizeof(double))
+    cdef long* tl = <long*> malloc(cnt * sizeof(long))
+    cdef int* ti = <int*> malloc(cnt * sizeof(int))
+    if start == NULL or dest == NULL or td == NULL or tl == NULL or ti == NULL:
+        free(start); free(dest); free(td); free(tl); free(ti)
+        return -1
+    for p in range(n, nn):
+        start[P.key[p] + 1] += 1
+    for k in range(nkeys):
+        start[k + 1] += start[k]
+    for p in range(n, nn):
+        dest[p - n] = start[P.key[p]]
+        start[P.key[p]] += 1
+    _permute_d(P.s, n, cnt, dest, td)
+    _permute_d(P.o, n, cnt, dest, td)
+    _permute_d(P.vol, n, cnt, dest, td)
+    _permute_d(P.rho, n, cnt, dest, td)
+    _permute_d(P.e, n, cnt, dest, td)
+    for v in range(P.nh):
+        _permute_d(P.h + v * P.hs, n, cnt, dest, td)
+    _permute_i(P.pa, n, cnt, dest, ti)
+    _permute_i(P.pb, n, cnt, dest, ti)
+    _permute_i(P.mat, n, cnt, dest, ti)
+    for q in range(cnt):
+        tl[dest[q]] = P.lin[n + q]
+    for q in range(cnt):
+        P.lin[n + q] = tl[q]
+        P.pid[n + q] = next_id + q
+    free(start); free(dest); free(td); free(tl); free(ti)
+    return 0
+
+
+cdef inline void _permute_d(double* a, Py_ssize_t n, Py_ssize_t cnt, int* dest,
+                            double* t) noexcept nogil:
+    cdef Py_ssize_t q
+    for q in range(cnt):
+        t[dest[q]] = a[n + q]
+    for q in range(cnt):
+        a[n + q] = t[q]
+
+
+cdef inline void _permute_i(int* a, Py_ssize_t n, Py_ssize_t cnt, int* dest,
+                            int* t) noexcept nogil:
+    cdef Py_ssize_t q
+    for q in range(cnt):
+        t[dest[q]] = a[n + q]
+    for q in range(cnt):
+        a[n + q] = t[q]
 
 
 cdef inline void _grid_history(double[:, :, :, :] hg, double[:, :, :, :] hf,

@@ -166,7 +166,7 @@ class Hydro:
             self.dvm = np.zeros(len(scene.materials))
             self.avail = np.zeros(len(scene.materials))
             self.cls = np.zeros(len(scene.materials), np.int32)
-            self.prev = np.zeros((3, len(scene.materials)))
+            self.prev = np.zeros((3, len(scene.materials), max(s.rho.shape)))  # per line
             NY, NX = s.rho.shape
             nm = len(scene.materials)
             self.fx = [np.zeros((nm, NY, NX + 1)) for _ in range(3)]  # material volume, mass, energy
@@ -176,6 +176,7 @@ class Hydro:
         self.mass_out_m = np.zeros((len(scene.materials), 4))
         self.open_sides = [s for s, b in enumerate(scene.boundaries.sides()) if not b.reflective]
         self.gas, self.gas_reason = resolve_effects(scene)
+        self._advection_dt = None  # the frozen field's Courant limit (advection_dt)
         # mass and internal energy that left through each side (positive = out)
         self.mass_out = np.zeros(4)
         self.ie_out = np.zeros(4)
@@ -243,7 +244,10 @@ class Hydro:
     # -------------------------------------------------------------- stages
     def advection_dt(self):
         """The Courant limit of the frozen velocity field (no gas dynamics): the same formula
-        as eos_visc_dt with c = q = 0, so a forced-on run takes the same steps."""
+        as eos_visc_dt with c = q = 0, so a forced-on run takes the same steps. The field does
+        not change without gas dynamics (advect() only reads it): computed once."""
+        if self._advection_dt is not None:
+            return self._advection_dt
         s, g, cfl = self.state, self.state.geom, self.scene.control.cfl
         I = g.interior
         with self.timer("advection_dt"):
@@ -254,7 +258,8 @@ class Hydro:
                 m = m[I]
                 with np.errstate(divide="ignore"):
                     dts.append(np.where(m > 0, cfl * h / np.where(m > 0, m, 1.0), np.inf).min())
-        return float(min(min(dts), 1e300))
+        self._advection_dt = float(min(min(dts), 1e300))
+        return self._advection_dt
 
     def timestep(self):
         """EOS, viscosity and the stable dt at time n (interior cells); p, q halos."""
