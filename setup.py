@@ -23,7 +23,8 @@ extensions = [
         f"mmpc._{name}",
         [f"mmpc/_{name}.pyx"],
         include_dirs=[numpy.get_include()],
-        extra_compile_args=["-O3"] if not DEBUG else ["-O0", "-g"],
+        extra_compile_args=(["-O3"] if not DEBUG else ["-O0", "-g"]) + ["-fopenmp"],
+        extra_link_args=["-fopenmp"],
         define_macros=[("NPY_NO_DEPRECATED_API", "NPY_1_7_API_VERSION")],
     )
     for name in KERNELS

@@ -35,6 +35,18 @@ cdef inline Py_ssize_t clamp(Py_ssize_t j, Py_ssize_t n) noexcept nogil:
     return j
 
 
+cdef inline Py_ssize_t cut(Py_ssize_t r0, Py_ssize_t r1, Py_ssize_t blk,
+                           Py_ssize_t nb) noexcept nogil:
+    """The first line of block blk of nb over the lines [r0, r1): equal blocks, cut at
+    multiples of 8 lines from r0 (64 bytes of doubles: where the lines are adjacent in memory,
+    two threads never write one cache line)."""
+    cdef Py_ssize_t c
+    if blk >= nb:
+        return r1
+    c = (r1 - r0) * blk // nb
+    return r0 + c - c % 8
+
+
 cdef inline double limited(double up, double don, double down, double sigma,
                            double wratio) noexcept nogil:
     """(1 - sigma) * the van Leer-type limited slope term of CloverLeaf's cell advection
@@ -64,12 +76,13 @@ cdef inline int conc_class(double vD, double vA, double vU) noexcept nogil:
     return 3 if vU > 0.0 else 2
 
 
-cdef inline double conc_fill_class(double[::1] avail, int[::1] cls, int c, double R,
+cdef inline double conc_fill_class(double* avail, int* cls, Py_ssize_t nm, int c, double R,
                                    double sgn, double[:, :, :] fv, Py_ssize_t r,
                                    Py_ssize_t j) noexcept nogil:
     """Fill the volume R from the materials of class c, pro rata, never more of a material than
-    avail holds; adds the signed volumes to fv[:, r, j]. Returns what is still missing."""
-    cdef Py_ssize_t m, nm = avail.shape[0]
+    avail holds (avail, cls: nm values, the caller's per-thread work); adds the signed volumes
+    to fv[:, r, j]. Returns what is still missing."""
+    cdef Py_ssize_t m
     cdef double tot = 0.0, take
     if R <= 0.0:
         return R
@@ -85,13 +98,13 @@ cdef inline double conc_fill_class(double[::1] avail, int[::1] cls, int c, doubl
     return R - take
 
 
-cdef inline double conc_fill(double[::1] avail, int[::1] cls, double R, double sgn,
+cdef inline double conc_fill(double* avail, int* cls, Py_ssize_t nm, double R, double sgn,
                              double[:, :, :] fv, Py_ssize_t r, Py_ssize_t j) noexcept nogil:
     """Fill the volume R class by class, pro rata within a class, never more of a material than
     avail holds; adds the signed volumes to fv[:, r, j]. Returns what is still missing."""
     cdef int c
     for c in range(4):
-        R = conc_fill_class(avail, cls, c, R, sgn, fv, r, j)
+        R = conc_fill_class(avail, cls, nm, c, R, sgn, fv, r, j)
     return R
 
 

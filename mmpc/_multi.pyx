@@ -8,7 +8,9 @@
 
 from libc.math cimport sqrt, fabs
 
-from mmpc._inline cimport (clamp, conc_class, conc_fill, eos_c2, eos_p, floored, material_flux,
+from cython.parallel cimport prange
+
+from mmpc._inline cimport (clamp, cut, conc_class, conc_fill, eos_c2, eos_p, floored, material_flux,
                             remnant_bounds, settle)
 
 cdef double VF_SOUND = 1e-4   # fractions below this do not limit the time step (they carry
@@ -138,8 +140,8 @@ def pdv_mm(bint predict, double dt, double[:, :, ::1] vf, double[:, :, ::1] rho_
 def advect_mm(bint first, int order, double[:, :, :] vf, double[:, :, :] rho_m,
               double[:, :, :] e_m, double[:, :] own, double[:, :] other, double[:, :] vol,
               double[:, :] mf, double[:, :] ef, double[:, :, :] fv, double[:, :, :] fm,
-              double[:, :, :] fe, double[:, :] rho, double[:, :] e, double[::1] avail,
-              int[::1] cls, int r0, int r1, double[:, :, ::1] prev):
+              double[:, :, :] fe, double[:, :] rho, double[:, :] e, double[:, ::1] avail,
+              int[:, ::1] cls, int r0, int r1, double[:, :, ::1] prev):
     """One directional sweep of every material, on lines r in [r0, r1) (rows for the x sweep;
     the y sweep passes every array transposed, so a line is a column).
 
@@ -151,7 +153,9 @@ def advect_mm(bint first, int order, double[:, :, :] vf, double[:, :, :] rho_m,
     first group a material that is not also on the far side goes first (the trailing edge of a
     body: the body's material leaves before the one that follows it).
     Out: fv, fm, fe (nmat, lines, cells+1) material volume, mass, energy fluxes; mf, ef their
-    sums; vf, rho_m, e_m, rho, e updated in place. avail, cls: work arrays of length nmat;
+    sums; vf, rho_m, e_m, rho, e updated in place. avail, cls (blocks, nmat): work, one row per
+    block of lines; the lines are cut into that many blocks, run on as many threads (the
+    lines are independent: the result does not depend on the blocks);
     prev (3, nmat, lines): work (the previous cell's old vf, rho_m, e_m, per line).
     A material whose remaining mass or volume is a round-off remnant of what passed through the
     cell (below REMNANT of it: it has just left) gets its density and specific energy bounded by
@@ -160,6 +164,27 @@ def advect_mm(bint first, int order, double[:, :, :] vf, double[:, :, :] rho_m,
     symmetry plane, seen at 110^2 to t = 0.6). Mass is exact; the energy changes by the
     remnant's mass times the correction.
     """
+    cdef Py_ssize_t blk, nb = avail.shape[0]
+    if nb > r1 - r0:
+        nb = r1 - r0
+    if nb <= 1:
+        with nogil:
+            _mm_lines(first, order, vf, rho_m, e_m, own, other, vol, mf, ef, fv, fm, fe, rho, e,
+                      &avail[0, 0], &cls[0, 0], r0, r1, prev)
+        return
+    with nogil:
+        for blk in prange(nb, num_threads=nb, schedule="static"):
+            _mm_lines(first, order, vf, rho_m, e_m, own, other, vol, mf, ef, fv, fm, fe, rho, e,
+                      &avail[blk, 0], &cls[blk, 0], cut(r0, r1, blk, nb),
+                      cut(r0, r1, blk + 1, nb), prev)
+
+
+cdef void _mm_lines(bint first, int order, double[:, :, :] vf, double[:, :, :] rho_m,
+                    double[:, :, :] e_m, double[:, :] own, double[:, :] other, double[:, :] vol,
+                    double[:, :] mf, double[:, :] ef, double[:, :, :] fv, double[:, :, :] fm,
+                    double[:, :, :] fe, double[:, :] rho, double[:, :] e, double* av, int* cl,
+                    Py_ssize_t rb0, Py_ssize_t rb1, double[:, :, ::1] prev) noexcept nogil:
+    """advect_mm on the lines [rb0, rb1) (one block), av, cl its work."""
     cdef Py_ssize_t nm = vf.shape[0], NC = vf.shape[2], r, j, m, D, A, U, c, a, b
     cdef Py_ssize_t outer, inner
     cdef double f, sgn, rem, tot, take, pvD, pv, vpost, vm, mm, em, vsum, msum, esum, lim, sig
@@ -168,89 +193,88 @@ def advect_mm(bint first, int order, double[:, :, :] vf, double[:, :, :] rho_m,
     # lines are independent: walk them in memory order (the y sweep's transposed arrays are
     # contiguous across lines, so there the faces and cells go line-interleaved)
     cdef bint along = vf.strides[2] <= vf.strides[1]
-    with nogil:
-        outer = r1 - r0 if along else NC + 1
-        inner = NC + 1 if along else r1 - r0
-        for a in range(outer):
-            for b in range(inner):
-                if along:
-                    r = r0 + a
-                    j = b
-                else:
-                    r = r0 + b
-                    j = a
-                f = own[r, j]
-                if f > 0.0:
-                    D = clamp(j - 1, NC); A = clamp(j, NC); U = clamp(j - 2, NC); sgn = 1.0
-                else:
-                    D = clamp(j, NC); A = clamp(j - 1, NC); U = clamp(j + 1, NC); sgn = -1.0
-                pvD = vol[r, D] + own[r, D + 1] - own[r, D]
-                if first:
-                    pvD = pvD + other[r + 1, D] - other[r, D]
-                for m in range(nm):
-                    avail[m] = vf[m, r, D] * pvD
-                    cls[m] = conc_class(vf[m, r, D], vf[m, r, A], vf[m, r, U])
-                    fv[m, r, j] = 0.0
-                conc_fill(avail, cls, fabs(f), sgn, fv, r, j)
-                mf[r, j] = 0.0
-                ef[r, j] = 0.0
-                for m in range(nm):
-                    if fv[m, r, j] == 0.0 or rho_m[m, r, D] <= 0.0:
-                        fm[m, r, j] = 0.0
-                        fe[m, r, j] = 0.0
-                        continue
-                    material_flux(order, fv[m, r, j], sgn, avail[m], rho_m[m, r, U],
-                                  rho_m[m, r, D], rho_m[m, r, A], e_m[m, r, U], e_m[m, r, D],
-                                  e_m[m, r, A], vf[m, r, U] > 0.0 and vf[m, r, A] > 0.0,
-                                  &fm[m, r, j], &fe[m, r, j])
-                    mf[r, j] += fm[m, r, j]
-                    ef[r, j] += fe[m, r, j]
-        for r in range(r0, r1):
+    outer = rb1 - rb0 if along else NC + 1
+    inner = NC + 1 if along else rb1 - rb0
+    for a in range(outer):
+        for b in range(inner):
+            if along:
+                r = rb0 + a
+                j = b
+            else:
+                r = rb0 + b
+                j = a
+            f = own[r, j]
+            if f > 0.0:
+                D = clamp(j - 1, NC); A = clamp(j, NC); U = clamp(j - 2, NC); sgn = 1.0
+            else:
+                D = clamp(j, NC); A = clamp(j - 1, NC); U = clamp(j + 1, NC); sgn = -1.0
+            pvD = vol[r, D] + own[r, D + 1] - own[r, D]
+            if first:
+                pvD = pvD + other[r + 1, D] - other[r, D]
             for m in range(nm):
-                prev[0, m, r] = 0.0
-        outer = r1 - r0 if along else NC
-        inner = NC if along else r1 - r0
-        for a in range(outer):
-            for b in range(inner):
-                if along:
-                    r = r0 + a
-                    j = b
-                else:
-                    r = r0 + b
-                    j = a
-                pv = vol[r, j] + own[r, j + 1] - own[r, j]
-                if first:
-                    pv = pv + other[r + 1, j] - other[r, j]
-                vpost = pv + own[r, j] - own[r, j + 1]
-                vsum = 0.0
-                msum = 0.0
-                esum = 0.0
-                for m in range(nm):
-                    V0 = vf[m, r, j] * pv
-                    M0 = rho_m[m, r, j] * V0
-                    vm = V0 + fv[m, r, j] - fv[m, r, j + 1]
-                    mm = M0 + fm[m, r, j] - fm[m, r, j + 1]
-                    em = M0 * e_m[m, r, j] + fe[m, r, j] - fe[m, r, j + 1]
-                    remnant_bounds(bnd, prev, vf, rho_m, e_m, m, r, j)
-                    prev[0, m, r] = vf[m, r, j]
-                    prev[1, m, r] = rho_m[m, r, j]
-                    prev[2, m, r] = e_m[m, r, j]
-                    settle(V0, M0, fabs(fv[m, r, j]) + fabs(fv[m, r, j + 1]),
-                           fabs(fm[m, r, j]) + fabs(fm[m, r, j + 1]), vpost, &vm, &mm, &em,
-                           bnd, &rn, &en)
-                    rho_m[m, r, j] = rn
-                    e_m[m, r, j] = en
-                    vf[m, r, j] = vm  # volume for now; normalised below
-                    vsum += vm
-                    if mm > 0.0:
-                        msum += mm
-                        esum += em
-                for m in range(nm):
-                    vf[m, r, j] = vf[m, r, j] / vsum if vsum > 0.0 else 0.0
-                    if vsum > 0.0 and vsum != vpost:  # keep the mass in the final volume
-                        rho_m[m, r, j] *= vsum / vpost
-                rho[r, j] = msum / vpost
-                e[r, j] = esum / msum if msum > 0.0 else 0.0
+                av[m] = vf[m, r, D] * pvD
+                cl[m] = conc_class(vf[m, r, D], vf[m, r, A], vf[m, r, U])
+                fv[m, r, j] = 0.0
+            conc_fill(av, cl, nm, fabs(f), sgn, fv, r, j)
+            mf[r, j] = 0.0
+            ef[r, j] = 0.0
+            for m in range(nm):
+                if fv[m, r, j] == 0.0 or rho_m[m, r, D] <= 0.0:
+                    fm[m, r, j] = 0.0
+                    fe[m, r, j] = 0.0
+                    continue
+                material_flux(order, fv[m, r, j], sgn, av[m], rho_m[m, r, U],
+                              rho_m[m, r, D], rho_m[m, r, A], e_m[m, r, U], e_m[m, r, D],
+                              e_m[m, r, A], vf[m, r, U] > 0.0 and vf[m, r, A] > 0.0,
+                              &fm[m, r, j], &fe[m, r, j])
+                mf[r, j] += fm[m, r, j]
+                ef[r, j] += fe[m, r, j]
+    for r in range(rb0, rb1):
+        for m in range(nm):
+            prev[0, m, r] = 0.0
+    outer = rb1 - rb0 if along else NC
+    inner = NC if along else rb1 - rb0
+    for a in range(outer):
+        for b in range(inner):
+            if along:
+                r = rb0 + a
+                j = b
+            else:
+                r = rb0 + b
+                j = a
+            pv = vol[r, j] + own[r, j + 1] - own[r, j]
+            if first:
+                pv = pv + other[r + 1, j] - other[r, j]
+            vpost = pv + own[r, j] - own[r, j + 1]
+            vsum = 0.0
+            msum = 0.0
+            esum = 0.0
+            for m in range(nm):
+                V0 = vf[m, r, j] * pv
+                M0 = rho_m[m, r, j] * V0
+                vm = V0 + fv[m, r, j] - fv[m, r, j + 1]
+                mm = M0 + fm[m, r, j] - fm[m, r, j + 1]
+                em = M0 * e_m[m, r, j] + fe[m, r, j] - fe[m, r, j + 1]
+                remnant_bounds(bnd, prev, vf, rho_m, e_m, m, r, j)
+                prev[0, m, r] = vf[m, r, j]
+                prev[1, m, r] = rho_m[m, r, j]
+                prev[2, m, r] = e_m[m, r, j]
+                settle(V0, M0, fabs(fv[m, r, j]) + fabs(fv[m, r, j + 1]),
+                       fabs(fm[m, r, j]) + fabs(fm[m, r, j + 1]), vpost, &vm, &mm, &em,
+                       bnd, &rn, &en)
+                rho_m[m, r, j] = rn
+                e_m[m, r, j] = en
+                vf[m, r, j] = vm  # volume for now; normalised below
+                vsum += vm
+                if mm > 0.0:
+                    msum += mm
+                    esum += em
+            for m in range(nm):
+                vf[m, r, j] = vf[m, r, j] / vsum if vsum > 0.0 else 0.0
+                if vsum > 0.0 and vsum != vpost:  # keep the mass in the final volume
+                    rho_m[m, r, j] *= vsum / vpost
+            rho[r, j] = msum / vpost
+            e[r, j] = esum / msum if msum > 0.0 else 0.0
 
 
 def ke_to_materials(double[:, ::1] dk, double[:, :, ::1] vf, double[:, :, ::1] rho_m,

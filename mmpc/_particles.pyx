@@ -11,9 +11,10 @@
 # _multi.advect_mm, whose concentration method it applies to the grid materials.
 
 from libc.math cimport exp, fabs, pow
+from cython.parallel cimport prange
 from libc.stdlib cimport calloc, free, malloc
 
-from mmpc._inline cimport (clamp, conc_class, conc_fill, conc_fill_class, eos_p, floored,
+from mmpc._inline cimport (clamp, conc_class, cut, conc_fill, conc_fill_class, eos_p, floored,
                             material_flux, remnant_bounds, settle)
 
 cdef int MPM = 0
@@ -65,6 +66,9 @@ cdef double NONE = -1e300  # "no value yet" of a max-combined history variable
 # daughter of ~1e-17 of a cell that merging cannot reach when alone in a cell). The volume
 # mismatch, <= SLIVER of a flux, is absorbed by the cell update's normalisation (mass exact).
 cdef double SLIVER = 1e-12
+# the work of a particle in a sweep against that of a cell, for dividing the lines among threads
+# (measured: cross 104 ns a cell, blast at 4 per cell ~25 ns a particle more)
+cdef double PWEIGHT = 0.25
 
 
 cdef inline double unfilled(double R, double F) noexcept nogil:
@@ -132,7 +136,7 @@ cdef inline double take_nearest(Parts P, int[::1] order, Py_ssize_t b0, Py_ssize
 
 
 cdef inline double cross_fill(Parts P, int[::1] order, Py_ssize_t b0, Py_ssize_t b1, int D,
-                              int A, int mat_only, int[::1] onp, double edge, double need,
+                              int A, int mat_only, int* onp, double edge, double need,
                               double sgn, bint split, Py_ssize_t* n, long* next_id,
                               double* pmf, double* eflux, int band_A) noexcept nogil:
     """D's particles beyond the face (of material mat_only, or any particle material if < 0)
@@ -186,8 +190,8 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                    long[::1] plin, Py_ssize_t n, long next_id, double[::1] edges,
                    int[::1] start, int[::1] border, int[::1] cursor, int[:, :] has_p,
                    double[:, :, :] pV, double[:, :, :] pM, double[:, :, :] pE,
-                   double[::1] avail, int[::1] cls, int[::1] onp, double[::1] ocent,
-                   int[:, :] pband, double[:, :, :] pfm, double[::1] pmf, int r0, int r1,
+                   double[:, ::1] avail, int[:, ::1] cls, int[:, ::1] onp, double[::1] ocent,
+                   int[:, :] pband, double[:, :, :] pfm, double[:, ::1] pmf, int r0, int r1,
                    double[:, ::1] ph, double[:, :, :, :] hg, double[:, :, :, :] hf,
                    double[:, :, :, :] hp, int[::1] hmax, int ng, double[:, :, ::1] prev,
                    double front_far):
@@ -238,8 +242,20 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
     # sweep makes are then put in line-by-line order (reorder_new), so the result does not
     # depend on the walk
     cdef bint along = vf.strides[2] <= vf.strides[1]
+    cdef Py_ssize_t blk, nb = avail.shape[0]
+    if nb > r1 - r0:
+        nb = r1 - r0
+    if nb < 1:
+        nb = 1
+    if 2 * n + (3 + nm) * (r1 - r0) * (NC + 1) > pvol.shape[0]:
+        raise ValueError("particle_sweep: the particle arrays have no room for a sweep's splits "
+                         "(Particles.ensure)")
     cdef int* keys = <int*> malloc(pvol.shape[0] * sizeof(int))
-    if keys == NULL:
+    cdef Py_ssize_t* base = <Py_ssize_t*> malloc((nb + 1) * sizeof(Py_ssize_t))
+    cdef Py_ssize_t* end = <Py_ssize_t*> malloc(nb * sizeof(Py_ssize_t))
+    cdef Py_ssize_t* cuts = <Py_ssize_t*> malloc((nb + 1) * sizeof(Py_ssize_t))
+    if keys == NULL or base == NULL or end == NULL or cuts == NULL:
+        free(keys); free(base); free(end); free(cuts)
         raise MemoryError()
     cdef Parts P
     P.key = keys
@@ -261,164 +277,34 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                     has_p[b, a] = 0
         for p in range(n):
             has_p[pb[p], pa[p]] |= (1 << pmat[p])
-        outer = r1 - r0 if along else NC + 1
-        inner = NC + 1 if along else r1 - r0
-        for a in range(outer):
-            for b in range(inner):
-                if along:
-                    r = r0 + a
-                    j = b
-                else:
-                    r = r0 + b
-                    j = a
-                P.fkey = <int>(r * (NC + 1) + j)
-                f = own[r, j]
-                mf[r, j] = 0.0
-                ef[r, j] = 0.0
-                for m in range(nm):
-                    fv[m, r, j] = 0.0
-                    fm[m, r, j] = 0.0
-                    fe[m, r, j] = 0.0
-                    if is_pmat[m]:
-                        for v in range(nh):
-                            hf[v, m, r, j] = NONE if hmax[v] else 0.0
-                if f > 0.0:
-                    D = <int>clamp(j - 1, NC); A = <int>clamp(j, NC); U = <int>clamp(j - 2, NC)
-                    sgn = 1.0
-                else:
-                    D = <int>clamp(j, NC); A = <int>clamp(j - 1, NC); U = <int>clamp(j + 1, NC)
-                    sgn = -1.0
-                edge = edges[j]
-                F = fabs(f)
-                b0 = start[r * NC + D]
-                b1 = start[r * NC + D + 1]
-                # materials on particles in D
-                for m in range(nm):
-                    onp[m] = 1 if (has_p[r, D] >> m) & 1 else 0
-                # particles beyond the face: those of D cross towards A (if there is a flux);
-                # those of the other side, or any with no flux, are held on the face
-                Sp = 0.0
-                for q in range(start[r * NC + D], start[r * NC + D + 1]):
-                    p = border[q]
-                    if pa[p] == D and ((sgn > 0.0 and ps[p] > edge) or
-                                       (sgn < 0.0 and ps[p] < edge)):
-                        if f != 0.0:
-                            Sp += pvol[p]
-                        else:
-                            ps[p] = edge
-                if A != D:
-                    for q in range(start[r * NC + A], start[r * NC + A + 1]):
-                        p = border[q]
-                        if pa[p] == A and ((sgn > 0.0 and ps[p] < edge) or
-                                           (sgn < 0.0 and ps[p] > edge)):
-                            ps[p] = edge
-                if F == 0.0:
-                    continue
-                for m in range(nm):
-                    pmf[m] = 0.0
-                pflux_e = 0.0
-                R = F
-                pvD = vol[r, D] + own[r, D + 1] - own[r, D]
-                if first:
-                    pvD = pvD + other[r + 1, D] - other[r, D]
-                for m in range(nm):
-                    avail[m] = vf[m, r, D] * pvD
-                    cls[m] = -1 if onp[m] else conc_class(vf[m, r, D], vf[m, r, A], vf[m, r, U])
-                if method == PIC:
-                    # crossing particles go over whole; grid materials fill what is left
-                    R = cross_fill(P, border, b0, b1, D, A, -1, onp, edge, R, sgn, 0, &nn,
-                                   &nid, &pmf[0], &pflux_e, pband[r, A])
-                    R = unfilled(R, F)
-                else:
-                    # the priority rule: the acceptor is pure in a material the (mixed) donor
-                    # holds and its far side does not: that material lies against the face and
-                    # goes first (its crossing particles, then those nearest the face)
-                    prio = -1
-                    for m in range(nm):
-                        if vf[m, r, A] >= 1.0 - 1e-12 and 0.0 < vf[m, r, D] < 1.0 - 1e-12 \
-                                and vf[m, r, U] <= 0.0:
-                            prio = <int>m
-                    if prio >= 0 and onp[prio]:
-                        R = cross_fill(P, border, b0, b1, D, A, prio, onp, edge, R, sgn, 1,
-                                       &nn, &nid, &pmf[0], &pflux_e, pband[r, A])
-                        R = unfilled(R, F)
-                        R = take_nearest(P, border, b0, b1, D, A, 1 << prio, edge, R, sgn,
-                                         &nn, &nid, &pmf[0], &pflux_e)
-                    elif prio >= 0 and cls[prio] >= 0:
-                        take = R if R < avail[prio] else avail[prio]
-                        fv[prio, r, j] = sgn * take
-                        avail[prio] -= take
-                        R -= take
-                    # then every crossing particle; split them all if they carry too much
-                    R = unfilled(R, F)
-                    R = cross_fill(P, border, b0, b1, D, A, -1, onp, edge, R, sgn, 1, &nn, &nid,
-                                   &pmf[0], &pflux_e, pband[r, A])
-                    R = unfilled(R, F)
-                # grid materials of D (and particle materials D holds without particles) by the
-                # concentration method; under MPM D's particle materials take their place in its
-                # classes, after the grid materials of the same class, split nearest the face
-                # (front: in A, and less than half of it on D's far side -- it lies towards A;
-                # the rest goes after all grid materials, the paper's order). Between particle
-                # materials alone the positions decide: nearest the face first (below).
-                if method == MPM:
-                    front = 0
-                    gridD = 0  # D holds a grid material (cls >= 0): interleave by class
-                    for m in range(nm):
-                        if cls[m] >= 0:
-                            gridD = 1
-                        elif onp[m] and vf[m, r, A] > 0.0 and vf[m, r, U] < front_far:
-                            front |= 1 << m
-                    for c in range(4):
-                        R = conc_fill_class(avail, cls, <int>c, R, sgn, fv, r, j)
-                        R = unfilled(R, F)
-                        if c == 1 and gridD and front and R > 0.0:
-                            R = take_nearest(P, border, b0, b1, D, A, front, edge, R, sgn, &nn,
-                                             &nid, &pmf[0], &pflux_e)
-                else:
-                    R = conc_fill(avail, cls, R, sgn, fv, r, j)
-                for m in range(nm):
-                    if fv[m, r, j] == 0.0 or rho_m[m, r, D] <= 0.0:
-                        continue
-                    material_flux(order, fv[m, r, j], sgn, vf[m, r, D] * pvD, rho_m[m, r, U],
-                                  rho_m[m, r, D], rho_m[m, r, A], e_m[m, r, U], e_m[m, r, D],
-                                  e_m[m, r, A], vf[m, r, U] > 0.0 and vf[m, r, A] > 0.0,
-                                  &fm[m, r, j], &fe[m, r, j])
-                    mf[r, j] += fm[m, r, j]
-                    ef[r, j] += fe[m, r, j]
-                    if is_pmat[m] and fm[m, r, j] != 0.0:
-                        for v in range(nh):
-                            hf[v, m, r, j] = (hg[v, m, r, D] if hmax[v]
-                                              else fm[m, r, j] * hg[v, m, r, D])
-                    if is_pmat[m] and (pband[r, A] >> m) & 1 and fm[m, r, j] != 0.0:
-                        # conflict (b) (§6): grid-form material entering a cell where it is on
-                        # particles becomes a particle there, with the flux's volume and the
-                        # donor's state, on the face (merged later by the §7 rules)
-                        P.s[nn] = edge
-                        P.o[nn] = ocent[r]
-                        P.pa[nn] = A
-                        P.pb[nn] = <int>r
-                        P.mat[nn] = <int>m
-                        P.vol[nn] = fabs(fv[m, r, j])
-                        P.rho[nn] = fm[m, r, j] / fv[m, r, j]
-                        P.e[nn] = fe[m, r, j] / fm[m, r, j]
-                        P.pid[nn] = nid
-                        P.lin[nn] = -1
-                        P.key[nn] = P.fkey
-                        for v in range(nh):
-                            P.h[v * P.hs + nn] = hg[v, m, r, D]
-                        nid += 1
-                        nn += 1
-                R = unfilled(R, F)
-                if R > 0.0 and method == MPM:
-                    # still short: split D's particles nearest the face (any material)
-                    R = take_nearest(P, border, b0, b1, D, A, has_p[r, D], edge, R, sgn, &nn, &nid,
-                                     &pmf[0], &pflux_e)
-                for m in range(nm):
-                    pfm[m, r, j] = pmf[m]
-                    mf[r, j] += pmf[m]
-                ef[r, j] += pflux_e
-        if not along and nn > n:
+        # the faces, a block of lines per thread, each making its particles in its own range
+        balanced_cuts(start, NC, r0, r1, nb, cuts)
+        base[0] = n
+        for blk in range(nb):
+            a = cuts[blk]
+            b = cuts[blk + 1]
+            base[blk + 1] = (base[blk] + start[b * NC] - start[a * NC]
+                             + (3 + nm) * (b - a) * (NC + 1))
+        if nb == 1:
+            end[0] = _faces(P, first, order, method, vf, rho_m, e_m, own, other, vol, mf, ef,
+                            fv, fm, fe, is_pmat, ps, pa, pvol, edges, start, border, has_p,
+                            ocent, pband, pfm, hg, hf, hmax, r0, r1, n, next_id, &avail[0, 0],
+                            &cls[0, 0], &onp[0, 0], &pmf[0, 0], front_far, along)
+        else:
+            for blk in prange(nb, num_threads=nb, schedule="static"):
+                end[blk] = _faces(P, first, order, method, vf, rho_m, e_m, own, other, vol,
+                                  mf, ef, fv, fm, fe, is_pmat, ps, pa, pvol, edges, start,
+                                  border, has_p, ocent, pband, pfm, hg, hf, hmax,
+                                  cuts[blk], cuts[blk + 1], base[blk],
+                                  next_id + base[blk] - n, &avail[blk, 0], &cls[blk, 0],
+                                  &onp[blk, 0], &pmf[blk, 0], front_far, along)
+        nn = n
+        for blk in range(nb):
+            _move(P, base[blk], nn, end[blk] - base[blk])
+            nn += end[blk] - base[blk]
+        if nn > n and (nb > 1 or not along):
             reorder_new(P, n, nn, next_id, NL * (NC + 1))
+        nid = next_id + (nn - n)
         # particle sums per cell after the sweep
         outer = NL if along else NC
         inner = NC if along else NL
@@ -449,104 +335,16 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                         hp[v, pmat[p], pb[p], pa[p]] = hval
                 else:
                     hp[v, pmat[p], pb[p], pa[p]] += prho[p] * pvol[p] * hval
-        # cell update
-        for r in range(r0, r1):
-            for m in range(nm):
-                prev[0, m, r] = 0.0
-        outer = r1 - r0 if along else NC
-        inner = NC if along else r1 - r0
-        for a in range(outer):
-            for b in range(inner):
-                if along:
-                    r = r0 + a
-                    j = b
-                else:
-                    r = r0 + b
-                    j = a
-                pv = vol[r, j] + own[r, j + 1] - own[r, j]
-                if first:
-                    pv = pv + other[r + 1, j] - other[r, j]
-                vpost = pv + own[r, j] - own[r, j + 1]
-                vsum = 0.0
-                msum = 0.0
-                esum = 0.0
-                vgrid = 0.0
-                vpart = 0.0
-                for m in range(nm):
-                    vf_old = vf[m, r, j]
-                    rho_old = rho_m[m, r, j]
-                    e_old = e_m[m, r, j]
-                    if is_pmat[m] and (pband[r, j] >> m) & 1:
-                        # on particles here: the particles' sums (§8)
-                        vmm = pV[m, r, j]
-                        mmm = pM[m, r, j]
-                        emm = pE[m, r, j]
-                        vpart += vmm
-                        if vmm > 0.0 and mmm > 0.0:
-                            rho_m[m, r, j] = mmm / vmm
-                            e_m[m, r, j] = emm / mmm
-                        else:
-                            rho_m[m, r, j] = 0.0
-                            e_m[m, r, j] = 0.0
-                    else:
-                        V0 = vf[m, r, j] * pv
-                        M0 = rho_m[m, r, j] * V0
-                        vmm = V0 + fv[m, r, j] - fv[m, r, j + 1]
-                        mmm = M0 + fm[m, r, j] - fm[m, r, j + 1]
-                        emm = M0 * e_m[m, r, j] + fe[m, r, j] - fe[m, r, j + 1]
-                        thv = fabs(fv[m, r, j]) + fabs(fv[m, r, j + 1])
-                        thm = fabs(fm[m, r, j]) + fabs(fm[m, r, j + 1])
-                        if pV[m, r, j] > 0.0:
-                            # conflict (a): particles that came over are deleted into the grid
-                            vmm += pV[m, r, j]
-                            mmm += pM[m, r, j]
-                            emm += pE[m, r, j]
-                            thv += pV[m, r, j]
-                            thm += pM[m, r, j]
-                            pV[m, r, j] = -1.0  # mark: these particles go
-                        if is_pmat[m] and ng <= j < NC - ng and mmm > 0.0:
-                            _grid_history(hg, hf, hp, hmax, nh, m, r, j, M0, mmm,
-                                          fm[m, r, j] > 0.0, fm[m, r, j + 1] < 0.0,
-                                          pV[m, r, j] < 0.0)
-                        remnant_bounds(bnd, prev, vf, rho_m, e_m, m, r, j)
-                        settle(V0, M0, thv, thm, vpost, &vmm, &mmm, &emm, bnd, &rn, &en)
-                        rho_m[m, r, j] = rn
-                        e_m[m, r, j] = en
-                        vgrid += vmm
-                    prev[0, m, r] = vf_old
-                    prev[1, m, r] = rho_old
-                    prev[2, m, r] = e_old
-                    vf[m, r, j] = vmm
-                    vsum += vmm
-                    if mmm > 0.0:
-                        msum += mmm
-                        esum += emm
-                if method == PIC and vpart > 0.0:
-                    # the particle materials take the volume the grid materials leave
-                    if vpost - vgrid < 1e-6 * vpost:
-                        scale = (1.0 - 1e-6) * vpost / vgrid if vgrid > 0.0 else 1.0
-                        for m in range(nm):
-                            if not (pV[m, r, j] > 0.0 or (has_p[r, j] >> m) & 1):
-                                vf[m, r, j] *= scale
-                        vgrid = vgrid * scale
-                    scale = (vpost - vgrid) / vpart
-                    for m in range(nm):
-                        if pV[m, r, j] > 0.0:
-                            vf[m, r, j] *= scale
-                    vsum = vpost
-                for m in range(nm):
-                    vf[m, r, j] = vf[m, r, j] / vsum if vsum > 0.0 else 0.0
-                    # the density that keeps the material's mass in its final volume
-                    vmm = vf[m, r, j] * vpost
-                    if pV[m, r, j] > 0.0:
-                        rho_m[m, r, j] = pM[m, r, j] / vmm if vmm > 0.0 else 0.0
-                        pE[m, r, j] = vmm / pV[m, r, j]  # from here on: particle volume ratio
-                    elif pV[m, r, j] < 0.0:
-                        pE[m, r, j] = 0.0  # deleted into the grid form
-                    elif vmm > 0.0 and vsum != vpost:
-                        rho_m[m, r, j] *= vsum / vpost
-                rho[r, j] = msum / vpost
-                e[r, j] = esum / msum if msum > 0.0 else 0.0
+        # cell update (line-parallel only along rows: across lines, the y sweep, two threads
+        # took as long as one for it, measured; its faces do gain)
+        if nb == 1 or not along:
+            _cells(first, method, vf, rho_m, e_m, own, other, vol, fv, fm, fe, rho, e, is_pmat,
+                   has_p, pV, pM, pE, pband, hg, hf, hp, hmax, prev, r0, r1, ng, along)
+        else:
+            for blk in prange(nb, num_threads=nb, schedule="static"):
+                _cells(first, method, vf, rho_m, e_m, own, other, vol, fv, fm, fe, rho, e,
+                       is_pmat, has_p, pV, pM, pE, pband, hg, hf, hp, hmax, prev,
+                       cut(r0, r1, blk, nb), cut(r0, r1, blk + 1, nb), ng, along)
         # each particle's volume (and density) follow its cell's material volume: a round-off
         # correction under MPM, the whole point of the rule under PIC
         for p in range(nn):
@@ -556,7 +354,353 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                 if scale > 0.0:
                     prho[p] /= scale
     free(keys)
+    free(base)
+    free(end)
+    free(cuts)
     return nn, nid
+
+
+cdef void balanced_cuts(int[::1] start, Py_ssize_t NC, Py_ssize_t r0, Py_ssize_t r1,
+                        Py_ssize_t nb, Py_ssize_t* cuts) noexcept nogil:
+    """Cut the lines [r0, r1) into nb blocks of about equal work (a line costs its cells plus
+    PWEIGHT a particle; the particles are where a blast or a body is, not spread evenly), at
+    multiples of 8 lines from r0 (where lines are adjacent in memory, two threads never write
+    one cache line). cuts[0] = r0, cuts[nb] = r1."""
+    cdef Py_ssize_t r, blk = 1, c
+    cdef double total = 0.0, acc = 0.0
+    for r in range(r0, r1):
+        total += NC + PWEIGHT * (start[(r + 1) * NC] - start[r * NC])
+    cuts[0] = r0
+    for r in range(r0, r1):
+        if blk >= nb:
+            break
+        acc += NC + PWEIGHT * (start[(r + 1) * NC] - start[r * NC])
+        if acc >= total * blk / nb:
+            c = r + 1 - r0
+            c = c - c % 8
+            cuts[blk] = r0 + c if r0 + c > cuts[blk - 1] else cuts[blk - 1]
+            blk += 1
+    while blk < nb:
+        cuts[blk] = cuts[blk - 1]
+        blk += 1
+    cuts[nb] = r1
+
+
+cdef Py_ssize_t _faces(Parts P, bint first, int order, int method,
+                       double[:, :, :] vf, double[:, :, :] rho_m, double[:, :, :] e_m,
+                       double[:, :] own, double[:, :] other, double[:, :] vol, double[:, :] mf,
+                       double[:, :] ef, double[:, :, :] fv, double[:, :, :] fm,
+                       double[:, :, :] fe, int[::1] is_pmat, double[::1] ps, int[::1] pa,
+                       double[::1] pvol, double[::1] edges, int[::1] start, int[::1] border,
+                       int[:, :] has_p, double[::1] ocent, int[:, :] pband, double[:, :, :] pfm,
+                       double[:, :, :, :] hg, double[:, :, :, :] hf, int[::1] hmax,
+                       Py_ssize_t r0, Py_ssize_t r1, Py_ssize_t nn, long nid, double* avail,
+                       int* cls, int* onp, double* pmf, double front_far,
+                       bint along) noexcept nogil:
+    """particle_sweep's faces on the lines [r0, r1) (one block of lines; avail, cls, onp, pmf its
+    work): the fluxes, and the particles moved, split and made (from index nn on, with ids from
+    nid). Returns the index after the last particle made."""
+    cdef Py_ssize_t nm = vf.shape[0], NC = vf.shape[2], nh = P.nh
+    cdef Py_ssize_t r, j, m, q, b0, b1, p, c, v, outer, inner, a, b
+    cdef int D, A, U, prio, front, gridD
+    cdef double f, F, sgn, edge, pvD, pv, vpost, Sp, ratio, vm_, vd, R, tot, take, lim, sig
+    cdef double mD, vsum, msum, esum, vmm, mmm, emm, vgrid, vpart, scale, pflux_m, pflux_e
+    cdef double M0, V0, hval, thv, thm, rn, en, vf_old, rho_old, e_old
+    cdef double bnd[4]
+    outer = r1 - r0 if along else NC + 1
+    inner = NC + 1 if along else r1 - r0
+    for a in range(outer):
+        for b in range(inner):
+            if along:
+                r = r0 + a
+                j = b
+            else:
+                r = r0 + b
+                j = a
+            P.fkey = <int>(r * (NC + 1) + j)
+            f = own[r, j]
+            mf[r, j] = 0.0
+            ef[r, j] = 0.0
+            for m in range(nm):
+                fv[m, r, j] = 0.0
+                fm[m, r, j] = 0.0
+                fe[m, r, j] = 0.0
+                if is_pmat[m]:
+                    for v in range(nh):
+                        hf[v, m, r, j] = NONE if hmax[v] else 0.0
+            if f > 0.0:
+                D = <int>clamp(j - 1, NC); A = <int>clamp(j, NC); U = <int>clamp(j - 2, NC)
+                sgn = 1.0
+            else:
+                D = <int>clamp(j, NC); A = <int>clamp(j - 1, NC); U = <int>clamp(j + 1, NC)
+                sgn = -1.0
+            edge = edges[j]
+            F = fabs(f)
+            b0 = start[r * NC + D]
+            b1 = start[r * NC + D + 1]
+            # materials on particles in D
+            for m in range(nm):
+                onp[m] = 1 if (has_p[r, D] >> m) & 1 else 0
+            # particles beyond the face: those of D cross towards A (if there is a flux);
+            # those of the other side, or any with no flux, are held on the face
+            Sp = 0.0
+            for q in range(start[r * NC + D], start[r * NC + D + 1]):
+                p = border[q]
+                if pa[p] == D and ((sgn > 0.0 and ps[p] > edge) or
+                                   (sgn < 0.0 and ps[p] < edge)):
+                    if f != 0.0:
+                        Sp += pvol[p]
+                    else:
+                        ps[p] = edge
+            if A != D:
+                for q in range(start[r * NC + A], start[r * NC + A + 1]):
+                    p = border[q]
+                    if pa[p] == A and ((sgn > 0.0 and ps[p] < edge) or
+                                       (sgn < 0.0 and ps[p] > edge)):
+                        ps[p] = edge
+            if F == 0.0:
+                continue
+            for m in range(nm):
+                pmf[m] = 0.0
+            pflux_e = 0.0
+            R = F
+            pvD = vol[r, D] + own[r, D + 1] - own[r, D]
+            if first:
+                pvD = pvD + other[r + 1, D] - other[r, D]
+            for m in range(nm):
+                avail[m] = vf[m, r, D] * pvD
+                cls[m] = -1 if onp[m] else conc_class(vf[m, r, D], vf[m, r, A], vf[m, r, U])
+            if method == PIC:
+                # crossing particles go over whole; grid materials fill what is left
+                R = cross_fill(P, border, b0, b1, D, A, -1, onp, edge, R, sgn, 0, &nn,
+                               &nid, &pmf[0], &pflux_e, pband[r, A])
+                R = unfilled(R, F)
+            else:
+                # the priority rule: the acceptor is pure in a material the (mixed) donor
+                # holds and its far side does not: that material lies against the face and
+                # goes first (its crossing particles, then those nearest the face)
+                prio = -1
+                for m in range(nm):
+                    if vf[m, r, A] >= 1.0 - 1e-12 and 0.0 < vf[m, r, D] < 1.0 - 1e-12 \
+                            and vf[m, r, U] <= 0.0:
+                        prio = <int>m
+                if prio >= 0 and onp[prio]:
+                    R = cross_fill(P, border, b0, b1, D, A, prio, onp, edge, R, sgn, 1,
+                                   &nn, &nid, &pmf[0], &pflux_e, pband[r, A])
+                    R = unfilled(R, F)
+                    R = take_nearest(P, border, b0, b1, D, A, 1 << prio, edge, R, sgn,
+                                     &nn, &nid, &pmf[0], &pflux_e)
+                elif prio >= 0 and cls[prio] >= 0:
+                    take = R if R < avail[prio] else avail[prio]
+                    fv[prio, r, j] = sgn * take
+                    avail[prio] -= take
+                    R -= take
+                # then every crossing particle; split them all if they carry too much
+                R = unfilled(R, F)
+                R = cross_fill(P, border, b0, b1, D, A, -1, onp, edge, R, sgn, 1, &nn, &nid,
+                               &pmf[0], &pflux_e, pband[r, A])
+                R = unfilled(R, F)
+            # grid materials of D (and particle materials D holds without particles) by the
+            # concentration method; under MPM D's particle materials take their place in its
+            # classes, after the grid materials of the same class, split nearest the face
+            # (front: in A, and less than half of it on D's far side -- it lies towards A;
+            # the rest goes after all grid materials, the paper's order). Between particle
+            # materials alone the positions decide: nearest the face first (below).
+            if method == MPM:
+                front = 0
+                gridD = 0  # D holds a grid material (cls >= 0): interleave by class
+                for m in range(nm):
+                    if cls[m] >= 0:
+                        gridD = 1
+                    elif onp[m] and vf[m, r, A] > 0.0 and vf[m, r, U] < front_far:
+                        front |= 1 << m
+                for c in range(4):
+                    R = conc_fill_class(&avail[0], &cls[0], nm, <int>c, R, sgn, fv, r, j)
+                    R = unfilled(R, F)
+                    if c == 1 and gridD and front and R > 0.0:
+                        R = take_nearest(P, border, b0, b1, D, A, front, edge, R, sgn, &nn,
+                                         &nid, &pmf[0], &pflux_e)
+            else:
+                R = conc_fill(&avail[0], &cls[0], nm, R, sgn, fv, r, j)
+            for m in range(nm):
+                if fv[m, r, j] == 0.0 or rho_m[m, r, D] <= 0.0:
+                    continue
+                material_flux(order, fv[m, r, j], sgn, vf[m, r, D] * pvD, rho_m[m, r, U],
+                              rho_m[m, r, D], rho_m[m, r, A], e_m[m, r, U], e_m[m, r, D],
+                              e_m[m, r, A], vf[m, r, U] > 0.0 and vf[m, r, A] > 0.0,
+                              &fm[m, r, j], &fe[m, r, j])
+                mf[r, j] += fm[m, r, j]
+                ef[r, j] += fe[m, r, j]
+                if is_pmat[m] and fm[m, r, j] != 0.0:
+                    for v in range(nh):
+                        hf[v, m, r, j] = (hg[v, m, r, D] if hmax[v]
+                                          else fm[m, r, j] * hg[v, m, r, D])
+                if is_pmat[m] and (pband[r, A] >> m) & 1 and fm[m, r, j] != 0.0:
+                    # conflict (b) (§6): grid-form material entering a cell where it is on
+                    # particles becomes a particle there, with the flux's volume and the
+                    # donor's state, on the face (merged later by the §7 rules)
+                    P.s[nn] = edge
+                    P.o[nn] = ocent[r]
+                    P.pa[nn] = A
+                    P.pb[nn] = <int>r
+                    P.mat[nn] = <int>m
+                    P.vol[nn] = fabs(fv[m, r, j])
+                    P.rho[nn] = fm[m, r, j] / fv[m, r, j]
+                    P.e[nn] = fe[m, r, j] / fm[m, r, j]
+                    P.pid[nn] = nid
+                    P.lin[nn] = -1
+                    P.key[nn] = P.fkey
+                    for v in range(nh):
+                        P.h[v * P.hs + nn] = hg[v, m, r, D]
+                    nid += 1
+                    nn += 1
+            R = unfilled(R, F)
+            if R > 0.0 and method == MPM:
+                # still short: split D's particles nearest the face (any material)
+                R = take_nearest(P, border, b0, b1, D, A, has_p[r, D], edge, R, sgn, &nn, &nid,
+                                 &pmf[0], &pflux_e)
+            for m in range(nm):
+                pfm[m, r, j] = pmf[m]
+                mf[r, j] += pmf[m]
+            ef[r, j] += pflux_e
+    return nn
+
+
+cdef void _cells(bint first, int method,
+                 double[:, :, :] vf, double[:, :, :] rho_m, double[:, :, :] e_m, double[:, :] own,
+                 double[:, :] other, double[:, :] vol, double[:, :, :] fv, double[:, :, :] fm,
+                 double[:, :, :] fe, double[:, :] rho, double[:, :] e, int[::1] is_pmat,
+                 int[:, :] has_p, double[:, :, :] pV, double[:, :, :] pM, double[:, :, :] pE,
+                 int[:, :] pband, double[:, :, :, :] hg, double[:, :, :, :] hf,
+                 double[:, :, :, :] hp, int[::1] hmax, double[:, :, ::1] prev,
+                 Py_ssize_t r0, Py_ssize_t r1, int ng, bint along) noexcept nogil:
+    """particle_sweep's cell update on the lines [r0, r1) (one block of lines)."""
+    cdef Py_ssize_t nm = vf.shape[0], NC = vf.shape[2], nh = hg.shape[0]
+    cdef Py_ssize_t r, j, m, q, b0, b1, p, c, v, outer, inner, a, b
+    cdef int D, A, U, prio, front, gridD
+    cdef double f, F, sgn, edge, pvD, pv, vpost, Sp, ratio, vm_, vd, R, tot, take, lim, sig
+    cdef double mD, vsum, msum, esum, vmm, mmm, emm, vgrid, vpart, scale, pflux_m, pflux_e
+    cdef double M0, V0, hval, thv, thm, rn, en, vf_old, rho_old, e_old
+    cdef double bnd[4]
+    # cell update
+    for r in range(r0, r1):
+        for m in range(nm):
+            prev[0, m, r] = 0.0
+    outer = r1 - r0 if along else NC
+    inner = NC if along else r1 - r0
+    for a in range(outer):
+        for b in range(inner):
+            if along:
+                r = r0 + a
+                j = b
+            else:
+                r = r0 + b
+                j = a
+            pv = vol[r, j] + own[r, j + 1] - own[r, j]
+            if first:
+                pv = pv + other[r + 1, j] - other[r, j]
+            vpost = pv + own[r, j] - own[r, j + 1]
+            vsum = 0.0
+            msum = 0.0
+            esum = 0.0
+            vgrid = 0.0
+            vpart = 0.0
+            for m in range(nm):
+                vf_old = vf[m, r, j]
+                rho_old = rho_m[m, r, j]
+                e_old = e_m[m, r, j]
+                if is_pmat[m] and (pband[r, j] >> m) & 1:
+                    # on particles here: the particles' sums (§8)
+                    vmm = pV[m, r, j]
+                    mmm = pM[m, r, j]
+                    emm = pE[m, r, j]
+                    vpart += vmm
+                    if vmm > 0.0 and mmm > 0.0:
+                        rho_m[m, r, j] = mmm / vmm
+                        e_m[m, r, j] = emm / mmm
+                    else:
+                        rho_m[m, r, j] = 0.0
+                        e_m[m, r, j] = 0.0
+                else:
+                    V0 = vf[m, r, j] * pv
+                    M0 = rho_m[m, r, j] * V0
+                    vmm = V0 + fv[m, r, j] - fv[m, r, j + 1]
+                    mmm = M0 + fm[m, r, j] - fm[m, r, j + 1]
+                    emm = M0 * e_m[m, r, j] + fe[m, r, j] - fe[m, r, j + 1]
+                    thv = fabs(fv[m, r, j]) + fabs(fv[m, r, j + 1])
+                    thm = fabs(fm[m, r, j]) + fabs(fm[m, r, j + 1])
+                    if pV[m, r, j] > 0.0:
+                        # conflict (a): particles that came over are deleted into the grid
+                        vmm += pV[m, r, j]
+                        mmm += pM[m, r, j]
+                        emm += pE[m, r, j]
+                        thv += pV[m, r, j]
+                        thm += pM[m, r, j]
+                        pV[m, r, j] = -1.0  # mark: these particles go
+                    if is_pmat[m] and ng <= j < NC - ng and mmm > 0.0:
+                        _grid_history(hg, hf, hp, hmax, nh, m, r, j, M0, mmm,
+                                      fm[m, r, j] > 0.0, fm[m, r, j + 1] < 0.0,
+                                      pV[m, r, j] < 0.0)
+                    remnant_bounds(bnd, prev, vf, rho_m, e_m, m, r, j)
+                    settle(V0, M0, thv, thm, vpost, &vmm, &mmm, &emm, bnd, &rn, &en)
+                    rho_m[m, r, j] = rn
+                    e_m[m, r, j] = en
+                    vgrid += vmm
+                prev[0, m, r] = vf_old
+                prev[1, m, r] = rho_old
+                prev[2, m, r] = e_old
+                vf[m, r, j] = vmm
+                vsum += vmm
+                if mmm > 0.0:
+                    msum += mmm
+                    esum += emm
+            if method == PIC and vpart > 0.0:
+                # the particle materials take the volume the grid materials leave
+                if vpost - vgrid < 1e-6 * vpost:
+                    scale = (1.0 - 1e-6) * vpost / vgrid if vgrid > 0.0 else 1.0
+                    for m in range(nm):
+                        if not (pV[m, r, j] > 0.0 or (has_p[r, j] >> m) & 1):
+                            vf[m, r, j] *= scale
+                    vgrid = vgrid * scale
+                scale = (vpost - vgrid) / vpart
+                for m in range(nm):
+                    if pV[m, r, j] > 0.0:
+                        vf[m, r, j] *= scale
+                vsum = vpost
+            for m in range(nm):
+                vf[m, r, j] = vf[m, r, j] / vsum if vsum > 0.0 else 0.0
+                # the density that keeps the material's mass in its final volume
+                vmm = vf[m, r, j] * vpost
+                if pV[m, r, j] > 0.0:
+                    rho_m[m, r, j] = pM[m, r, j] / vmm if vmm > 0.0 else 0.0
+                    pE[m, r, j] = vmm / pV[m, r, j]  # from here on: particle volume ratio
+                elif pV[m, r, j] < 0.0:
+                    pE[m, r, j] = 0.0  # deleted into the grid form
+                elif vmm > 0.0 and vsum != vpost:
+                    rho_m[m, r, j] *= vsum / vpost
+            rho[r, j] = msum / vpost
+            e[r, j] = esum / msum if msum > 0.0 else 0.0
+
+
+cdef void _move(Parts P, Py_ssize_t src, Py_ssize_t dst, Py_ssize_t cnt) noexcept nogil:
+    """Particles [src, src + cnt) to [dst, dst + cnt), dst <= src (all fields, history, keys)."""
+    cdef Py_ssize_t q, v
+    if dst == src:
+        return
+    for q in range(cnt):
+        P.s[dst + q] = P.s[src + q]
+        P.o[dst + q] = P.o[src + q]
+        P.pa[dst + q] = P.pa[src + q]
+        P.pb[dst + q] = P.pb[src + q]
+        P.mat[dst + q] = P.mat[src + q]
+        P.vol[dst + q] = P.vol[src + q]
+        P.rho[dst + q] = P.rho[src + q]
+        P.e[dst + q] = P.e[src + q]
+        P.pid[dst + q] = P.pid[src + q]
+        P.lin[dst + q] = P.lin[src + q]
+        P.key[dst + q] = P.key[src + q]
+        for v in range(P.nh):
+            P.h[v * P.hs + dst + q] = P.h[v * P.hs + src + q]
 
 
 cdef int reorder_new(Parts P, Py_ssize_t n, Py_ssize_t nn, long next_id,

@@ -6,10 +6,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import signal
 import sys
 from pathlib import Path
 
+from .driver import MAX_THREADS
 from .scene import SceneError
 
 METHODS = ("grid", "pic", "mpm")
@@ -147,6 +149,9 @@ def main(argv=None):
     r.add_argument("--explain", action="store_true", help="print the stages and exit")
     r.add_argument("--max-steps", type=int, help="stop after N steps, leaving a checkpoint")
     r.add_argument("--restart", metavar="DIR", help="continue the run in DIR")
+    r.add_argument("--threads", type=int,
+                   help="threads for the line-parallel sweeps (default: MMPC_THREADS, else all "
+                        "cores); the results do not depend on it")
     r.add_argument("--check", action="store_true",
                    help="check the invariants (finite, fractions sum to 1, ...) every step")
     r.set_defaults(fn=cmd_run)
@@ -173,6 +178,10 @@ def main(argv=None):
     args = p.parse_args(argv)
     if getattr(args, "max_steps", None) is not None and args.max_steps < 1:
         return _fail(f"--max-steps: got {args.max_steps}, allowed [1, inf)")
+    if getattr(args, "threads", None) is not None:
+        if not 1 <= args.threads <= MAX_THREADS:
+            return _fail(f"--threads: got {args.threads}, allowed [1, {MAX_THREADS}]")
+        os.environ["MMPC_THREADS"] = str(args.threads)
     try:
         return args.fn(args)
     except SceneError as e:

@@ -12,7 +12,7 @@ import numpy as np
 
 from . import _halo, _lagrange, _multi, _particles, _remap
 from .history import codes as history_codes
-from .scene import Scene, Void, pressure
+from .scene import Scene, SceneError, Void, pressure
 from .state import G, State, cell_pressure
 
 SIDES = ("left", "right", "bottom", "top")
@@ -112,6 +112,23 @@ def resolve_effects(scene: Scene):
                    "can change (pure advection)")
 
 
+MAX_THREADS = 256
+
+
+def threads() -> int:
+    """Threads for the line-parallel kernels: MMPC_THREADS, else the cores this process may use.
+    Results do not depend on it (the lines are independent and particles made in a sweep are
+    put in line order)."""
+    import os
+    n = os.environ.get("MMPC_THREADS", "").strip()
+    if n:
+        if not n.isdigit() or not 1 <= int(n) <= MAX_THREADS:
+            raise SceneError(f"MMPC_THREADS: got {n!r}, allowed an integer in [1, {MAX_THREADS}]")
+        return int(n)
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return max(1, min(cores or 1, MAX_THREADS))
+
+
 class Hydro:
     """The grid hydro of one scene: state, boundary set-up and the step."""
 
@@ -119,6 +136,7 @@ class Hydro:
         self.scene = scene
         self.state = state if state is not None else State(scene)
         self.timer = StageTimer()
+        self.threads = threads()
         self.cell_halo, self.node_halo = _halo_modes(scene)
         self.eos = scene.materials[0].eos.params()
         po = scene.particles
@@ -166,6 +184,12 @@ class Hydro:
             self.dvm = np.zeros(len(scene.materials))
             self.avail = np.zeros(len(scene.materials))
             self.cls = np.zeros(len(scene.materials), np.int32)
+            # per-thread work of the line-parallel sweeps (one row a block of lines; rows of
+            # at least 128 bytes, so that two threads never write one cache line)
+            self.avail_t = np.zeros((self.threads, max(16, len(scene.materials))))
+            self.cls_t = np.zeros((self.threads, max(32, len(scene.materials))), np.int32)
+            self.onp_t = np.zeros_like(self.cls_t)
+            self.pmf_t = np.zeros_like(self.avail_t)
             self.prev = np.zeros((3, len(scene.materials), max(s.rho.shape)))  # per line
             NY, NX = s.rho.shape
             nm = len(scene.materials)
@@ -386,7 +410,10 @@ class Hydro:
         s, g, P = self.state, self.state.geom, self.part
         order = self.scene.numerics.remap_order
         nfaces = (g.ny + 2 * G) * (g.nx + 2 * G + 1)
-        P.ensure(P.n + 2 * nfaces)
+        # a sweep splits each particle at most once where it crosses, makes at most three
+        # daughters a face where the flux needs more and one particle a face per material
+        # entering on particles (conflict b): room for that (the kernel checks)
+        P.ensure(P.n + (3 + len(self.scene.materials)) * nfaces)
         border = np.empty(P.cap, np.int32)
         if direction == "x":
             args = (s.vf, s.rho_m, s.e_m, s.vfx, s.vfy, g.vol, s.mfx, s.efx, *self.fx, s.rho,
@@ -404,9 +431,9 @@ class Hydro:
             P.n, P.next_id = _particles.particle_sweep(
                 first, order, self.method_code, *args, P.mat, P.vol, P.rho, P.e, P.pid,
                 P.lin, P.n, P.next_id, edges, self.start, border, self.cursor, has_p, *sums,
-                self.avail, self.cls, self.onp, ocent,
+                self.avail_t, self.cls_t, self.onp_t, ocent,
                 self.pband if direction == "x" else self.pband.T,
-                self.pfx if direction == "x" else self.pfy.transpose(0, 2, 1), self.pmf, r0, r1,
+                self.pfx if direction == "x" else self.pfy.transpose(0, 2, 1), self.pmf_t, r0, r1,
                 P.h, P.hg if direction == "x" else P.hg.transpose(0, 1, 3, 2),
                 self.hfx if direction == "x" else self.hfy.transpose(0, 1, 3, 2),
                 self.hp if direction == "x" else self.hp.transpose(0, 1, 3, 2),
@@ -509,14 +536,14 @@ class Hydro:
             with self.timer(f"advect_materials_{direction}"):
                 if direction == "x":
                     _multi.advect_mm(first, order, s.vf, s.rho_m, s.e_m, s.vfx, s.vfy, g.vol,
-                                     s.mfx, s.efx, *self.fx, s.rho, s.e, self.avail, self.cls,
+                                     s.mfx, s.efx, *self.fx, s.rho, s.e, self.avail_t, self.cls_t,
                                      G - 1, G + ny + 1, self.prev)
                 else:
                     T = lambda a: a.transpose(0, 2, 1)
                     _multi.advect_mm(first, order, T(s.vf), T(s.rho_m), T(s.e_m), s.vfy.T,
                                      s.vfx.T, g.vol.T, s.mfy.T, s.efy.T,
-                                     *[T(a) for a in self.fy], s.rho.T, s.e.T, self.avail,
-                                     self.cls, G - 1, G + nx + 1, self.prev)
+                                     *[T(a) for a in self.fy], s.rho.T, s.e.T, self.avail_t,
+                                     self.cls_t, G - 1, G + nx + 1, self.prev)
         elif direction == "x":
             with self.timer("advect_cells_x"):
                 _remap.advect_cells_x(first, order, s.rho, s.e, s.vfx, s.vfy, s.mfx, s.efx,

@@ -295,6 +295,7 @@ def run(scene: Scene, out=None, *, method: str = "grid", max_steps: Optional[int
         "density_min": float(rho.min()), "density_max": float(rho.max()),
         "errors": ana.get("errors", {}), "diagnostics": ana.get("diagnostics", {}),
         "stages": hydro.timer.report(),
+        "threads": hydro.threads,  # of the line-parallel sweeps (the results do not depend on it)
     }
     if stopped_by:
         summary["stopped_by"] = stopped_by

@@ -43,6 +43,8 @@ def test_cases_lists_every_case_with_a_description():
     (["run", "sod", "--method", "nonsense"], "method"),
     (["run", "sod", "--max-steps", "0"], "max-steps"),
     (["run", "--restart", "/nonexistent/dir"], "restart"),
+    (["run", "sod", "--threads", "0"], "threads"),
+    (["run", "sod", "--threads", "100000"], "threads"),
 ])
 def test_bad_input_is_one_line_and_status_2(args, field, tmp_path):
     r = mmpc(*args, "--out", str(tmp_path / "o"), cwd=tmp_path) if args[0] == "run" and \

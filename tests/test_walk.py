@@ -1,8 +1,10 @@
 """The sweeps walk their lines in memory order (the y sweep's transposed arrays are contiguous
-across lines, so there faces and cells go line-interleaved), and the particles a sweep makes
-are put back in line-by-line order. The result must not depend on the walk: here every grid
-array a sweep takes is handed over in the other memory order (same values), which makes the x
-sweep walk interleaved and the y sweep line by line, and the whole run must agree bit for bit."""
+across lines, so there faces and cells go line-interleaved), cut into blocks of lines run on
+threads, and the particles a sweep makes are put back in line-by-line order with line-by-line
+ids. The result must not depend on the walk or the threads: here every grid array a sweep takes
+is handed over in the other memory order (same values), which makes the x sweep walk
+interleaved and the y sweep line by line, or the run takes 1 or 3 threads, and the runs must
+agree bit for bit."""
 import numpy as np
 import pytest
 
@@ -39,10 +41,11 @@ def final(res):
 
 
 # positions of the arguments typed C-contiguous (::1) in their last axis, which keep their
-# order (particle_sweep: ph, prev; advect_mm: prev; see mmpc/_particles.pyx, mmpc/_multi.pyx).
-# A wrong position shows as the kernel refusing a non-contiguous array, not as a pass.
-PARTICLE_KEEP = {46, 52}
-MULTI_KEEP = {19}
+# order (particle_sweep: the per-thread work avail, cls, onp, pmf, and ph, prev; advect_mm:
+# avail, cls, prev; see mmpc/_particles.pyx, mmpc/_multi.pyx). A wrong position shows as the
+# kernel refusing a non-contiguous array, not as a pass.
+PARTICLE_KEEP = {37, 38, 39, 43, 46, 52}
+MULTI_KEEP = {15, 16, 19}
 
 
 @pytest.mark.parametrize("method", ["grid", "mpm", "pic"])
@@ -55,3 +58,22 @@ def test_the_walk_does_not_change_the_result(monkeypatch, method):
     for a, b in zip(ref, got):
         assert a.shape == b.shape
         assert np.array_equal(a, b)  # bit for bit: same arithmetic in the same order
+
+
+@pytest.mark.parametrize("name, method, params", [
+    ("cross", "mpm", {}),
+    ("blast", "mpm", {"nx": 40, "ny": 40, "t_end": 20.0, "history": "peak_pressure,origin_x"}),
+    ("shell", "mpm", {"nx": 44, "ny": 44, "t_end": 0.2}),
+    ("cross", "grid", {}),
+])
+def test_the_threads_do_not_change_the_result(monkeypatch, name, method, params):
+    runs = []
+    for nt in ("1", "3"):  # 3 blocks on this 2-core machine: uneven cuts, more than cores
+        monkeypatch.setenv("MMPC_THREADS", nt)
+        res = run_case(name, method=method, **params)
+        assert res.summary["threads"] == int(nt)
+        runs.append(final(res) + ([res.hydro.part.h[:, :res.hydro.part.n]]
+                                  if res.hydro.part is not None else []))
+    for a, b in zip(*runs):
+        assert a.shape == b.shape
+        assert np.array_equal(a, b)
