@@ -150,8 +150,8 @@ def main(argv=None):
     r.add_argument("--max-steps", type=int, help="stop after N steps, leaving a checkpoint")
     r.add_argument("--restart", metavar="DIR", help="continue the run in DIR")
     r.add_argument("--threads", type=int,
-                   help="threads for the line-parallel sweeps (default: MMPC_THREADS, else all "
-                        "cores); the results do not depend on it")
+                   help="threads for the line-parallel sweeps (default: MMPC_THREADS, else 1); "
+                        "the results do not depend on it")
     r.add_argument("--check", action="store_true",
                    help="check the invariants (finite, fractions sum to 1, ...) every step")
     r.set_defaults(fn=cmd_run)

@@ -116,17 +116,17 @@ MAX_THREADS = 256
 
 
 def threads() -> int:
-    """Threads for the line-parallel kernels: MMPC_THREADS, else the cores this process may use.
+    """Threads for the line-parallel sweeps: MMPC_THREADS (`mmpc run --threads N`), else 1.
     Results do not depend on it (the lines are independent and particles made in a sweep are
-    put in line order)."""
+    put in line order). One by default: on this 2-core machine two threads made grid-only runs
+    1.2-1.4x faster but particle runs 0.85-1.04x (bench/threads.py)."""
     import os
     n = os.environ.get("MMPC_THREADS", "").strip()
-    if n:
-        if not n.isdigit() or not 1 <= int(n) <= MAX_THREADS:
-            raise SceneError(f"MMPC_THREADS: got {n!r}, allowed an integer in [1, {MAX_THREADS}]")
-        return int(n)
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    return max(1, min(cores or 1, MAX_THREADS))
+    if not n:
+        return 1
+    if not n.isdigit() or not 1 <= int(n) <= MAX_THREADS:
+        raise SceneError(f"MMPC_THREADS: got {n!r}, allowed an integer in [1, {MAX_THREADS}]")
+    return int(n)
 
 
 class Hydro:

@@ -298,9 +298,9 @@ def test_square_small_courant_mpm_better_than_grid():
 
 @pytest.mark.xfail(strict=True, reason="open: at cfl 0.1 the MPM's volume-fraction error is 0.61 "
                    "of grid-only's (0.111 / 0.182), not the quarter it is at cfl 0.5 (0.020 / "
-                   "0.078); the small-volume merge (min_volume 0.02) is the lever (0.05 without "
-                   "it), but the shell needs it (median peak 7.5 without, its particle count "
-                   "explodes)")
+                   "0.078); the small-volume merge (min_volume 0.02) is the lever (0.036 without "
+                   "it, 0.042 merging only partners within 0.3 cell widths), but the shell needs "
+                   "it (median peak 7.2 without, 5.0 with the near-partner rule: its gas smears)")
 def test_square_small_courant_mpm_third_of_grid():
     err = square_l1(0.1)
     assert err["mpm"] <= err["grid"] / 3  # the 2D target, at any Courant number
