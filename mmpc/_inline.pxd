@@ -35,6 +35,19 @@ cdef inline Py_ssize_t clamp(Py_ssize_t j, Py_ssize_t n) noexcept nogil:
     return j
 
 
+cdef inline void walk(bint along, Py_ssize_t r0, Py_ssize_t a, Py_ssize_t b, Py_ssize_t* r,
+                      Py_ssize_t* j) noexcept nogil:
+    """Line r and position j of step (a, b) of a sweep's walk over lines r0... in memory order:
+    along (a line is contiguous) a counts lines and b positions; across (the y sweep's
+    transposed arrays) a counts positions and b lines."""
+    if along:
+        r[0] = r0 + a
+        j[0] = b
+    else:
+        r[0] = r0 + b
+        j[0] = a
+
+
 cdef inline Py_ssize_t cut(Py_ssize_t r0, Py_ssize_t r1, Py_ssize_t blk,
                            Py_ssize_t nb) noexcept nogil:
     """The first line of block blk of nb over the lines [r0, r1): equal blocks, cut at

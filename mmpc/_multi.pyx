@@ -10,8 +10,8 @@ from libc.math cimport sqrt, fabs
 
 from cython.parallel cimport prange
 
-from mmpc._inline cimport (clamp, cut, conc_class, conc_fill, eos_c2, eos_p, floored, material_flux,
-                            remnant_bounds, settle)
+from mmpc._inline cimport (clamp, conc_class, conc_fill, cut, eos_c2, eos_p, floored,
+                            material_flux, remnant_bounds, settle, walk)
 
 cdef double VF_SOUND = 1e-4   # fractions below this do not limit the time step (they carry
 #                              less than 1e-4 of the cell pressure)
@@ -197,12 +197,7 @@ cdef void _mm_lines(bint first, int order, double[:, :, :] vf, double[:, :, :] r
     inner = NC + 1 if along else rb1 - rb0
     for a in range(outer):
         for b in range(inner):
-            if along:
-                r = rb0 + a
-                j = b
-            else:
-                r = rb0 + b
-                j = a
+            walk(along, rb0, a, b, &r, &j)
             f = own[r, j]
             if f > 0.0:
                 D = clamp(j - 1, NC); A = clamp(j, NC); U = clamp(j - 2, NC); sgn = 1.0
@@ -236,12 +231,7 @@ cdef void _mm_lines(bint first, int order, double[:, :, :] vf, double[:, :, :] r
     inner = NC if along else rb1 - rb0
     for a in range(outer):
         for b in range(inner):
-            if along:
-                r = rb0 + a
-                j = b
-            else:
-                r = rb0 + b
-                j = a
+            walk(along, rb0, a, b, &r, &j)
             pv = vol[r, j] + own[r, j + 1] - own[r, j]
             if first:
                 pv = pv + other[r + 1, j] - other[r, j]

@@ -14,8 +14,8 @@ from libc.math cimport exp, fabs, pow
 from cython.parallel cimport prange
 from libc.stdlib cimport calloc, free, malloc
 
-from mmpc._inline cimport (clamp, conc_class, cut, conc_fill, conc_fill_class, eos_p, floored,
-                            material_flux, remnant_bounds, settle)
+from mmpc._inline cimport (clamp, conc_class, conc_fill, conc_fill_class, cut, eos_p, floored,
+                            material_flux, remnant_bounds, settle, walk)
 
 cdef int MPM = 0
 cdef int PIC = 1
@@ -213,14 +213,18 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
     end in a cell without the bit are deleted into the grid form there (conflict (a) of §6);
     a daughter left behind by a split towards such a cell is an ordinary particle.
     pfm (nmat, lines, NC+1): out, the particle mass flux per material and face (for the
-    books); pmf: work of length nmat.
+    books). avail, cls, onp, pmf (blocks, >= nmat): work, one row per block of lines; the lines
+    are cut into that many blocks (by their cells and particles, balanced_cuts), each run on a
+    thread, making its particles in its own range of the arrays; they are compacted and put in
+    line order after (reorder_new), so the result does not depend on the blocks. The arrays
+    need room for 2 n + (3 + nmat) faces particles (checked).
     History (mmpc.history): ph (nh, capacity) the particles' values; hg (nh, nmat, lines, NC)
     the grid copy, advected here where a particle material is in grid form (interior cells, ng
     ghost layers) with the material's mass fluxes, combined by max where hmax[v] else
     mass-weighted; particles deleted into the grid form give it theirs, particles created from
     grid-form inflow take the donor's. hf (nh, nmat, lines, NC+1), hp (nh, nmat, lines, NC): work.
-    prev (3, nmat, lines): work (a grid-form material's old state in the previous cell, for the bounds
-    of a round-off remnant, see _inline.settle).
+    prev (3, nmat, lines): work (a grid-form material's old state in the previous cell of each
+    line, for the bounds of a round-off remnant, see _inline.settle).
     front_far (Particles.front_far): where D also holds grid materials, a particle material in A
     with less than this fraction of itself on D's far side lies towards A and fills the flux
     before D's grid materials that A lacks (the concentration method's order); otherwise the
@@ -228,14 +232,11 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
     unknown. bench/merging.py measures the choice.
     """
     cdef Py_ssize_t nm = vf.shape[0], NL = vf.shape[1], NC = vf.shape[2]
-    cdef Py_ssize_t r, j, m, q, b0, b1, p, c
-    cdef int D, A, U, prio, front, gridD
-    cdef double f, F, sgn, edge, pvD, pv, vpost, Sp, ratio, vm_, vd, R, tot, take, lim, sig
-    cdef double mD, vsum, msum, esum, vmm, mmm, emm, vgrid, vpart, scale, pflux_m, pflux_e
+    cdef Py_ssize_t r, j, m, p
+    cdef double scale
     cdef long nid = next_id
     cdef Py_ssize_t nn = n, nh = ph.shape[0], v
-    cdef double M0, V0, hval, thv, thm, rn, en, vf_old, rho_old, e_old
-    cdef double bnd[4]
+    cdef double hval
     cdef Py_ssize_t outer, inner, a, b
     # lines are independent: walk them in memory order (the y sweep's transposed arrays are
     # contiguous across lines, so there faces and cells go line-interleaved); the particles a
@@ -311,12 +312,7 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
         for m in range(nm):
             for a in range(outer):
                 for b in range(inner):
-                    if along:
-                        r = a
-                        j = b
-                    else:
-                        r = b
-                        j = a
+                    walk(along, 0, a, b, &r, &j)
                     pV[m, r, j] = 0.0
                     pM[m, r, j] = 0.0
                     pE[m, r, j] = 0.0
@@ -403,20 +399,14 @@ cdef Py_ssize_t _faces(Parts P, bint first, int order, int method,
     cdef Py_ssize_t nm = vf.shape[0], NC = vf.shape[2], nh = P.nh
     cdef Py_ssize_t r, j, m, q, b0, b1, p, c, v, outer, inner, a, b
     cdef int D, A, U, prio, front, gridD
-    cdef double f, F, sgn, edge, pvD, pv, vpost, Sp, ratio, vm_, vd, R, tot, take, lim, sig
-    cdef double mD, vsum, msum, esum, vmm, mmm, emm, vgrid, vpart, scale, pflux_m, pflux_e
-    cdef double M0, V0, hval, thv, thm, rn, en, vf_old, rho_old, e_old
+    cdef double f, F, sgn, edge, pvD, Sp, R, take
+    cdef double pflux_e
     cdef double bnd[4]
     outer = r1 - r0 if along else NC + 1
     inner = NC + 1 if along else r1 - r0
     for a in range(outer):
         for b in range(inner):
-            if along:
-                r = r0 + a
-                j = b
-            else:
-                r = r0 + b
-                j = a
+            walk(along, r0, a, b, &r, &j)
             P.fkey = <int>(r * (NC + 1) + j)
             f = own[r, j]
             mf[r, j] = 0.0
@@ -576,11 +566,10 @@ cdef void _cells(bint first, int method,
                  Py_ssize_t r0, Py_ssize_t r1, int ng, bint along) noexcept nogil:
     """particle_sweep's cell update on the lines [r0, r1) (one block of lines)."""
     cdef Py_ssize_t nm = vf.shape[0], NC = vf.shape[2], nh = hg.shape[0]
-    cdef Py_ssize_t r, j, m, q, b0, b1, p, c, v, outer, inner, a, b
-    cdef int D, A, U, prio, front, gridD
-    cdef double f, F, sgn, edge, pvD, pv, vpost, Sp, ratio, vm_, vd, R, tot, take, lim, sig
-    cdef double mD, vsum, msum, esum, vmm, mmm, emm, vgrid, vpart, scale, pflux_m, pflux_e
-    cdef double M0, V0, hval, thv, thm, rn, en, vf_old, rho_old, e_old
+    cdef Py_ssize_t r, j, m, outer, inner, a, b
+    cdef double pv, vpost, ratio, take
+    cdef double vsum, msum, esum, vmm, mmm, emm, vgrid, vpart, scale
+    cdef double M0, V0, thv, thm, rn, en, vf_old, rho_old, e_old
     cdef double bnd[4]
     # cell update
     for r in range(r0, r1):
@@ -590,12 +579,7 @@ cdef void _cells(bint first, int method,
     inner = NC if along else r1 - r0
     for a in range(outer):
         for b in range(inner):
-            if along:
-                r = r0 + a
-                j = b
-            else:
-                r = r0 + b
-                j = a
+            walk(along, r0, a, b, &r, &j)
             pv = vol[r, j] + own[r, j + 1] - own[r, j]
             if first:
                 pv = pv + other[r + 1, j] - other[r, j]
