@@ -112,6 +112,27 @@ cdef inline double mom_limited(double up, double don, double down, double sigma,
     return (1.0 - sigma) * (a if ddw > 0.0 else -a)
 
 
+cdef inline double defect_bounded(double dk, double kpre, double knew, double fkl, double fl,
+                                  double fkr, double fr) noexcept nogil:
+    """The kinetic-energy defect per unit node mass dk, held within what mixing the velocities
+    involved can lose or gain: |dk| <= 2 max |u|^2 over the node's old and new velocity and the
+    two faces' flux velocities (|a|^2 = 2 fke / f). A defect is a mixing variance, at most
+    2 max |u|^2; beyond that it is the round-off of a near-massless node (a shell remnant of
+    2e-34 of a cell beside void took dk = 1e15 at 220^2 with |u| < 1 around, then velocities
+    of 1e14 and dt 1e-17). Never active elsewhere: the results are unchanged."""
+    cdef double u2 = kpre if kpre > knew else knew
+    if fl != 0.0 and 2.0 * fkl / fl > u2:
+        u2 = 2.0 * fkl / fl
+    if fr != 0.0 and 2.0 * fkr / fr > u2:
+        u2 = 2.0 * fkr / fr
+    u2 = 2.0 * u2
+    if dk > u2:
+        return u2
+    if dk < -u2:
+        return -u2
+    return dk
+
+
 cdef inline bint outflow_exceeds(double fl, double fr, double mpre) noexcept nogil:
     """The dual-grid fluxes take more out of the node than it held (a nearly massless node at a
     free surface): the update is then no longer a convex combination of velocities."""
@@ -214,9 +235,11 @@ def advect_mom_x(bint first, int order, double[:, ::1] rho, double[:, ::1] ux,
                     uy[k, i] = ny_
                     if ke_fix:
                         kpre = ox * ox + oy * oy
-                        dk[k, i] = 0.5 * (kpre - nx_ * nx_ - ny_ * ny_) + (
+                        dk[k, i] = defect_bounded(0.5 * (kpre - nx_ * nx_ - ny_ * ny_) + (
                             fke[i - 1] - 0.5 * nflux[i - 1] * kpre
-                            - fke[i] + 0.5 * nflux[i] * kpre) / mpost[i]
+                            - fke[i] + 0.5 * nflux[i] * kpre) / mpost[i],
+                            kpre, nx_ * nx_ + ny_ * ny_, fke[i - 1], nflux[i - 1], fke[i],
+                            nflux[i])
 
 
 def advect_mom_y(bint first, int order, double[:, ::1] rho, double[:, ::1] ux,
@@ -296,9 +319,11 @@ def advect_mom_y(bint first, int order, double[:, ::1] rho, double[:, ::1] ux,
                     uy[k, i] = ny_
                     if ke_fix:
                         kpre = ox * ox + oy * oy
-                        dk[k, i] = 0.5 * (kpre - nx_ * nx_ - ny_ * ny_) + (
+                        dk[k, i] = defect_bounded(0.5 * (kpre - nx_ * nx_ - ny_ * ny_) + (
                             fke[k - 1, i] - 0.5 * nflux[k - 1, i] * kpre
-                            - fke[k, i] + 0.5 * nflux[k, i] * kpre) / mpost[k, i]
+                            - fke[k, i] + 0.5 * nflux[k, i] * kpre) / mpost[k, i],
+                            kpre, nx_ * nx_ + ny_ * ny_, fke[k - 1, i], nflux[k - 1, i],
+                            fke[k, i], nflux[k, i])
 
 
 def ke_to_cells(double[:, ::1] dk, double[:, ::1] e, double[:, ::1] rho, double[:, ::1] vol,
