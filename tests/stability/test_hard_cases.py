@@ -121,6 +121,23 @@ def test_shell_grid_full_resolution_small_step():
     assert abs(r.summary["diagnostics"]["max_mean_gas_density"] / ref - 1) < 0.01
 
 
+def test_shell_grid_220_near_massless_node():
+    # 220^2 past t = 0.043, where a shell remnant of 2e-34 of a cell beside void once took a
+    # kinetic-energy defect of 1e15 per unit mass from a near-massless node: velocities of 1e14
+    # the next step and dt = 1e-17 for ever after (the run stalled). Snapshots every 0.05 as in
+    # the default run: the step sequence that met it. The shell moves at ~1 and its sound speed
+    # is ~4: a healthy step at this cell size is ~4e-4 (about 230 steps to t = 0.1)
+    steps, w = [], Watch()
+
+    def each(h):
+        w(h)  # the suite's invariants, every step
+        steps.append(h.state.dt_prev)
+        assert len(steps) < 2000, f"stalled at t = {h.state.t} with dt = {h.state.dt_prev:.1e}"
+    r = run_case("shell", method="grid", nx=220, ny=220, t_end=0.1, outputs=2, on_step=each)
+    assert min(steps[5:]) > 1e-4  # (after the start-up ramp; measured 4.1e-4 at the least)
+    assert max(np.abs(r.state.ux).max(), np.abs(r.state.uy).max()) < 10.0
+
+
 PIC_EMPTY = ("classical PIC's own failure: whole particles leave a cell of pure particle "
              "material and nothing can fill it (no grid material there), so the cell empties "
              "(volume fractions sum to 0) -- the non-monotonicity MPM's splitting removes")
