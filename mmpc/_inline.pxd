@@ -35,6 +35,17 @@ cdef inline Py_ssize_t clamp(Py_ssize_t j, Py_ssize_t n) noexcept nogil:
     return j
 
 
+cdef inline double swept_volume(bint first, double[:, :] vol, double[:, :] own,
+                                double[:, :] other, Py_ssize_t r, Py_ssize_t j) noexcept nogil:
+    """Cell j of line r's volume as a sweep starts (the Lagrangian volume, written as the cell's
+    volume and its face fluxes): after this sweep's fluxes own, and for the first sweep the
+    other direction's too."""
+    cdef double v = vol[r, j] + own[r, j + 1] - own[r, j]
+    if first:
+        v = v + other[r + 1, j] - other[r, j]
+    return v
+
+
 cdef inline void walk(bint along, Py_ssize_t r0, Py_ssize_t a, Py_ssize_t b, Py_ssize_t* r,
                       Py_ssize_t* j) noexcept nogil:
     """Line r and position j of step (a, b) of a sweep's walk over lines r0... in memory order:

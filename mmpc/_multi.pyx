@@ -11,7 +11,7 @@ from libc.math cimport sqrt, fabs
 from cython.parallel cimport prange
 
 from mmpc._inline cimport (clamp, conc_class, conc_fill, cut, eos_c2, eos_p, floored,
-                            material_flux, remnant_bounds, settle, walk)
+                            material_flux, remnant_bounds, settle, swept_volume, walk)
 
 cdef double VF_SOUND = 1e-4   # fractions below this do not limit the time step (they carry
 #                              less than 1e-4 of the cell pressure)
@@ -203,9 +203,7 @@ cdef void _mm_lines(bint first, int order, double[:, :, :] vf, double[:, :, :] r
                 D = clamp(j - 1, NC); A = clamp(j, NC); U = clamp(j - 2, NC); sgn = 1.0
             else:
                 D = clamp(j, NC); A = clamp(j - 1, NC); U = clamp(j + 1, NC); sgn = -1.0
-            pvD = vol[r, D] + own[r, D + 1] - own[r, D]
-            if first:
-                pvD = pvD + other[r + 1, D] - other[r, D]
+            pvD = swept_volume(first, vol, own, other, r, D)
             for m in range(nm):
                 av[m] = vf[m, r, D] * pvD
                 cl[m] = conc_class(vf[m, r, D], vf[m, r, A], vf[m, r, U])
@@ -232,9 +230,7 @@ cdef void _mm_lines(bint first, int order, double[:, :, :] vf, double[:, :, :] r
     for a in range(outer):
         for b in range(inner):
             walk(along, rb0, a, b, &r, &j)
-            pv = vol[r, j] + own[r, j + 1] - own[r, j]
-            if first:
-                pv = pv + other[r + 1, j] - other[r, j]
+            pv = swept_volume(first, vol, own, other, r, j)
             vpost = pv + own[r, j] - own[r, j + 1]
             vsum = 0.0
             msum = 0.0

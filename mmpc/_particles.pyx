@@ -15,7 +15,7 @@ from cython.parallel cimport prange
 from libc.stdlib cimport calloc, free, malloc
 
 from mmpc._inline cimport (clamp, conc_class, conc_fill, conc_fill_class, cut, eos_p, floored,
-                            material_flux, remnant_bounds, settle, walk)
+                            material_flux, remnant_bounds, settle, swept_volume, walk)
 
 cdef int MPM = 0
 cdef int PIC = 1
@@ -66,8 +66,8 @@ cdef double NONE = -1e300  # "no value yet" of a max-combined history variable
 # daughter of ~1e-17 of a cell that merging cannot reach when alone in a cell). The volume
 # mismatch, <= SLIVER of a flux, is absorbed by the cell update's normalisation (mass exact).
 cdef double SLIVER = 1e-12
-# the work of a particle in a sweep against that of a cell, for dividing the lines among threads
-# (measured: cross 104 ns a cell, blast at 4 per cell ~25 ns a particle more)
+# a rough weight of a particle's work in a sweep against a cell's, for dividing the lines among
+# threads (not tuned: it only balances the threads, the result does not depend on it)
 cdef double PWEIGHT = 0.25
 
 
@@ -244,6 +244,7 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
     # depend on the walk
     cdef bint along = vf.strides[2] <= vf.strides[1]
     cdef Py_ssize_t blk, nb = avail.shape[0]
+    cdef int failed = 0
     if nb > r1 - r0:
         nb = r1 - r0
     if nb < 1:
@@ -304,7 +305,7 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
             _move(P, base[blk], nn, end[blk] - base[blk])
             nn += end[blk] - base[blk]
         if nn > n and (nb > 1 or not along):
-            reorder_new(P, n, nn, next_id, NL * (NC + 1))
+            failed = reorder_new(P, n, nn, next_id, NL * (NC + 1))
         nid = next_id + (nn - n)
         # particle sums per cell after the sweep
         outer = NL if along else NC
@@ -353,6 +354,8 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
     free(base)
     free(end)
     free(cuts)
+    if failed:
+        raise MemoryError("particle_sweep: no memory to put the new particles in line order")
     return nn, nid
 
 
@@ -454,9 +457,7 @@ cdef Py_ssize_t _faces(Parts P, bint first, int order, int method,
                 pmf[m] = 0.0
             pflux_e = 0.0
             R = F
-            pvD = vol[r, D] + own[r, D + 1] - own[r, D]
-            if first:
-                pvD = pvD + other[r + 1, D] - other[r, D]
+            pvD = swept_volume(first, vol, own, other, r, D)
             for m in range(nm):
                 avail[m] = vf[m, r, D] * pvD
                 cls[m] = -1 if onp[m] else conc_class(vf[m, r, D], vf[m, r, A], vf[m, r, U])
@@ -580,9 +581,7 @@ cdef void _cells(bint first, int method,
     for a in range(outer):
         for b in range(inner):
             walk(along, r0, a, b, &r, &j)
-            pv = vol[r, j] + own[r, j + 1] - own[r, j]
-            if first:
-                pv = pv + other[r + 1, j] - other[r, j]
+            pv = swept_volume(first, vol, own, other, r, j)
             vpost = pv + own[r, j] - own[r, j + 1]
             vsum = 0.0
             msum = 0.0
@@ -691,15 +690,13 @@ cdef int reorder_new(Parts P, Py_ssize_t n, Py_ssize_t nn, long next_id,
                      Py_ssize_t nkeys) noexcept nogil:
     """Put the particles [n, nn) a sweep made in the order of their faces' keys (stable: in
     the order each face made them) and number them from next_id in that order: the order and
-    ids a line-by-line walk gives. Returns -1 if out of memory (the order is then kept)."""
+    ids a line-by-line walk gives. Returns -1 if out of memory (nothing changed)."""
     cdef Py_ssize_t k, p, q, cnt = nn - n, v
     cdef int* start = <int*> calloc(nkeys + 1, sizeof(int))
     cdef int* dest = <int*> malloc(cnt * sizeof(int))
-    cdef double* td = <double*> malloc(cnt * sizeof(double))
-    cdef long* tl = <long*> malloc(cnt * sizeof(long))
-    cdef int* ti = <int*> malloc(cnt * sizeof(int))
-    if start == NULL or dest == NULL or td == NULL or tl == NULL or ti == NULL:
-        free(start); free(dest); free(td); free(tl); free(ti)
+    cdef void* tmp = malloc(cnt * sizeof(double))  # room for one field of any of the types
+    if start == NULL or dest == NULL or tmp == NULL:
+        free(start); free(dest); free(tmp)
         return -1
     for p in range(n, nn):
         start[P.key[p] + 1] += 1
@@ -708,41 +705,36 @@ cdef int reorder_new(Parts P, Py_ssize_t n, Py_ssize_t nn, long next_id,
     for p in range(n, nn):
         dest[p - n] = start[P.key[p]]
         start[P.key[p]] += 1
-    _permute_d(P.s, n, cnt, dest, td)
-    _permute_d(P.o, n, cnt, dest, td)
-    _permute_d(P.vol, n, cnt, dest, td)
-    _permute_d(P.rho, n, cnt, dest, td)
-    _permute_d(P.e, n, cnt, dest, td)
+    _permute(P.s + n, cnt, dest, <double*> tmp)
+    _permute(P.o + n, cnt, dest, <double*> tmp)
+    _permute(P.vol + n, cnt, dest, <double*> tmp)
+    _permute(P.rho + n, cnt, dest, <double*> tmp)
+    _permute(P.e + n, cnt, dest, <double*> tmp)
     for v in range(P.nh):
-        _permute_d(P.h + v * P.hs, n, cnt, dest, td)
-    _permute_i(P.pa, n, cnt, dest, ti)
-    _permute_i(P.pb, n, cnt, dest, ti)
-    _permute_i(P.mat, n, cnt, dest, ti)
+        _permute(P.h + v * P.hs + n, cnt, dest, <double*> tmp)
+    _permute(P.pa + n, cnt, dest, <int*> tmp)
+    _permute(P.pb + n, cnt, dest, <int*> tmp)
+    _permute(P.mat + n, cnt, dest, <int*> tmp)
+    _permute(P.lin + n, cnt, dest, <long*> tmp)
     for q in range(cnt):
-        tl[dest[q]] = P.lin[n + q]
-    for q in range(cnt):
-        P.lin[n + q] = tl[q]
         P.pid[n + q] = next_id + q
-    free(start); free(dest); free(td); free(tl); free(ti)
+    free(start); free(dest); free(tmp)
     return 0
 
 
-cdef inline void _permute_d(double* a, Py_ssize_t n, Py_ssize_t cnt, int* dest,
-                            double* t) noexcept nogil:
-    cdef Py_ssize_t q
-    for q in range(cnt):
-        t[dest[q]] = a[n + q]
-    for q in range(cnt):
-        a[n + q] = t[q]
+ctypedef fused field_t:
+    int
+    long
+    double
 
 
-cdef inline void _permute_i(int* a, Py_ssize_t n, Py_ssize_t cnt, int* dest,
-                            int* t) noexcept nogil:
+cdef inline void _permute(field_t* a, Py_ssize_t cnt, int* dest, field_t* t) noexcept nogil:
+    """a[dest[q]] = a[q] for q < cnt, through the work t (cnt values)."""
     cdef Py_ssize_t q
     for q in range(cnt):
-        t[dest[q]] = a[n + q]
+        t[dest[q]] = a[q]
     for q in range(cnt):
-        a[n + q] = t[q]
+        a[q] = t[q]
 
 
 cdef inline void _grid_history(double[:, :, :, :] hg, double[:, :, :, :] hf,

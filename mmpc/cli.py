@@ -11,7 +11,6 @@ import signal
 import sys
 from pathlib import Path
 
-from .driver import MAX_THREADS
 from .scene import SceneError
 
 METHODS = ("grid", "pic", "mpm")
@@ -179,6 +178,7 @@ def main(argv=None):
     if getattr(args, "max_steps", None) is not None and args.max_steps < 1:
         return _fail(f"--max-steps: got {args.max_steps}, allowed [1, inf)")
     if getattr(args, "threads", None) is not None:
+        from .driver import MAX_THREADS
         if not 1 <= args.threads <= MAX_THREADS:
             return _fail(f"--threads: got {args.threads}, allowed [1, {MAX_THREADS}]")
         os.environ["MMPC_THREADS"] = str(args.threads)

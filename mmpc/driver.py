@@ -5,6 +5,7 @@ sweeps (x then y on even steps, y then x on odd ones), each cells -> boundaries 
 """
 from __future__ import annotations
 
+import os
 import time
 from contextlib import contextmanager
 
@@ -120,7 +121,6 @@ def threads() -> int:
     Results do not depend on it (the lines are independent and particles made in a sweep are
     put in line order). One by default: on this 2-core machine two threads made grid-only runs
     1.2-1.4x faster but particle runs 0.85-1.04x (bench/threads.py)."""
-    import os
     n = os.environ.get("MMPC_THREADS", "").strip()
     if not n:
         return 1
@@ -157,11 +157,9 @@ class Hydro:
             self.cursor = np.zeros(NY * NX + 1, np.int32)
             self.has_p = np.zeros((NY, NX), np.int32)
             self.psum = [np.zeros((nm, NY, NX)) for _ in range(3)]
-            self.onp = np.zeros(nm, np.int32)
             self.cellw = [np.zeros((NY, NX)) for _ in range(3)]
             self.pfx = np.zeros((nm, NY, NX + 1))
             self.pfy = np.zeros((nm, NY + 1, NX))
-            self.pmf = np.zeros(nm)
             # bit m of pband: material m lives on particles in that cell this step
             self.pband = np.zeros((NY, NX), np.int32)
             allbits = int(sum(1 << m for m in self.pmats))
@@ -182,8 +180,6 @@ class Hydro:
             self.eosp = self.eosp_all()
             self.pm = np.zeros_like(s.vf)
             self.dvm = np.zeros(len(scene.materials))
-            self.avail = np.zeros(len(scene.materials))
-            self.cls = np.zeros(len(scene.materials), np.int32)
             # per-thread work of the line-parallel sweeps (one row a block of lines; rows of
             # at least 128 bytes, so that two threads never write one cache line)
             self.avail_t = np.zeros((self.threads, max(16, len(scene.materials))))
