@@ -17,7 +17,7 @@ directives = dict(
     initializedcheck=DEBUG,
     nonecheck=False,
 )
-KERNELS = ["lagrange", "remap", "halo", "multi", "particles", "lagmesh"]
+KERNELS = ["lagrange", "remap", "halo", "multi", "particles", "plagrange", "pmerge", "lagmesh"]
 extensions = [
     Extension(
         f"mmpc._{name}",

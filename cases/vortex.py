@@ -3,8 +3,9 @@
 The unit box, the disc r < 0.15 centred at (0.5, 0.75) on particles ("dye", rho 2) in "water"
 (rho 1), velocity u = 2 pi (0.5 - y, x - 0.5) frozen (gas dynamics off by the scene), so the
 dye's particles are split at every face of every step and merged again. Walls all round (the
-rotation runs along them). One revolution takes t = 1. Errors: none exact; diagnostics: the
-smallest particle volume relative to its cell and the largest particle count.
+rotation runs along them). One revolution takes t = 1. Errors (analyse): E = sum |f - f0| /
+sum f0 against the disc turned to time t, and the lag of the dye's centroid behind the rotation
+(the measures of issue 16; docs/verification.md).
 """
 import numpy as np
 
@@ -37,3 +38,26 @@ def scene(nx, ny, t_end, cfl, ppc, outputs, method=METHOD):
         effects=Effects(gas_dynamics=False),
         particles=Particles(method=method, materials=("dye",), ppc=ppc),
     )
+
+
+def analyse(state, scene):
+    """E = sum |f - f0| / sum f0 against the initial disc turned by the rotation to time t
+    (exactly itself after whole revolutions: the measure is meant for t = 1, 2, ...), and the
+    lag of the dye's volume centroid behind the rotation's angle 2 pi t (radians, > 0: behind)."""
+    from mmpc import Circle
+    from mmpc.state import G, cell_fractions
+    g = state.geom
+    t = state.t
+    a = 2 * np.pi * t
+    cx = 0.5 + 0.25 * (-np.sin(a))
+    cy = 0.5 + 0.25 * np.cos(a)
+    f0 = cell_fractions(Circle(cx, cy, 0.15), g, 16)
+    f = state.vf[(1,) + g.interior]
+    X, Y = np.meshgrid(g.xc[G:G + g.nx], g.yc[G:G + g.ny])
+
+    def angle(w):
+        return np.arctan2(np.sum(w * (Y - 0.5)), np.sum(w * (X - 0.5)))
+
+    lag = (angle(f0) - angle(f) + np.pi) % (2 * np.pi) - np.pi
+    return {"errors": {"E_vf": float(np.sum(np.abs(f - f0)) / np.sum(f0)),
+                       "centroid_lag": float(lag)}}

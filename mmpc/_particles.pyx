@@ -1,24 +1,28 @@
-# Marker-particle kernels (METHOD.md §2.2, §4, §5, §7, §8): the Lagrangian move with momentum
-# correction, the monotonised sweep (splitting so that the volume particles carry across a face
-# equals the scheme's volume flux), classical PIC, merging, cell values from particles.
+# Marker-particle kernels of the remap (docs/method.md, "Particles as boxes"; METHOD.md §4, §5,
+# §8): the monotonised sweep (splitting so that the volume particles carry across a face equals
+# the scheme's volume flux) and classical PIC. The Lagrangian stage's particle kernels are in
+# _plagrange.pyx, merging in _pmerge.pyx.
 #
-# Particles are a struct of arrays: x, y (position), pk, pi (cell row and column, ghost-layer
-# indices as the grid), mat, vol, rho, e, pid (id), lin (lineage: the original mother's id, or
-# -1 for a particle that is nobody's daughter).
+# Particles are a struct of arrays: x, y (centre), wx, wy (the widths of the box the particle
+# stands for), sx, sy (the boxes' strain in this step's Lagrangian stage), pk, pi (cell row and
+# column, ghost-layer indices as the grid), mat, vol, rho, e, pid (id), lin (lineage: the
+# original mother's id, or -1 for a particle that is nobody's daughter).
 #
 # The sweep works on "lines" (rows for the x sweep; the y sweep passes every grid array
-# transposed and the particle arrays with the roles of x/y and pi/pk swapped), like
-# _multi.advect_mm, whose concentration method it applies to the grid materials.
+# transposed and the particle arrays with the roles of x/y, wx/wy, sx/sy and pi/pk swapped),
+# like _multi.advect_mm, whose concentration method it applies to the grid materials.
 
-from libc.math cimport exp, fabs, pow
+from libc.math cimport fabs, sqrt
 from cython.parallel cimport prange
 from libc.stdlib cimport calloc, free, malloc
 
-from mmpc._inline cimport (clamp, conc_class, conc_fill, conc_fill_class, cut, eos_p, floored,
-                            material_flux, remnant_bounds, settle, swept_volume, walk)
+from mmpc._boxes cimport box_cut, box_measure
+from mmpc._inline cimport (clamp, conc_class, conc_fill, conc_fill_class, cut, material_flux,
+                            remnant_bounds, settle, swept_volume, walk)
 
-cdef int MPM = 0
-cdef int PIC = 1
+cpdef enum Method:
+    MPM = 0
+    PIC = 1
 
 
 def bucket(int[::1] pb, int[::1] pa, Py_ssize_t n, Py_ssize_t NC, int[::1] start,
@@ -42,8 +46,11 @@ def bucket(int[::1] pb, int[::1] pa, Py_ssize_t n, Py_ssize_t NC, int[::1] start
 
 
 cdef struct Parts:
-    double* s      # coordinate along the sweep
+    double* s      # centre coordinate along the sweep
     double* o      # the other coordinate
+    double* ws     # box width along the sweep
+    double* wo     # box width across
+    double* st     # the box's strain across in the Lagrangian stage (first sweep)
     int* pa        # cell index along the sweep
     int* pb        # line index
     int* mat
@@ -57,6 +64,8 @@ cdef struct Parts:
     Py_ssize_t hs
     int* key       # per new particle: the face that made it (for the order, see particle_sweep)
     int fkey       # the face being filled
+    bint radial    # the sweep runs along the radius of an r-z grid (box_measure)
+    bint first     # the first sweep of the step
 
 
 cdef double NONE = -1e300  # "no value yet" of a max-combined history variable
@@ -69,6 +78,10 @@ cdef double SLIVER = 1e-12
 # a rough weight of a particle's work in a sweep against a cell's, for dividing the lines among
 # threads (not tuned: it only balances the threads, the result does not depend on it)
 cdef double PWEIGHT = 0.25
+# room the sweep needs per face beyond one split per particle and face side: a slab from the
+# nearest particle per filling stage (four classes and the last) and one particle per material
+# entering from the grid form (conflict b); driver.Hydro.particle_sweep reserves it
+cdef Py_ssize_t FACE_ROOM = 5
 
 
 cdef inline double unfilled(double R, double F) noexcept nogil:
@@ -76,12 +89,29 @@ cdef inline double unfilled(double R, double F) noexcept nogil:
     return R if R > SLIVER * F else 0.0
 
 
+cdef inline double _inside(double c, double lo, double hi) noexcept nogil:
+    return lo if c < lo else (hi if c > hi else c)
+
+
+cdef inline double _extend(bint radial, double a, double sgn, double m) noexcept nogil:
+    """The end e of a box that starts at a and runs towards sgn with box_measure m."""
+    cdef double q
+    if not radial:
+        return a + sgn * m
+    q = a * a + sgn * 2.0 * m
+    return sqrt(q) if q > 0.0 else 0.0
+
+
 cdef inline Py_ssize_t spawn(Parts P, Py_ssize_t src, Py_ssize_t n, double vol, int cell,
-                             double pos, long* next_id) noexcept nogil:
-    """A daughter of particle src: its state, volume vol, in cell `cell` of src's line at
-    coordinate pos; lineage = the original mother's id."""
+                             double pos, double width, long* next_id) noexcept nogil:
+    """A daughter of particle src: its state, volume vol, in cell `cell` of src's line, its
+    box centred at pos with width `width` along the sweep (src's across); lineage = the
+    original mother's id."""
     P.s[n] = pos
+    P.ws[n] = width
     P.o[n] = P.o[src]
+    P.wo[n] = P.wo[src]
+    P.st[n] = P.st[src]
     P.pa[n] = cell
     P.pb[n] = P.pb[src]
     P.mat[n] = P.mat[src]
@@ -98,15 +128,75 @@ cdef inline Py_ssize_t spawn(Parts P, Py_ssize_t src, Py_ssize_t n, double vol, 
     return n + 1
 
 
+cdef inline double beyond(Parts P, Py_ssize_t p, double edge, double sgn) noexcept nogil:
+    """The volume of particle p's box beyond the face at edge (on the side sgn points to): its
+    volume times the box's measure there over the whole; in the first sweep divided by the
+    box's strain across (the face's flux is the volume its own motion sweeps at the height it
+    had before the Lagrangian stage; docs/method.md). At most the particle's volume."""
+    cdef double a = P.s[p] - 0.5 * P.ws[p], b = P.s[p] + 0.5 * P.ws[p], f, tot
+    if sgn > 0.0:
+        if b <= edge:
+            return 0.0
+        if a >= edge:
+            f = 1.0
+        else:
+            tot = box_measure(P.radial, a, b)
+            f = box_measure(P.radial, edge, b) / tot if tot > 0.0 else 1.0
+    else:
+        if a >= edge:
+            return 0.0
+        if b <= edge:
+            f = 1.0
+        else:
+            tot = box_measure(P.radial, a, b)
+            f = box_measure(P.radial, a, edge) / tot if tot > 0.0 else 1.0
+    if P.first and P.st[p] > 0.0:
+        f = f / P.st[p]
+    if f > 1.0:
+        f = 1.0
+    return f * P.vol[p]
+
+
+cdef inline Py_ssize_t give(Parts P, Py_ssize_t p, double v, int A, double lo, double hi,
+                            double sgn, Py_ssize_t n, long* next_id) noexcept nogil:
+    """Volume v of particle p over the face into cell A ([lo, hi] along the sweep): the
+    leading part of its box (towards sgn) with that share of its volume becomes a daughter in
+    A (the two pieces keep the box's first moment; the daughter's centre is kept inside A);
+    if v is all of p (to round-off), p goes over whole, where it is. Returns the count."""
+    cdef double a, b, c, keep
+    if v >= P.vol[p] * (1.0 - SLIVER):
+        P.pa[p] = A
+        return n
+    a = P.s[p] - 0.5 * P.ws[p]
+    b = P.s[p] + 0.5 * P.ws[p]
+    keep = (P.vol[p] - v) / P.vol[p]
+    if sgn > 0.0:
+        c = box_cut(P.radial, a, b, keep)
+        n = spawn(P, p, n, v, A, _inside(0.5 * (c + b), lo, hi), b - c, next_id)
+        P.s[p] = 0.5 * (a + c)
+        P.ws[p] = c - a
+    else:
+        c = box_cut(P.radial, a, b, 1.0 - keep)
+        n = spawn(P, p, n, v, A, _inside(0.5 * (a + c), lo, hi), c - a, next_id)
+        P.s[p] = 0.5 * (c + b)
+        P.ws[p] = b - c
+    P.vol[p] -= v
+    return n
+
+
 cdef inline double take_nearest(Parts P, int[::1] order, Py_ssize_t b0, Py_ssize_t b1,
-                                int D, int A, int mats, double edge,
-                                double need, double sgn, Py_ssize_t* n, long* next_id,
-                                double* pmf, double* eflux) noexcept nogil:
-    """Fill `need` volume by splitting D's particles that have not crossed, nearest to the
-    face first, of the materials whose bits are set in mats; daughters go to A on the face; a
-    particle smaller than what is left goes over whole. Returns the volume still missing."""
+                                int D, int A, int mats, double edge, double dlo, double dhi,
+                                double alo, double ahi, double need, double sgn,
+                                Py_ssize_t* n, long* next_id, double* pmf,
+                                double* eflux) noexcept nogil:
+    """Fill `need` volume from D's particles of the materials whose bits are set in mats,
+    the box whose leading end is nearest the face first: a slab of its leading side with the
+    volume still needed goes against the face into A ([alo, ahi]), and what is left of the
+    box steps back by as much as keeps the pair's first moment (inside D, [dlo, dhi]); a
+    particle smaller than what is left goes over whole, where it is. Returns the volume still
+    missing."""
     cdef Py_ssize_t q, best
-    cdef double d, dbest, v
+    cdef double d, dbest, v, a, b, c, e2, old, new, keep
     while need > 0.0:
         best = -1
         dbest = 1e300
@@ -115,7 +205,7 @@ cdef inline double take_nearest(Parts P, int[::1] order, Py_ssize_t b0, Py_ssize
                 continue
             if not (mats >> P.mat[order[q]]) & 1:
                 continue
-            d = fabs(P.s[order[q]] - edge)
+            d = fabs(P.s[order[q]] + sgn * 0.5 * P.ws[order[q]] - edge)
             if d < dbest:
                 dbest = d
                 best = order[q]
@@ -124,11 +214,29 @@ cdef inline double take_nearest(Parts P, int[::1] order, Py_ssize_t b0, Py_ssize
         if P.vol[best] <= need * (1.0 + SLIVER):
             v = P.vol[best]
             P.pa[best] = A
-            P.s[best] = edge
         else:
             v = need
+            a = P.s[best] - 0.5 * P.ws[best]
+            b = P.s[best] + 0.5 * P.ws[best]
+            keep = (P.vol[best] - v) / P.vol[best]
+            if sgn > 0.0:
+                c = box_cut(P.radial, a, b, keep)
+                e2 = _extend(P.radial, edge, 1.0, box_measure(P.radial, c, b))
+                old = 0.5 * (c + b)
+                new = 0.5 * (edge + e2)
+                n[0] = spawn(P, best, n[0], v, A, _inside(new, alo, ahi), e2 - edge, next_id)
+                P.s[best] = 0.5 * (a + c)
+                P.ws[best] = c - a
+            else:
+                c = box_cut(P.radial, a, b, 1.0 - keep)
+                e2 = _extend(P.radial, edge, -1.0, box_measure(P.radial, a, c))
+                old = 0.5 * (a + c)
+                new = 0.5 * (e2 + edge)
+                n[0] = spawn(P, best, n[0], v, A, _inside(new, alo, ahi), edge - e2, next_id)
+                P.s[best] = 0.5 * (c + b)
+                P.ws[best] = b - c
             P.vol[best] -= v
-            n[0] = spawn(P, best, n[0], v, A, edge, next_id)
+            P.s[best] = _inside(P.s[best] - v * (new - old) / P.vol[best], dlo, dhi)
         pmf[P.mat[best]] += sgn * P.rho[best] * v
         eflux[0] += sgn * P.rho[best] * v * P.e[best]
         need -= v
@@ -136,48 +244,55 @@ cdef inline double take_nearest(Parts P, int[::1] order, Py_ssize_t b0, Py_ssize
 
 
 cdef inline double cross_fill(Parts P, int[::1] order, Py_ssize_t b0, Py_ssize_t b1, int D,
-                              int A, int mat_only, int* onp, double edge, double need,
-                              double sgn, bint split, Py_ssize_t* n, long* next_id,
-                              double* pmf, double* eflux, int band_A) noexcept nogil:
-    """D's particles beyond the face (of material mat_only, or any particle material if < 0)
-    fill `need`: if they carry more and `split`, every one splits in proportion, the mother
-    going over and the daughter staying on the face in D (δV < 0); otherwise they go over whole.
-    Returns the volume still missing (0 if they covered it; never below 0)."""
+                              int A, int* onp, double edge, double alo, double ahi,
+                              double need, double sgn, bint split, bint grow, Py_ssize_t* n,
+                              long* next_id, double* pmf, double* eflux) noexcept nogil:
+    """D's particles (of the materials onp marks) whose boxes reach beyond the face fill
+    `need` with the parts beyond (beyond()). split (MPM): if those carry more, every one gives
+    the same share of its part (pro rata); if less and `grow` (D holds no grid material to
+    fill the rest), every one gives as much more, up to all of itself; each gives the leading
+    part of its box (give()). Not split (PIC): the particles whose centre is beyond the face go
+    over whole. Returns the volume still missing (never below 0)."""
     cdef Py_ssize_t q, p
-    cdef double S = 0.0, ratio = 1.0, vm, vd
+    cdef double S = 0.0, ratio = 1.0, v, given = 0.0
+    if need <= 0.0:
+        return need
+    if not split:
+        for q in range(b0, b1):
+            p = order[q]
+            if P.pa[p] == D and P.vol[p] > 0.0 and onp[P.mat[p]] and \
+                    ((sgn > 0.0 and P.s[p] > edge) or (sgn < 0.0 and P.s[p] < edge)):
+                v = P.vol[p]
+                P.pa[p] = A
+                given += v
+                pmf[P.mat[p]] += sgn * P.rho[p] * v
+                eflux[0] += sgn * P.rho[p] * v * P.e[p]
+        return need - given if given < need else 0.0
     for q in range(b0, b1):
         p = order[q]
-        if P.pa[p] == D and P.vol[p] > 0.0 and (mat_only < 0 and onp[P.mat[p]]
-                                                 or P.mat[p] == mat_only) and \
-                ((sgn > 0.0 and P.s[p] > edge) or (sgn < 0.0 and P.s[p] < edge)):
-            S += P.vol[p]
-    if S <= 0.0 or need <= 0.0:
+        if P.pa[p] == D and P.vol[p] > 0.0 and onp[P.mat[p]]:
+            S += beyond(P, p, edge, sgn)
+    if S <= 0.0:
         return need
-    if split and S > need:
+    if split and (S > need * (1.0 + SLIVER) or (grow and S < need)):
         ratio = need / S
     for q in range(b0, b1):
         p = order[q]
-        if P.pa[p] == D and P.vol[p] > 0.0 and (mat_only < 0 and onp[P.mat[p]]
-                                                 or P.mat[p] == mat_only) and \
-                ((sgn > 0.0 and P.s[p] > edge) or (sgn < 0.0 and P.s[p] < edge)):
-            vm = P.vol[p] * ratio
-            vd = P.vol[p] - vm
-            if vd < SLIVER * P.vol[p]:
-                vm = P.vol[p]
-                vd = 0.0
-            if vd > 0.0:
-                n[0] = spawn(P, p, n[0], vd, D, edge, next_id)
-                if not (band_A >> P.mat[p]) & 1:
-                    # the mother goes into the grid form over there (conflict (a)): what is
-                    # left here is an ordinary particle, not a daughter
-                    P.lin[n[0] - 1] = -1
-            P.vol[p] = vm
-            P.pa[p] = A
-            pmf[P.mat[p]] += sgn * P.rho[p] * vm
-            eflux[0] += sgn * P.rho[p] * vm * P.e[p]
-    if S >= need:
+        if P.pa[p] != D or P.vol[p] <= 0.0 or not onp[P.mat[p]]:
+            continue
+        v = beyond(P, p, edge, sgn)
+        if v <= 0.0:
+            continue
+        v = v * ratio
+        if v > P.vol[p] * (1.0 - SLIVER):
+            v = P.vol[p]
+        n[0] = give(P, p, v, A, alo, ahi, sgn, n[0], next_id)
+        given += v
+        pmf[P.mat[p]] += sgn * P.rho[p] * v
+        eflux[0] += sgn * P.rho[p] * v * P.e[p]
+    if given >= need:
         return 0.0
-    return need - S
+    return need - given
 
 
 def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
@@ -185,7 +300,8 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                    double[:, :] other, double[:, :] vol, double[:, :] mf, double[:, :] ef,
                    double[:, :, :] fv, double[:, :, :] fm, double[:, :, :] fe,
                    double[:, :] rho, double[:, :] e, int[::1] is_pmat,
-                   double[::1] ps, double[::1] po, int[::1] pa, int[::1] pb, int[::1] pmat,
+                   double[::1] ps, double[::1] po, double[::1] pws, double[::1] pwo,
+                   double[::1] pst, int[::1] pa, int[::1] pb, int[::1] pmat,
                    double[::1] pvol, double[::1] prho, double[::1] pe, long[::1] pid,
                    long[::1] plin, Py_ssize_t n, long next_id, double[::1] edges,
                    int[::1] start, int[::1] border, int[::1] cursor, int[:, :] has_p,
@@ -194,14 +310,19 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                    int[:, :] pband, double[:, :, :] pfm, double[:, ::1] pmf, int r0, int r1,
                    double[:, ::1] ph, double[:, :, :, :] hg, double[:, :, :, :] hf,
                    double[:, :, :, :] hp, int[::1] hmax, int ng, double[:, :, ::1] prev,
-                   double front_far):
+                   bint radial, double[::1] owid, double[::1] odiv):
     """One directional sweep with particles, on lines [r0, r1).
 
     Per face, with the donor D's content at the start of the sweep (METHOD.md §4, §5):
-    MPM: crossing particles fill the flux; if they carry more, every crossing particle splits
-    (mother over, daughter on the face in D); if less, the particle material the acceptor is
-    pure in fills first by splitting D's particles nearest the face (the priority rule), then
-    D's grid materials by the concentration method, then D's other particles by splitting.
+    MPM (docs/method.md, "Particles as boxes"): the parts of D's boxes beyond the face fill
+    the flux; if they carry more, each gives the same share (pro rata); if less and D holds no
+    grid material, each gives as much more; the leading part of a box goes over as a daughter,
+    the pair keeping the box's first moment. Then D's grid materials by the concentration
+    method; then slabs from D's boxes nearest the face. A donor holding two or more particle
+    materials gives by the concentration classes alone (its boxes overlap, their positions do
+    not order its materials): in each class its grid materials, then slabs of its particle
+    materials of that class nearest the face. Faces without flux (walls, the axis) push the
+    boxes that reach over back inside.
     PIC: crossing particles go over whole; grid materials fill what is left (never below 0);
     after the sweep the particle materials take the volume the grid materials leave.
     Grid materials and particle materials in cells without particles go by _multi's rules.
@@ -212,12 +333,18 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
     step (everywhere under coverage "all", the interface band under "band"). Particles that
     end in a cell without the bit are deleted into the grid form there (conflict (a) of §6);
     a daughter left behind by a split towards such a cell is an ordinary particle.
+    pws, pwo: the boxes' widths along and across the sweep; pst: their strain across (used in
+    the first sweep, see beyond()); radial: the sweep runs along an r-z grid's radius; owid,
+    odiv (per line): the cell width across and the factor that turns a box's area times it
+    into volume (the radius of the line's centre for the x sweep of an r-z grid, else 1), for
+    the particles made from grid-form inflow.
     pfm (nmat, lines, NC+1): out, the particle mass flux per material and face (for the
     books). avail, cls, onp, pmf (blocks, >= nmat): work, one row per block of lines; the lines
     are cut into that many blocks (by their cells and particles, balanced_cuts), each run on a
     thread, making its particles in its own range of the arrays; they are compacted and put in
     line order after (reorder_new), so the result does not depend on the blocks. The arrays
-    need room for 2 n + (3 + nmat) faces particles (checked).
+    need room for 3 n + (FACE_ROOM + nmat) faces particles (checked): a particle splits at
+    most once at each of its cell's two faces.
     History (mmpc.history): ph (nh, capacity) the particles' values; hg (nh, nmat, lines, NC)
     the grid copy, advected here where a particle material is in grid form (interior cells, ng
     ghost layers) with the material's mass fluxes, combined by max where hmax[v] else
@@ -225,11 +352,6 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
     grid-form inflow take the donor's. hf (nh, nmat, lines, NC+1), hp (nh, nmat, lines, NC): work.
     prev (3, nmat, lines): work (a grid-form material's old state in the previous cell of each
     line, for the bounds of a round-off remnant, see _inline.settle).
-    front_far (Particles.front_far): where D also holds grid materials, a particle material in A
-    with less than this fraction of itself on D's far side lies towards A and fills the flux
-    before D's grid materials that A lacks (the concentration method's order); otherwise the
-    paper's order holds (grid materials first) -- on both sides of D, where it lies in D is
-    unknown. bench/merging.py measures the choice.
     """
     cdef Py_ssize_t nm = vf.shape[0], NL = vf.shape[1], NC = vf.shape[2]
     cdef Py_ssize_t r, j, m, p
@@ -249,7 +371,7 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
         nb = r1 - r0
     if nb < 1:
         nb = 1
-    if 2 * n + (3 + nm) * (r1 - r0) * (NC + 1) > pvol.shape[0]:
+    if 3 * n + (FACE_ROOM + nm) * (r1 - r0) * (NC + 1) > pvol.shape[0]:
         raise ValueError("particle_sweep: the particle arrays have no room for a sweep's splits "
                          "(Particles.ensure)")
     cdef int* keys = <int*> malloc(pvol.shape[0] * sizeof(int))
@@ -262,6 +384,9 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
     cdef Parts P
     P.key = keys
     P.s = &ps[0]; P.o = &po[0]; P.pa = &pa[0]; P.pb = &pb[0]; P.mat = &pmat[0]
+    P.ws = &pws[0]; P.wo = &pwo[0]; P.st = &pst[0]
+    P.radial = radial
+    P.first = first
     P.vol = &pvol[0]; P.rho = &prho[0]; P.e = &pe[0]; P.pid = &pid[0]; P.lin = &plin[0]
     P.nh = nh
     P.hs = ph.shape[1]
@@ -285,13 +410,13 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
         for blk in range(nb):
             a = cuts[blk]
             b = cuts[blk + 1]
-            base[blk + 1] = (base[blk] + start[b * NC] - start[a * NC]
-                             + (3 + nm) * (b - a) * (NC + 1))
+            base[blk + 1] = (base[blk] + 2 * (start[b * NC] - start[a * NC])
+                             + (FACE_ROOM + nm) * (b - a) * (NC + 1))
         if nb == 1:
             end[0] = _faces(P, first, order, method, vf, rho_m, e_m, own, other, vol, mf, ef,
                             fv, fm, fe, is_pmat, ps, pa, pvol, edges, start, border, has_p,
                             ocent, pband, pfm, hg, hf, hmax, r0, r1, n, next_id, &avail[0, 0],
-                            &cls[0, 0], &onp[0, 0], &pmf[0, 0], front_far, along)
+                            &cls[0, 0], &onp[0, 0], &pmf[0, 0], owid, odiv, along)
         else:
             for blk in prange(nb, num_threads=nb, schedule="static"):
                 end[blk] = _faces(P, first, order, method, vf, rho_m, e_m, own, other, vol,
@@ -299,7 +424,7 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                                   border, has_p, ocent, pband, pfm, hg, hf, hmax,
                                   cuts[blk], cuts[blk + 1], base[blk],
                                   next_id + base[blk] - n, &avail[blk, 0], &cls[blk, 0],
-                                  &onp[blk, 0], &pmf[blk, 0], front_far, along)
+                                  &onp[blk, 0], &pmf[blk, 0], owid, odiv, along)
         nn = n
         for blk in range(nb):
             _move(P, base[blk], nn, end[blk] - base[blk])
@@ -342,10 +467,12 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                 _cells(first, method, vf, rho_m, e_m, own, other, vol, fv, fm, fe, rho, e,
                        is_pmat, has_p, pV, pM, pE, pband, hg, hf, hp, hmax, prev,
                        cut(r0, r1, blk, nb), cut(r0, r1, blk + 1, nb), ng, along)
-        # each particle's volume (and density) follow its cell's material volume: a round-off
-        # correction under MPM, the whole point of the rule under PIC
+        # under MPM each particle's volume (and density) follow its cell's material volume (a
+        # round-off correction); under PIC the particles keep theirs: a cell they crowd holds
+        # them denser than they are, and they are as large as before when they spread again
+        # (PIC's flaw is that noise, not a loss of volume)
         for p in range(nn):
-            if pvol[p] > 0.0 and pV[pmat[p], pb[p], pa[p]] != 0.0:
+            if method == MPM and pvol[p] > 0.0 and pV[pmat[p], pb[p], pa[p]] != 0.0:
                 scale = pE[pmat[p], pb[p], pa[p]]
                 pvol[p] *= scale
                 if scale > 0.0:
@@ -394,17 +521,16 @@ cdef Py_ssize_t _faces(Parts P, bint first, int order, int method,
                        int[:, :] has_p, double[::1] ocent, int[:, :] pband, double[:, :, :] pfm,
                        double[:, :, :, :] hg, double[:, :, :, :] hf, int[::1] hmax,
                        Py_ssize_t r0, Py_ssize_t r1, Py_ssize_t nn, long nid, double* avail,
-                       int* cls, int* onp, double* pmf, double front_far,
+                       int* cls, int* onp, double* pmf, double[::1] owid, double[::1] odiv,
                        bint along) noexcept nogil:
     """particle_sweep's faces on the lines [r0, r1) (one block of lines; avail, cls, onp, pmf its
     work): the fluxes, and the particles moved, split and made (from index nn on, with ids from
     nid). Returns the index after the last particle made."""
     cdef Py_ssize_t nm = vf.shape[0], NC = vf.shape[2], nh = P.nh
     cdef Py_ssize_t r, j, m, q, b0, b1, p, c, v, outer, inner, a, b
-    cdef int D, A, U, prio, front, gridD
-    cdef double f, F, sgn, edge, pvD, Sp, R, take
+    cdef int D, A, U, L, nonp, gridD, mask
+    cdef double f, F, sgn, edge, pvD, R, e2, dlo, dhi, alo, ahi
     cdef double pflux_e
-    cdef double bnd[4]
     outer = r1 - r0 if along else NC + 1
     inner = NC + 1 if along else r1 - r0
     for a in range(outer):
@@ -421,97 +547,82 @@ cdef Py_ssize_t _faces(Parts P, bint first, int order, int method,
                 if is_pmat[m]:
                     for v in range(nh):
                         hf[v, m, r, j] = NONE if hmax[v] else 0.0
+            edge = edges[j]
+            if f == 0.0:
+                # no flux (walls, the axis, fluid at rest): the boxes of both cells that reach
+                # over the face are pushed back to their side
+                L = <int>clamp(j - 1, NC)
+                D = <int>clamp(j, NC)
+                if L != D:
+                    for q in range(start[r * NC + L], start[r * NC + L + 1]):
+                        p = border[q]
+                        if pa[p] == L and P.s[p] + 0.5 * P.ws[p] > edge:
+                            P.s[p] = edge - 0.5 * P.ws[p]
+                    for q in range(start[r * NC + D], start[r * NC + D + 1]):
+                        p = border[q]
+                        if pa[p] == D and P.s[p] - 0.5 * P.ws[p] < edge:
+                            P.s[p] = edge + 0.5 * P.ws[p]
+                continue
             if f > 0.0:
                 D = <int>clamp(j - 1, NC); A = <int>clamp(j, NC); U = <int>clamp(j - 2, NC)
                 sgn = 1.0
             else:
                 D = <int>clamp(j, NC); A = <int>clamp(j - 1, NC); U = <int>clamp(j + 1, NC)
                 sgn = -1.0
-            edge = edges[j]
             F = fabs(f)
             b0 = start[r * NC + D]
             b1 = start[r * NC + D + 1]
-            # materials on particles in D
-            for m in range(nm):
-                onp[m] = 1 if (has_p[r, D] >> m) & 1 else 0
-            # particles beyond the face: those of D cross towards A (if there is a flux);
-            # those of the other side, or any with no flux, are held on the face
-            Sp = 0.0
-            for q in range(start[r * NC + D], start[r * NC + D + 1]):
-                p = border[q]
-                if pa[p] == D and ((sgn > 0.0 and ps[p] > edge) or
-                                   (sgn < 0.0 and ps[p] < edge)):
-                    if f != 0.0:
-                        Sp += pvol[p]
-                    else:
-                        ps[p] = edge
-            if A != D:
-                for q in range(start[r * NC + A], start[r * NC + A + 1]):
-                    p = border[q]
-                    if pa[p] == A and ((sgn > 0.0 and ps[p] < edge) or
-                                       (sgn < 0.0 and ps[p] > edge)):
-                        ps[p] = edge
-            if F == 0.0:
-                continue
+            dlo = edges[D]
+            dhi = edges[D + 1]
+            alo = edges[A]
+            ahi = edges[A + 1]
             for m in range(nm):
                 pmf[m] = 0.0
             pflux_e = 0.0
             R = F
             pvD = swept_volume(first, vol, own, other, r, D)
+            # materials on particles in D (onp), D's grid materials' classes (cls)
+            nonp = 0
+            gridD = 0
             for m in range(nm):
                 avail[m] = vf[m, r, D] * pvD
-                cls[m] = -1 if onp[m] else conc_class(vf[m, r, D], vf[m, r, A], vf[m, r, U])
+                onp[m] = 1 if (has_p[r, D] >> m) & 1 else 0
+                nonp += onp[m]
+                if onp[m]:
+                    cls[m] = -1
+                else:
+                    cls[m] = conc_class(vf[m, r, D], vf[m, r, A], vf[m, r, U])
+                    if cls[m] >= 0 and avail[m] > 0.0:
+                        gridD = 1
             if method == PIC:
                 # crossing particles go over whole; grid materials fill what is left
-                R = cross_fill(P, border, b0, b1, D, A, -1, onp, edge, R, sgn, 0, &nn,
-                               &nid, &pmf[0], &pflux_e, pband[r, A])
+                R = cross_fill(P, border, b0, b1, D, A, onp, edge, alo, ahi, R, sgn, 0, 0,
+                               &nn, &nid, &pmf[0], &pflux_e)
                 R = unfilled(R, F)
-            else:
-                # the priority rule: the acceptor is pure in a material the (mixed) donor
-                # holds and its far side does not: that material lies against the face and
-                # goes first (its crossing particles, then those nearest the face)
-                prio = -1
+                R = conc_fill(&avail[0], &cls[0], nm, R, sgn, fv, r, j)
+            elif nonp >= 2:
+                # two or more particle materials: by the classes (onp = 1 + class)
                 for m in range(nm):
-                    if vf[m, r, A] >= 1.0 - 1e-12 and 0.0 < vf[m, r, D] < 1.0 - 1e-12 \
-                            and vf[m, r, U] <= 0.0:
-                        prio = <int>m
-                if prio >= 0 and onp[prio]:
-                    R = cross_fill(P, border, b0, b1, D, A, prio, onp, edge, R, sgn, 1,
-                                   &nn, &nid, &pmf[0], &pflux_e, pband[r, A])
-                    R = unfilled(R, F)
-                    R = take_nearest(P, border, b0, b1, D, A, 1 << prio, edge, R, sgn,
-                                     &nn, &nid, &pmf[0], &pflux_e)
-                elif prio >= 0 and cls[prio] >= 0:
-                    take = R if R < avail[prio] else avail[prio]
-                    fv[prio, r, j] = sgn * take
-                    avail[prio] -= take
-                    R -= take
-                # then every crossing particle; split them all if they carry too much
-                R = unfilled(R, F)
-                R = cross_fill(P, border, b0, b1, D, A, -1, onp, edge, R, sgn, 1, &nn, &nid,
-                               &pmf[0], &pflux_e, pband[r, A])
-                R = unfilled(R, F)
-            # grid materials of D (and particle materials D holds without particles) by the
-            # concentration method; under MPM D's particle materials take their place in its
-            # classes, after the grid materials of the same class, split nearest the face
-            # (front: in A, and less than half of it on D's far side -- it lies towards A;
-            # the rest goes after all grid materials, the paper's order). Between particle
-            # materials alone the positions decide: nearest the face first (below).
-            if method == MPM:
-                front = 0
-                gridD = 0  # D holds a grid material (cls >= 0): interleave by class
-                for m in range(nm):
-                    if cls[m] >= 0:
-                        gridD = 1
-                    elif onp[m] and vf[m, r, A] > 0.0 and vf[m, r, U] < front_far:
-                        front |= 1 << m
+                    if onp[m]:
+                        c = conc_class(vf[m, r, D], vf[m, r, A], vf[m, r, U])
+                        onp[m] = <int>(1 + (c if c >= 0 else 2))
                 for c in range(4):
                     R = conc_fill_class(&avail[0], &cls[0], nm, <int>c, R, sgn, fv, r, j)
                     R = unfilled(R, F)
-                    if c == 1 and gridD and front and R > 0.0:
-                        R = take_nearest(P, border, b0, b1, D, A, front, edge, R, sgn, &nn,
-                                         &nid, &pmf[0], &pflux_e)
+                    mask = 0
+                    for m in range(nm):
+                        if onp[m] == 1 + c:
+                            mask |= 1 << m
+                    if mask and R > 0.0:
+                        R = take_nearest(P, border, b0, b1, D, A, mask, edge, dlo, dhi, alo,
+                                         ahi, R, sgn, &nn, &nid, &pmf[0], &pflux_e)
+                        R = unfilled(R, F)
             else:
+                # the boxes' parts beyond the face, then the grid materials
+                if nonp:
+                    R = cross_fill(P, border, b0, b1, D, A, onp, edge, alo, ahi, R, sgn, 1,
+                                   not gridD, &nn, &nid, &pmf[0], &pflux_e)
+                    R = unfilled(R, F)
                 R = conc_fill(&avail[0], &cls[0], nm, R, sgn, fv, r, j)
             for m in range(nm):
                 if fv[m, r, j] == 0.0 or rho_m[m, r, D] <= 0.0:
@@ -529,9 +640,13 @@ cdef Py_ssize_t _faces(Parts P, bint first, int order, int method,
                 if is_pmat[m] and (pband[r, A] >> m) & 1 and fm[m, r, j] != 0.0:
                     # conflict (b) (§6): grid-form material entering a cell where it is on
                     # particles becomes a particle there, with the flux's volume and the
-                    # donor's state, on the face (merged later by the §7 rules)
-                    P.s[nn] = edge
+                    # donor's state: a box against the face, the cell's width across
+                    e2 = _extend(P.radial, edge, sgn, fabs(fv[m, r, j]) / (owid[r] * odiv[r]))
+                    P.s[nn] = _inside(0.5 * (edge + e2), alo, ahi)
+                    P.ws[nn] = fabs(e2 - edge)
                     P.o[nn] = ocent[r]
+                    P.wo[nn] = owid[r]
+                    P.st[nn] = 1.0
                     P.pa[nn] = A
                     P.pb[nn] = <int>r
                     P.mat[nn] = <int>m
@@ -546,10 +661,10 @@ cdef Py_ssize_t _faces(Parts P, bint first, int order, int method,
                     nid += 1
                     nn += 1
             R = unfilled(R, F)
-            if R > 0.0 and method == MPM:
-                # still short: split D's particles nearest the face (any material)
-                R = take_nearest(P, border, b0, b1, D, A, has_p[r, D], edge, R, sgn, &nn, &nid,
-                                 &pmf[0], &pflux_e)
+            if R > 0.0 and method == MPM and nonp:
+                # still short: slabs from D's particles nearest the face (any material)
+                R = take_nearest(P, border, b0, b1, D, A, has_p[r, D], edge, dlo, dhi, alo, ahi,
+                                 R, sgn, &nn, &nid, &pmf[0], &pflux_e)
             for m in range(nm):
                 pfm[m, r, j] = pmf[m]
                 mf[r, j] += pmf[m]
@@ -638,13 +753,21 @@ cdef void _cells(bint first, int method,
                     msum += mmm
                     esum += emm
             if method == PIC and vpart > 0.0:
-                # the particle materials take the volume the grid materials leave
-                if vpost - vgrid < 1e-6 * vpost:
-                    scale = (1.0 - 1e-6) * vpost / vgrid if vgrid > 0.0 else 1.0
+                # the particles keep their volumes (so pure advection keeps every material's)
+                # and the grid materials take the rest of the cell, their masses kept; only
+                # where that would leave them less than 1e-6 of the cell, or in a cell of
+                # particles alone, do the particles take what the grid materials leave
+                if vgrid > 0.0:
+                    take = vpost - vpart
+                    if take < 1e-6 * vpost:
+                        take = 1e-6 * vpost
+                    scale = take / vgrid
                     for m in range(nm):
-                        if not (pV[m, r, j] > 0.0 or (has_p[r, j] >> m) & 1):
+                        if not (pV[m, r, j] > 0.0 or (has_p[r, j] >> m) & 1) \
+                                and vf[m, r, j] > 0.0:
                             vf[m, r, j] *= scale
-                    vgrid = vgrid * scale
+                            rho_m[m, r, j] /= scale
+                    vgrid = take
                 scale = (vpost - vgrid) / vpart
                 for m in range(nm):
                     if pV[m, r, j] > 0.0:
@@ -673,6 +796,9 @@ cdef void _move(Parts P, Py_ssize_t src, Py_ssize_t dst, Py_ssize_t cnt) noexcep
     for q in range(cnt):
         P.s[dst + q] = P.s[src + q]
         P.o[dst + q] = P.o[src + q]
+        P.ws[dst + q] = P.ws[src + q]
+        P.wo[dst + q] = P.wo[src + q]
+        P.st[dst + q] = P.st[src + q]
         P.pa[dst + q] = P.pa[src + q]
         P.pb[dst + q] = P.pb[src + q]
         P.mat[dst + q] = P.mat[src + q]
@@ -707,6 +833,9 @@ cdef int reorder_new(Parts P, Py_ssize_t n, Py_ssize_t nn, long next_id,
         start[P.key[p]] += 1
     _permute(P.s + n, cnt, dest, <double*> tmp)
     _permute(P.o + n, cnt, dest, <double*> tmp)
+    _permute(P.ws + n, cnt, dest, <double*> tmp)
+    _permute(P.wo + n, cnt, dest, <double*> tmp)
+    _permute(P.st + n, cnt, dest, <double*> tmp)
     _permute(P.vol + n, cnt, dest, <double*> tmp)
     _permute(P.rho + n, cnt, dest, <double*> tmp)
     _permute(P.e + n, cnt, dest, <double*> tmp)
@@ -762,277 +891,3 @@ cdef inline void _grid_history(double[:, :, :, :] hg, double[:, :, :, :] hf,
             if deleted:
                 val += hp[v, m, r, j]
             hg[v, m, r, j] = val / M1
-
-
-def history(int[::1] codes, double[:, ::1] ph, Py_ssize_t n, int[::1] mat, double[::1] rho,
-            double[::1] e, int[::1] pk, int[::1] pi, double[:, ::1] eosp, double[:, ::1] pcell,
-            double dt, double k, double pref, double mexp):
-    """The Lagrangian update of the particles' history variables (codes: mmpc.history) from
-    each particle's own state after the Lagrangian stage (pcell: the cell pressure)."""
-    cdef Py_ssize_t v, p
-    with nogil:
-        for v in range(codes.shape[0]):
-            for p in range(n):
-                _update(codes[v], &ph[v, p], rho[p], e[p], eosp[mat[p], 0], eosp[mat[p], 1],
-                        eosp[mat[p], 2], eosp[mat[p], 3], pcell[pk[p], pi[p]], dt, k, pref,
-                        mexp)
-
-
-def history_grid(int[::1] codes, double[:, :, :, ::1] hg, double[:, :, ::1] vf,
-                 double[:, :, ::1] rho_m, double[:, :, ::1] e_m, double[:, ::1] eosp,
-                 double[:, ::1] pcell, int[:, ::1] pband, int[::1] is_pmat, double dt,
-                 double k, double pref, double mexp, int k0, int k1, int i0, int i1):
-    """The same update for the grid copy, where a particle material is in grid form."""
-    cdef Py_ssize_t v, m, kk, i
-    with nogil:
-        for v in range(codes.shape[0]):
-            for m in range(vf.shape[0]):
-                if not is_pmat[m]:
-                    continue
-                for kk in range(k0, k1):
-                    for i in range(i0, i1):
-                        if (pband[kk, i] >> m) & 1 or vf[m, kk, i] <= 0.0 \
-                                or rho_m[m, kk, i] <= 0.0:
-                            continue
-                        _update(codes[v], &hg[v, m, kk, i], rho_m[m, kk, i], e_m[m, kk, i],
-                                eosp[m, 0], eosp[m, 1], eosp[m, 2], eosp[m, 3], pcell[kk, i],
-                                dt, k, pref, mexp)
-
-
-cdef inline void _update(int code, double* h, double rho, double e, double gam, double rho0,
-                         double c0, double nexp, double pc, double dt, double k, double pref,
-                         double mexp) noexcept nogil:
-    cdef double pr
-    if code == 0:
-        pr = eos_p(rho, e, gam, rho0, c0, nexp)
-        if pr > h[0]:
-            h[0] = pr
-    elif code == 1:
-        if rho > h[0]:
-            h[0] = rho
-    elif code == 2:
-        # d lambda/dt = k (1 - lambda) (P / P_ref)^m, exact for P held over the step
-        pr = eos_p(rho, e, gam, rho0, c0, nexp)
-        if pr > 0.0 and k > 0.0:
-            h[0] = 1.0 - (1.0 - h[0]) * exp(-k * pow(pr / pref, mexp) * dt)
-    elif code == 3:
-        if pc > h[0]:
-            h[0] = pc
-    # codes 4, 5 (origin): labels, unchanged
-
-
-def move(double dt, double[::1] x, double[::1] y, int[::1] pk, int[::1] pi, double[::1] vol,
-         double[::1] rho, Py_ssize_t n, double[:, ::1] ux0, double[:, ::1] uy0,
-         double[:, ::1] ux1, double[:, ::1] uy1, double[::1] xn, double[::1] yn,
-         double[::1] upx, double[::1] upy, double[:, ::1] M, double[:, ::1] Px,
-         double[:, ::1] Py, double lam_lo, double lam_hi, bint correct):
-    """Lagrangian move (§2.2): bilinear time-centred node velocity at each particle, then the
-    per-cell momentum correction lambda = P_cell / P_particles (P_cell = mean corner velocity x
-    particle mass), skipped (lambda = 1) where |P_particles| is ~0 or lambda is outside
-    [lam_lo, lam_hi]. Particles keep their cell (the sweeps move them between cells).
-    upx, upy: work (capacity); M, Px, Py: cell-shaped work."""
-    cdef Py_ssize_t p, k, i
-    cdef double s, t, m, pcx, pcy, lx, ly, ub, um
-    with nogil:
-        for p in range(n):
-            k = pk[p]
-            i = pi[p]
-            M[k, i] = 0.0
-            Px[k, i] = 0.0
-            Py[k, i] = 0.0
-        for p in range(n):
-            k = pk[p]
-            i = pi[p]
-            s = (x[p] - xn[i]) / (xn[i + 1] - xn[i])
-            t = (y[p] - yn[k]) / (yn[k + 1] - yn[k])
-            upx[p] = 0.5 * ((1 - s) * (1 - t) * (ux0[k, i] + ux1[k, i])
-                            + s * (1 - t) * (ux0[k, i + 1] + ux1[k, i + 1])
-                            + (1 - s) * t * (ux0[k + 1, i] + ux1[k + 1, i])
-                            + s * t * (ux0[k + 1, i + 1] + ux1[k + 1, i + 1]))
-            upy[p] = 0.5 * ((1 - s) * (1 - t) * (uy0[k, i] + uy1[k, i])
-                            + s * (1 - t) * (uy0[k, i + 1] + uy1[k, i + 1])
-                            + (1 - s) * t * (uy0[k + 1, i] + uy1[k + 1, i])
-                            + s * t * (uy0[k + 1, i + 1] + uy1[k + 1, i + 1]))
-            m = rho[p] * vol[p]
-            M[k, i] += m
-            Px[k, i] += m * upx[p]
-            Py[k, i] += m * upy[p]
-        for p in range(n):
-            k = pk[p]
-            i = pi[p]
-            lx = 1.0
-            ly = 1.0
-            if correct and M[k, i] > 0.0:
-                pcx = 0.125 * (ux0[k, i] + ux1[k, i] + ux0[k, i + 1] + ux1[k, i + 1]
-                               + ux0[k + 1, i] + ux1[k + 1, i] + ux0[k + 1, i + 1]
-                               + ux1[k + 1, i + 1]) * M[k, i]
-                pcy = 0.125 * (uy0[k, i] + uy1[k, i] + uy0[k, i + 1] + uy1[k, i + 1]
-                               + uy0[k + 1, i] + uy1[k + 1, i] + uy0[k + 1, i + 1]
-                               + uy1[k + 1, i + 1]) * M[k, i]
-                ub = fabs(pcx) + fabs(Px[k, i])
-                if fabs(Px[k, i]) > 1e-12 * ub and ub > 0.0:
-                    lx = pcx / Px[k, i]
-                    if lx < lam_lo or lx > lam_hi:
-                        lx = 1.0
-                ub = fabs(pcy) + fabs(Py[k, i])
-                if fabs(Py[k, i]) > 1e-12 * ub and ub > 0.0:
-                    ly = pcy / Py[k, i]
-                    if ly < lam_lo or ly > lam_hi:
-                        ly = 1.0
-            x[p] += lx * upx[p] * dt
-            y[p] += ly * upy[p] * dt
-
-
-def thermo(int[::1] mat, int[::1] pk, int[::1] pi, double[::1] rho, double[::1] e,
-           double[::1] vol, Py_ssize_t n, double[:, :, ::1] r_ratio, double[:, :, ::1] de,
-           double[:, :, ::1] v_ratio, int[::1] floor):
-    """Formulas (1)-(3): each particle follows its material's Lagrangian change in its cell:
-    rho_p *= rho_m'/rho_m, e_p += e_m' - e_m, V_p *= V_m'/V_m (mass kept; energy sums match).
-    Formula (2) is additive: a particle colder than its material's mean can be taken below
-    e = 0 by an expansion; where floor[material] (ideal gases) it stops at 0. Returns the
-    energy that added (mass x the part not taken)."""
-    cdef Py_ssize_t p
-    cdef double d, added = 0.0
-    with nogil:
-        for p in range(n):
-            rho[p] *= r_ratio[mat[p], pk[p], pi[p]]
-            vol[p] *= v_ratio[mat[p], pk[p], pi[p]]
-            d = de[mat[p], pk[p], pi[p]]
-            if floor[mat[p]]:
-                d = floored(e[p], d)
-                added += rho[p] * vol[p] * (d - de[mat[p], pk[p], pi[p]])
-            e[p] += d
-    return added
-
-
-def merge(double[::1] x, double[::1] y, int[::1] pk, int[::1] pi, int[::1] mat,
-          double[::1] vol, double[::1] rho, double[::1] e, long[::1] pid, long[::1] lin,
-          Py_ssize_t n, int[::1] start, int[::1] order, Py_ssize_t NX,
-          double[::1] dxc, double[::1] dyc, double[:, ::1] cvol,
-          double dist, double vmin, int nmax, double[:, ::1] ph, int[::1] hmax):
-    """Merging (§7) cell by cell (start/order: bucket by key pk * NX + pi). Two particles of one
-    material merge if one is the other's daughter, both are daughters of one mother, they are
-    closer than dist (in cell widths), one is smaller than vmin of the cell volume, or the cell
-    holds more than nmax. Mass, energy and volume are conserved; daughter + mother keeps the
-    mother's position and identity, otherwise the mass-weighted position. A merged-away
-    particle gets vol = 0 (compacted by the caller). History (ph, hmax): max or mass-weighted.
-    Returns the number merged away."""
-    cdef Py_ssize_t c, nk = start.shape[0] - 1, a, b, p, q, k, i, merged = 0, count, s, kk, ii
-    cdef double m1, m2, dd, best
-    cdef int crit, again
-    with nogil:
-        for c in range(nk):
-            if start[c + 1] - start[c] < 2:
-                continue
-            k = c // NX
-            i = c - k * NX
-            again = 1
-            while again:
-                again = 0
-                for a in range(start[c], start[c + 1]):
-                    p = order[a]
-                    if vol[p] <= 0.0:
-                        continue
-                    for b in range(a + 1, start[c + 1]):
-                        q = order[b]
-                        if vol[q] <= 0.0 or mat[q] != mat[p] or vol[p] <= 0.0:
-                            continue
-                        crit = 0
-                        if lin[q] == pid[p] or lin[p] == pid[q]:
-                            crit = 1
-                        elif lin[p] >= 0 and lin[p] == lin[q]:
-                            crit = 2
-                        elif (fabs(x[p] - x[q]) < dist * dxc[i]
-                              and fabs(y[p] - y[q]) < dist * dyc[k]):
-                            crit = 3
-                        elif vol[p] < vmin * cvol[k, i] or vol[q] < vmin * cvol[k, i]:
-                            crit = 5
-                        if crit:
-                            _merge_pair(p, q, x, y, vol, rho, e, pid, lin, ph, hmax)
-                            merged += 1
-                            again = 1
-                # too many particles of one material: merge its smallest into its nearest
-                for a in range(start[c], start[c + 1]):
-                    p = order[a]
-                    if vol[p] <= 0.0:
-                        continue
-                    count = 0
-                    for b in range(start[c], start[c + 1]):
-                        if vol[order[b]] > 0.0 and mat[order[b]] == mat[p]:
-                            count += 1
-                    if count <= nmax:
-                        continue
-                    s = -1
-                    best = 1e300
-                    for b in range(start[c], start[c + 1]):
-                        q = order[b]
-                        if vol[q] > 0.0 and mat[q] == mat[p] and vol[q] < best:
-                            best = vol[q]
-                            s = q
-                    q = -1
-                    best = 1e300
-                    for b in range(start[c], start[c + 1]):
-                        kk = order[b]
-                        if kk == s or vol[kk] <= 0.0 or mat[kk] != mat[s]:
-                            continue
-                        dd = (x[kk] - x[s]) ** 2 + (y[kk] - y[s]) ** 2
-                        if dd < best:
-                            best = dd
-                            q = kk
-                    if q >= 0:
-                        _merge_pair(q, s, x, y, vol, rho, e, pid, lin, ph, hmax)
-                        merged += 1
-                        again = 1
-                        break
-    return merged
-
-
-cdef inline void _merge_pair(Py_ssize_t p, Py_ssize_t q, double[::1] x, double[::1] y,
-                             double[::1] vol, double[::1] rho, double[::1] e, long[::1] pid,
-                             long[::1] lin, double[:, ::1] ph, int[::1] hmax) noexcept nogil:
-    """Merge q into p (or p into q where q is p's mother): the survivor is slot p."""
-    cdef double m1 = rho[p] * vol[p], m2 = rho[q] * vol[q], m = m1 + m2
-    cdef Py_ssize_t v
-    for v in range(ph.shape[0]):
-        if hmax[v]:
-            if ph[v, q] > ph[v, p]:
-                ph[v, p] = ph[v, q]
-        elif m > 0.0:
-            ph[v, p] = (ph[v, p] * m1 + ph[v, q] * m2) / m
-    if lin[p] == pid[q]:  # q is p's mother: the result is the mother, at her position
-        x[p] = x[q]
-        y[p] = y[q]
-        pid[p] = pid[q]
-        lin[p] = lin[q]
-    elif lin[q] == pid[p]:
-        pass  # p is the mother: keeps position and identity
-    else:
-        if m > 0.0:
-            x[p] = x[p] + (x[q] - x[p]) * m2 / m
-            y[p] = y[p] + (y[q] - y[p]) * m2 / m
-        if m2 > m1:
-            pid[p] = pid[q]
-            lin[p] = lin[q]
-    e[p] = (e[p] * m1 + e[q] * m2) / m if m > 0.0 else e[p]
-    vol[p] = vol[p] + vol[q]
-    rho[p] = m / vol[p]
-    vol[q] = 0.0
-
-
-def ke_to_particles(double[:, ::1] dk, int[::1] pk, int[::1] pi, int[::1] mat,
-                    int[::1] is_pmat, double[::1] e, double[::1] rho, double[::1] vol,
-                    Py_ssize_t n, int[::1] floor):
-    """The remap's kinetic-energy defect (see _remap.ke_to_cells) to the particles: each gets
-    its cell's share per unit mass, as the cell's materials do (so §8 keeps it); where
-    floor[material] none is taken below e = 0. Returns the energy the floor added."""
-    cdef Py_ssize_t p, k, i
-    cdef double de, dp, added = 0.0
-    with nogil:
-        for p in range(n):
-            k = pk[p]
-            i = pi[p]
-            de = 0.25 * (dk[k, i] + dk[k, i + 1] + dk[k + 1, i] + dk[k + 1, i + 1])
-            dp = floored(e[p], de) if floor[mat[p]] else de
-            added += rho[p] * vol[p] * (dp - de)
-            e[p] += dp
-    return added

@@ -11,12 +11,13 @@ from contextlib import contextmanager
 
 import numpy as np
 
-from . import _halo, _lagrange, _multi, _particles, _remap
+from . import _halo, _lagrange, _multi, _particles, _plagrange, _pmerge, _remap
 from .history import codes as history_codes
-from .scene import Scene, SceneError, Void, pressure
-from .state import G, State, cell_pressure
+from .scene import Scene, SceneError, Void, pressure, unsteady
+from .state import G, State, cell_pressure, node_velocity
 
 SIDES = ("left", "right", "bottom", "top")
+UNSTEADY_SAMPLES = 101  # times at which a time-dependent frozen field's Courant limit is taken
 
 
 class StageTimer:
@@ -147,10 +148,10 @@ class Hydro:
             nm = len(scene.materials)
             self.part = ParticleStore(history=po.history, grid_shape=(nm, NY, NX))
             self.pmats = [scene.material_index(n) for n in po.materials]
-            seed(scene, self.state, self.part, self.pmats, po.ppc, po.lattice)
+            seed(scene, self.state, self.part, self.pmats, po.ppc, po.lattice, po.nmax)
             self.is_pmat = np.zeros(len(scene.materials), np.int32)
             self.is_pmat[self.pmats] = 1
-            self.method_code = {"mpm": 0, "pic": 1}[po.method]
+            self.method_code = int({"mpm": _particles.Method.MPM, "pic": _particles.Method.PIC}[po.method])
             NY, NX = self.state.rho.shape
             nm = len(scene.materials)
             self.start = np.zeros(NY * NX + 1, np.int32)
@@ -197,6 +198,7 @@ class Hydro:
         self.open_sides = [s for s, b in enumerate(scene.boundaries.sides()) if not b.reflective]
         self.gas, self.gas_reason = resolve_effects(scene)
         self._advection_dt = None  # the frozen field's Courant limit (advection_dt)
+        self.unsteady = any(unsteady(r.velocity) for r in scene.regions)
         # mass and internal energy that left through each side (positive = out)
         self.mass_out = np.zeros(4)
         self.ie_out = np.zeros(4)
@@ -264,15 +266,23 @@ class Hydro:
     # -------------------------------------------------------------- stages
     def advection_dt(self):
         """The Courant limit of the frozen velocity field (no gas dynamics): the same formula
-        as eos_visc_dt with c = q = 0, so a forced-on run takes the same steps. The field does
-        not change without gas dynamics (advect() only reads it): computed once."""
+        as eos_visc_dt with c = q = 0, so a forced-on run takes the same steps. Computed once:
+        a steady field does not change without gas dynamics (advect() only reads it); of a
+        time-dependent one, f(x, y, t), the largest |u| at each node over UNSTEADY_SAMPLES
+        times from 0 to t_end."""
         if self._advection_dt is not None:
             return self._advection_dt
         s, g, cfl = self.state, self.state.geom, self.scene.control.cfl
         I = g.interior
         with self.timer("advection_dt"):
             dts = []
-            for u, h in ((s.ux, g.dxc[None, I[1]]), (s.uy, g.dyc[I[0], None])):
+            fields = (s.ux, s.uy)
+            if self.unsteady:
+                fields = [np.abs(f) for f in fields]
+                for t in np.linspace(0.0, self.scene.control.t_end, UNSTEADY_SAMPLES):
+                    for f, u in zip(fields, node_velocity(self.scene, g, t)):
+                        np.maximum(f, np.abs(u), out=f)
+            for u, h in zip(fields, (g.dxc[None, I[1]], g.dyc[I[0], None])):
                 a = np.abs(u)
                 m = np.maximum(np.maximum(a[:-1, :-1], a[:-1, 1:]), np.maximum(a[1:, :-1], a[1:, 1:]))
                 m = m[I]
@@ -339,9 +349,9 @@ class Hydro:
         with self.timer("particles_move"):
             P.ensure(0)
             up = [np.empty(P.cap), np.empty(P.cap)]
-            _particles.move(dt, P.x, P.y, P.pk, P.pi, P.vol, P.rho, P.n, s.ux, s.uy, ux1, uy1,
-                            g.xn, g.yn, up[0], up[1], *self.cellw, po.lam_range[0],
-                            po.lam_range[1], po.momentum_correction)
+            _plagrange.move(dt, P.x, P.y, P.wx, P.wy, P.sx, P.sy, P.pk, P.pi, P.vol, P.rho,
+                            P.n, s.ux, s.uy, ux1, uy1, g.xn, g.yn, up[0], up[1], *self.cellw,
+                            po.lam_range[0], po.lam_range[1], po.momentum_correction)
 
     def particle_thermo(self, vf0, rho0, e0):
         """Formulas (1)-(3) from each material's Lagrangian change in each cell."""
@@ -352,7 +362,7 @@ class Hydro:
                 r_ratio = np.where(rho0 > 0, s.rho_m / np.where(rho0 > 0, rho0, 1.0), 1.0)
                 v_ratio = np.where(vf0 > 0, s.vf * (g.vol + dV) / (vf0 * g.vol), 1.0)
             de = s.e_m - e0
-            self.ke_floor_added += _particles.thermo(P.mat, P.pk, P.pi, P.rho, P.e, P.vol, P.n,
+            self.ke_floor_added += _plagrange.thermo(P.mat, P.pk, P.pi, P.rho, P.e, P.vol, P.n,
                                                      r_ratio, de, v_ratio, self.ke_floor_m)
 
     def init_history(self):
@@ -374,10 +384,10 @@ class Hydro:
                 X, Y = np.meshgrid(g.xc, g.yc)
                 P.hg[v] = (X if name == "origin_x" else Y)[None]
         eosp = self.eosp_all()
-        _particles.history(self.hist_codes, P.h, n, P.mat, P.rho, P.e, P.pk, P.pi, eosp, pc,
+        _plagrange.history(self.hist_codes, P.h, n, P.mat, P.rho, P.e, P.pk, P.pi, eosp, pc,
                            0.0, *po.burn)
         NY, NX = s.rho.shape
-        _particles.history_grid(self.hist_codes, P.hg, s.vf, s.rho_m, s.e_m, eosp, pc,
+        _plagrange.history_grid(self.hist_codes, P.hg, s.vf, s.rho_m, s.e_m, eosp, pc,
                                 np.zeros((NY, NX), np.int32), self.is_pmat, 0.0, *po.burn,
                                 0, NY, 0, NX)
         P.hg[P.hg == NONE] = 0.0
@@ -395,34 +405,35 @@ class Hydro:
         with self.timer("particles_history"):
             eosp = self.eosp
             pc = s.p if self.gas else self.pc0
-            _particles.history(self.hist_codes, P.h, P.n, P.mat, P.rho, P.e, P.pk, P.pi, eosp,
+            _plagrange.history(self.hist_codes, P.h, P.n, P.mat, P.rho, P.e, P.pk, P.pi, eosp,
                                pc, dt, *po.burn)
             if po.coverage == "band":
-                _particles.history_grid(self.hist_codes, P.hg, s.vf, s.rho_m, s.e_m, eosp, pc,
+                _plagrange.history_grid(self.hist_codes, P.hg, s.vf, s.rho_m, s.e_m, eosp, pc,
                                         self.pband, self.is_pmat, dt, *po.burn,
                                         G, G + g.ny, G, G + g.nx)
 
     def particle_sweep(self, direction, first):
         s, g, P = self.state, self.state.geom, self.part
         order = self.scene.numerics.remap_order
-        nfaces = (g.ny + 2 * G) * (g.nx + 2 * G + 1)
-        # a sweep splits each particle at most once where it crosses, makes at most three
-        # daughters a face where the flux needs more and one particle a face per material
+        nfaces = (g.ny + 2 * G + 1) * (g.nx + 2 * G + 1)
+        # a sweep splits each particle at most once at each face of its cell, makes at most
+        # FACE_ROOM slabs a face where the flux needs more and one particle a face per material
         # entering on particles (conflict b): room for that (the kernel checks)
-        P.ensure(P.n + (3 + len(self.scene.materials)) * nfaces)
+        P.ensure(2 * P.n + (5 + len(self.scene.materials)) * nfaces)
         border = np.empty(P.cap, np.int32)
         if direction == "x":
             args = (s.vf, s.rho_m, s.e_m, s.vfx, s.vfy, g.vol, s.mfx, s.efx, *self.fx, s.rho,
-                    s.e, self.is_pmat, P.x, P.y, P.pi, P.pk)
+                    s.e, self.is_pmat, P.x, P.y, P.wx, P.wy, P.sy, P.pi, P.pk)
             edges, r0, r1, has_p, sums = g.xn, G - 1, G + g.ny + 1, self.has_p, self.psum
-            ocent = g.yc
+            ocent, owid, odiv, radial = g.yc, g.dyc, g.rc, False
         else:
             T = lambda a: a.transpose(0, 2, 1)
             args = (T(s.vf), T(s.rho_m), T(s.e_m), s.vfy.T, s.vfx.T, g.vol.T, s.mfy.T, s.efy.T,
-                    *[T(a) for a in self.fy], s.rho.T, s.e.T, self.is_pmat, P.y, P.x, P.pk, P.pi)
+                    *[T(a) for a in self.fy], s.rho.T, s.e.T, self.is_pmat, P.y, P.x, P.wy,
+                    P.wx, P.sx, P.pk, P.pi)
             edges, r0, r1 = g.yn, G - 1, G + g.nx + 1
             has_p, sums = self.has_p.T, [T(a) for a in self.psum]
-            ocent = g.xc
+            ocent, owid, odiv, radial = g.xc, g.dxc, np.ones_like(g.xc), not g.planar
         with self.timer(f"particle_sweep_{direction}"):
             P.n, P.next_id = _particles.particle_sweep(
                 first, order, self.method_code, *args, P.mat, P.vol, P.rho, P.e, P.pid,
@@ -433,7 +444,7 @@ class Hydro:
                 P.h, P.hg if direction == "x" else P.hg.transpose(0, 1, 3, 2),
                 self.hfx if direction == "x" else self.hfy.transpose(0, 1, 3, 2),
                 self.hp if direction == "x" else self.hp.transpose(0, 1, 3, 2),
-                self.hist_max, G, self.prev, self.scene.particles.front_far)
+                self.hist_max, G, self.prev, radial, owid, odiv)
             self.drop_outside()
 
     def update_band(self):
@@ -484,10 +495,10 @@ class Hydro:
             order = np.empty(max(P.n, 1), np.int32)
             NX = g.nx + 2 * G
             _particles.bucket(P.pk, P.pi, P.n, NX, self.start, order, self.cursor)
-            merged = _particles.merge(P.x, P.y, P.pk, P.pi, P.mat, P.vol, P.rho, P.e, P.pid,
-                                      P.lin, P.n, self.start, order, NX, g.dxc, g.dyc, g.vol,
-                                      po.merge_distance, po.min_volume, po.nmax, P.h,
-                                      self.hist_max)
+            merged = _pmerge.merge(P.x, P.y, P.wx, P.wy, P.pk, P.pi, P.mat, P.vol, P.rho, P.e,
+                                   P.pid, P.lin, P.n, self.start, order, NX, g.xn, g.yn, g.vol,
+                                   po.merge_distance, po.min_volume, po.nmax, P.h,
+                                   self.hist_max, not g.planar)
             if merged:
                 P.keep(P.vol[:P.n] > 0)
         self.n_max = max(self.n_max, P.n)
@@ -498,6 +509,11 @@ class Hydro:
         is compressed or expanded by it first, mass kept (rho *= V / (V + dV), particles too),
         as the Lagrangian stage would: the sweeps start from the Lagrangian volume V + dV."""
         s, g = self.state, self.state.geom
+        if self.unsteady:
+            # a time-dependent field at the step's middle (second order in time)
+            with self.timer("face_fluxes"):
+                s.ux[...], s.uy[...] = node_velocity(self.scene, g, s.t + 0.5 * dt)
+                self.halo_nodes(s.ux, s.uy)
         with self.timer("face_fluxes"):
             _lagrange.face_fluxes(dt, s.ux, s.uy, s.ux, s.uy, g.dxc, g.dyc, g.rc, g.ry,
                                   s.vfx, s.vfy)
@@ -515,11 +531,11 @@ class Hydro:
                     P = self.part
                     nm = len(self.scene.materials)
                     r3 = np.ascontiguousarray(np.broadcast_to(ratio, (nm,) + ratio.shape))
-                    _particles.thermo(P.mat, P.pk, P.pi, P.rho, P.e, P.vol, P.n, r3,
+                    _plagrange.thermo(P.mat, P.pk, P.pi, P.rho, P.e, P.vol, P.n, r3,
                                       np.zeros_like(r3), 1.0 / r3, self.ke_floor_m)
             self.halo_cells("rho", *[f for f in self.mat_fields if f[0] == "rho_m"])
-            if self.part.nh:
-                self.update_history(dt)
+        if self.part is not None and self.part.nh:
+            self.update_history(dt)
 
     def sweep(self, direction, first):
         s, g = self.state, self.state.geom
@@ -571,7 +587,7 @@ class Hydro:
                         s.dk, s.vf, s.rho_m, s.e_m, s.e, s.rho, g.vol, floor, G, G + ny, G, G + nx)
                     if self.part is not None:
                         P = self.part
-                        self.ke_floor_added += _particles.ke_to_particles(
+                        self.ke_floor_added += _plagrange.ke_to_particles(
                             s.dk, P.pk, P.pi, P.mat, self.is_pmat, P.e, P.rho, P.vol, P.n, floor)
                 else:
                     self.ke_floor_added += _remap.ke_to_cells(s.dk, s.e, s.rho, g.vol,

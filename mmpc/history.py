@@ -2,7 +2,7 @@
 
 A scene declares them by name (`Particles(history=("peak_pressure",))`, or
 `mmpc run CASE --set history=peak_pressure,burn_fraction`). Each has
-- an update applied in the Lagrangian stage from the particle's own state (`_particles.history`),
+- an update applied in the Lagrangian stage from the particle's own state (`_plagrange.history`),
 - a combine rule for merging and for the grid copy: "mass" (mass-weighted mean, so the mass
   integral of the variable is conserved; the default of every built-in) or "max" (the largest
   of the parts), chosen per variable as `name:max` / `name:mass`,
@@ -26,7 +26,7 @@ from typing import Dict, NamedTuple
 
 
 class Rule(NamedTuple):
-    code: int        # the kernel's switch (_particles.history)
+    code: int        # the kernel's switch (_plagrange.history)
     combine: str     # "max" or "mass"
     help: str
 

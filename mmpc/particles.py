@@ -8,9 +8,12 @@ import numpy as np
 
 from .state import G
 
-FIELDS = {"x": np.float64, "y": np.float64, "pk": np.int32, "pi": np.int32, "mat": np.int32,
+FIELDS = {"x": np.float64, "y": np.float64, "wx": np.float64, "wy": np.float64,
+          "sx": np.float64, "sy": np.float64, "pk": np.int32, "pi": np.int32, "mat": np.int32,
           "vol": np.float64, "rho": np.float64, "e": np.float64, "pid": np.int64,
           "lin": np.int64}
+# x, y: the centre of the box a particle stands for, wx, wy: its widths, sx, sy: their strain
+# in the step's Lagrangian stage (docs/method.md, "Particles as boxes")
 
 
 class ParticleStore:
@@ -66,7 +69,7 @@ class ParticleStore:
         for name in FIELDS:
             if name in ("pid", "lin"):
                 continue
-            getattr(self, name)[self.n:self.n + m] = cols[name]
+            getattr(self, name)[self.n:self.n + m] = cols.get(name, 1.0)
         if self.nh:
             self.h[:, self.n:self.n + m] = 0.0 if h is None else h
         self.pid[self.n:self.n + m] = np.arange(self.next_id, self.next_id + m)
@@ -113,67 +116,107 @@ def material_at(scene, X, Y):
     return out
 
 
-def seed(scene, state, store: ParticleStore, materials, ppc: int, lat=None):
-    """ppc particles per cell on a regular sub-lattice for each material in `materials`, each
-    with an equal share of the material's volume in the cell; lattice points outside the
-    material's painted region are dropped (a cell keeps at least one particle, at its centre)."""
+FULL = 1e-9  # a cell whose fraction of a material is within this of 1 is full of it
+SAMPLES = 8  # points along x per band of a partly filled cell (the staircase's resolution)
+
+
+def _volumes(state, k, i, y, w, area, cell):
+    """Each box's share of its cell's volume of the material (the box's area, times its
+    radius in r-z, over the sum of those in its cell); cell: the box's cell number."""
     g = state.geom
-    nsx, nsy = lat or lattice(ppc)
-    K, I = np.meshgrid(np.arange(G, G + g.ny), np.arange(G, G + g.nx), indexing="ij")
-    x0 = g.xn[I]
-    y0 = g.yn[K]
-    dx = g.dxc[I]
-    dy = g.dyc[K]
+    wt = area * (np.abs(y) if not g.planar else 1.0)
+    tot = np.bincount(cell, weights=wt, minlength=cell.max() + 1 if len(cell) else 0)
+    return w * wt / np.where(tot[cell] > 0, tot[cell], 1.0)
+
+
+def _lattice_boxes(state, k, i, lat):
+    """The lattice boxes of cells (k, i): centres, widths, cell numbers (index into k)."""
+    g = state.geom
+    nsx, nsy = lat
+    X, Y, WX, WY, C = [], [], [], [], []
+    for a in range(nsx):
+        for b in range(nsy):
+            X.append(g.xn[i] + (a + 0.5) / nsx * g.dxc[i])
+            Y.append(g.yn[k] + (b + 0.5) / nsy * g.dyc[k])
+            WX.append(g.dxc[i] / nsx)
+            WY.append(g.dyc[k] / nsy)
+            C.append(np.arange(len(k)))
+    return [np.concatenate(v) for v in (X, Y, WX, WY, C)]
+
+
+def _staircase_boxes(scene, state, m, k, i, rows, q=SAMPLES):
+    """Boxes of material m in partly filled cells (k, i): each cell cut into `rows` bands, each
+    band sampled at q points along x; a run of points where m is painted last is a box (the
+    band's height, the run's length). A cell where no point holds m gets one box at its
+    centre with the cell's shape scaled to the fraction."""
+    g = state.geom
+    X, Y, WX, WY, C = [], [], [], [], []
+    dx, dy = g.dxc[i], g.dyc[k]
+    for b in range(rows):
+        yb = g.yn[k] + (b + 0.5) / rows * dy
+        xs = g.xn[i][:, None] + (np.arange(q)[None, :] + 0.5) / q * dx[:, None]
+        cov = material_at(scene, xs, np.broadcast_to(yb[:, None], xs.shape)) == m
+        pad = np.zeros((len(k), q + 2), np.int8)
+        pad[:, 1:-1] = cov
+        d = np.diff(pad, axis=1)
+        c0, s0 = np.nonzero(d == 1)
+        c1, s1 = np.nonzero(d == -1)
+        x0 = g.xn[i[c0]] + s0 / q * dx[c0]
+        x1 = g.xn[i[c1]] + s1 / q * dx[c1]
+        X.append(0.5 * (x0 + x1)); WX.append(x1 - x0)
+        Y.append(yb[c0]); WY.append(dy[c0] / rows); C.append(c0)
+    X, Y, WX, WY, C = [np.concatenate(v) for v in (X, Y, WX, WY, C)]
+    lone = np.ones(len(k), bool)
+    lone[C] = False
+    if lone.any():
+        c = np.nonzero(lone)[0]
+        f = np.sqrt(state.vf[m][k[c], i[c]])
+        X = np.concatenate([X, g.xc[i[c]]]); Y = np.concatenate([Y, g.yc[k[c]]])
+        WX = np.concatenate([WX, f * dx[c]]); WY = np.concatenate([WY, f * dy[c]])
+        C = np.concatenate([C, c])
+    return X, Y, WX, WY, C
+
+
+def _add_boxes(state, store, m, k, i, boxes, h=None):
+    g = state.geom
+    X, Y, WX, WY, C = boxes
+    vm = state.vf[m][k, i] * g.vol[k, i]
+    vol = _volumes(state, k, i, Y, vm[C], WX * WY, C)
+    store.add(h=h if h is None else h[:, C], x=X, y=Y, wx=WX, wy=WY, sx=np.ones_like(X),
+              sy=np.ones_like(X), pk=k[C], pi=i[C], mat=np.full(len(X), m), vol=vol,
+              rho=state.rho_m[m][k[C], i[C]], e=state.e_m[m][k[C], i[C]])
+
+
+def seed(scene, state, store: ParticleStore, materials, ppc: int, lat=None, rows=None):
+    """Particles of each material in `materials` (docs/method.md, "Seeding"): a cell full of it
+    gets ppc boxes on a regular sub-lattice (lat, default lattice(ppc)); a cell it fills in part
+    gets the staircase of its painted shape (_staircase_boxes, `rows` bands, default 4 ppc).
+    The boxes share the material's volume in the cell by their areas (times radius in r-z)."""
+    g = state.geom
+    lat = lat or lattice(ppc)
+    rows = rows or 4 * ppc
     for m in materials:
-        vf = state.vf[m][G:G + g.ny, G:G + g.nx]
-        cells = vf > 0
-        pts = []
-        for a in range(nsx):
-            for b in range(nsy):
-                X = x0 + (a + 0.5) / nsx * dx
-                Y = y0 + (b + 0.5) / nsy * dy
-                pts.append((X, Y, material_at(scene, X, Y) == m))
-        inside = np.array([p[2] for p in pts]) & cells[None]
-        count = inside.sum(axis=0)
-        lone = cells & (count == 0)  # a sliver of the material: one particle at the centre
-        vm = vf * g.vol[G:G + g.ny, G:G + g.nx]
-        share = np.where(count > 0, vm / np.maximum(count, 1), vm)
-        cols = {k: [] for k in ("x", "y", "pk", "pi", "mat", "vol", "rho", "e")}
-        rho_m = state.rho_m[m][G:G + g.ny, G:G + g.nx]
-        e_m = state.e_m[m][G:G + g.ny, G:G + g.nx]
-
-        def put(sel, X, Y, V):
-            cols["x"].append(X[sel]); cols["y"].append(Y[sel])
-            cols["pk"].append(K[sel]); cols["pi"].append(I[sel])
-            cols["mat"].append(np.full(int(sel.sum()), m))
-            cols["vol"].append(V[sel]); cols["rho"].append(rho_m[sel]); cols["e"].append(e_m[sel])
-
-        for j, (X, Y, _) in enumerate(pts):
-            put(inside[j], X, Y, share)
-        put(lone, x0 + 0.5 * dx, y0 + 0.5 * dy, vm)
-        store.add(**{k: np.concatenate(v) for k, v in cols.items()})
+        vf = state.vf[m][g.interior]
+        k, i = np.nonzero(vf > 0)
+        k, i = k + G, i + G
+        full = state.vf[m][k, i] >= 1.0 - FULL
+        for sel, make in ((full, lambda kk, ii: _lattice_boxes(state, kk, ii, lat)),
+                          (~full, lambda kk, ii: _staircase_boxes(scene, state, m, kk, ii,
+                                                                  rows))):
+            if sel.any():
+                _add_boxes(state, store, m, k[sel], i[sel], make(k[sel], i[sel]))
 
 
 def seed_cells(state, store: ParticleStore, m: int, cells, lat):
     """Particles of material m in the given cells ((k, i) index arrays, ghost-layer indices):
-    a sub-lattice of lat = (nx_sub, ny_sub) points, each with an equal share of the cell's
-    volume of m and the cell's state (creation when a cell enters the band, §6)."""
-    k, i = cells
+    the lattice boxes of lat = (nx_sub, ny_sub), sharing the cell's volume of m, with the
+    cell's state (creation when a cell enters the band, §6; merging fits their areas to their
+    volumes)."""
+    k, i = (np.asarray(a) for a in cells)
     if len(k) == 0:
         return
-    g = state.geom
-    nsx, nsy = lat
-    vm = state.vf[m][k, i] * g.vol[k, i] / (nsx * nsy)
-    cols = {c: [] for c in ("x", "y", "pk", "pi", "mat", "vol", "rho", "e")}
-    for a in range(nsx):
-        for b in range(nsy):
-            cols["x"].append(g.xn[i] + (a + 0.5) / nsx * g.dxc[i])
-            cols["y"].append(g.yn[k] + (b + 0.5) / nsy * g.dyc[k])
-            cols["pk"].append(k); cols["pi"].append(i)
-            cols["mat"].append(np.full(len(k), m)); cols["vol"].append(vm)
-            cols["rho"].append(state.rho_m[m][k, i]); cols["e"].append(state.e_m[m][k, i])
-    h = np.tile(store.hg[:, m, k, i], (1, nsx * nsy)) if store.nh else None
-    store.add(h=h, **{c: np.concatenate(v) for c, v in cols.items()})
+    h = store.hg[:, m, k, i] if store.nh else None
+    _add_boxes(state, store, m, k, i, _lattice_boxes(state, k, i, lat), h)
 
 
 def store_back(store: ParticleStore, removed, hmax):

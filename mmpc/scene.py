@@ -41,13 +41,27 @@ def _choice(name: str, v, allowed):
     return v
 
 
+def unsteady(v) -> bool:
+    """A velocity given as f(x, y, t) (a time-dependent frozen field) rather than f(x, y)."""
+    if not callable(v):
+        return False
+    import inspect
+    try:
+        ps = [p for p in inspect.signature(v).parameters.values()
+              if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
+    except (TypeError, ValueError):
+        return False
+    return len(ps) >= 3
+
+
 def _vec2(name: str, v):
     if callable(v):
         return v
     try:
         a, b = v
     except (TypeError, ValueError):
-        raise SceneError(f"{name}: expected a pair (ux, uy) or a callable f(x, y), got {v!r}")
+        raise SceneError(f"{name}: expected a pair (ux, uy) or a callable f(x, y) or "
+                         f"f(x, y, t), got {v!r}")
     return (_num(f"{name}[0]", a), _num(f"{name}[1]", b))
 
 
@@ -396,23 +410,21 @@ METHODS = ("grid", "mpm", "pic")
 class Particles:
     """Marker particles. method: grid (none), mpm (monotone particle method), pic (classical
     particle-in-cell). materials: the names that carry particles under mpm/pic. ppc: particles
-    per cell at seeding (s x s for a perfect square, else ppc x 1). Merging (§7): closer than
-    merge_distance cell widths, smaller than min_volume of the cell volume, or more than
-    max_per_cell (0: 4 ppc) in a cell. front_far: a particle material in the acceptor fills a
-    face's flux before the donor's grid materials the acceptor lacks while less than this
-    fraction of the donor's far side holds it (see _particles.pyx). Momentum correction (§2.2):
-    lambda outside lam_range is not applied (the stability guard). history: named Lagrangian
+    per cell at seeding (s x s for a perfect square, else ppc x 1). Merging (§7,
+    _pmerge.pyx): pieces of one particle that form a box again; besides, smaller than
+    min_volume of the cell volume, more than max_per_cell (0: 4 ppc) in a cell, or (if > 0)
+    closer than merge_distance cell widths. Momentum correction (§2.2, off by default:
+    docs/decisions.md): lambda outside lam_range is not applied (the stability guard). history: named Lagrangian
     history variables carried by the particles (mmpc.history.RULES); burn = (k, P_ref, m) of
     the burn_fraction rate law."""
     method: str = "grid"
     materials: Tuple[str, ...] = ()
     ppc: int = 1
     max_per_cell: int = 0
-    merge_distance: float = 0.1
-    min_volume: float = 0.02
-    front_far: float = 0.5
+    merge_distance: float = 0.0
+    min_volume: float = 1e-6
     lam_range: Tuple[float, float] = (0.5, 2.0)
-    momentum_correction: bool = True
+    momentum_correction: bool = False
     lattice: Optional[Tuple[int, int]] = None  # (along x, along y); default from ppc
     coverage: str = "all"  # all: wherever the material is; band: only near interfaces (§6)
     history: Tuple[str, ...] = ()
@@ -440,7 +452,6 @@ class Particles:
         _num("max_per_cell", self.max_per_cell, lo=0, integer=True)
         _num("merge_distance", self.merge_distance, lo=0.0, hi=1.0)
         _num("min_volume", self.min_volume, lo=0.0, hi=1.0)
-        _num("front_far", self.front_far, lo=0.0, hi=1.0)
         if self.lattice is not None:
             a, b = self.lattice
             if _num("lattice[0]", a, lo=1, integer=True) * _num("lattice[1]", b, lo=1,

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .scene import Rect, Scene, Void, pressure
+from .scene import Rect, Scene, Void, pressure, unsteady
 
 G = 2  # ghost layers
 
@@ -78,15 +78,45 @@ def cell_fractions(shape, geom: Geometry, subsample: int) -> np.ndarray:
     return acc / wsum
 
 
-def node_velocity(scene: Scene, geom: Geometry):
-    """Initial node velocity: that of the last region whose shape contains the node."""
+def visible_fractions(regions, geom: Geometry, subsample: int, cells):
+    """Per region, the fraction of each interior cell where `cells` (ny, nx) whose points it
+    is the last region to contain (subsample^2 points per cell, weighted by radius in r-z);
+    elsewhere 0."""
+    k, i = np.nonzero(cells)
+    xl = geom.xn[G + i]
+    dx = geom.dxc[G + i]
+    yb = geom.yn[G + k]
+    dy = geom.dyc[G + k]
+    out = [np.zeros((geom.ny, geom.nx)) for _ in regions]
+    acc = np.zeros((len(regions), len(k)))
+    wsum = np.zeros(len(k))
+    s = subsample
+    for a in range(s):
+        x = xl + (a + 0.5) / s * dx
+        for b in range(s):
+            y = yb + (b + 0.5) / s * dy
+            w = np.ones_like(y) if geom.planar else np.abs(y)
+            last = np.full(len(k), -1)
+            for j, r in enumerate(regions):
+                last[r.shape.contains(x, y)] = j
+            for j in range(len(regions)):
+                acc[j] += w * (last == j)
+            wsum += w
+    for j in range(len(regions)):
+        out[j][k, i] = acc[j] / wsum
+    return out
+
+
+def node_velocity(scene: Scene, geom: Geometry, t: float = 0.0):
+    """Node velocity: that of the last region whose shape (at t = 0) contains the node; a
+    velocity f(x, y, t) is taken at time t (the initial one at t = 0)."""
     X, Y = np.meshgrid(geom.xn, geom.yn)
     ux = np.zeros_like(X)
     uy = np.zeros_like(X)
     for r in scene.regions:
         inside = r.shape.contains(X, Y)
         if callable(r.velocity):
-            vx, vy = r.velocity(X, Y)
+            vx, vy = r.velocity(X, Y, t) if unsteady(r.velocity) else r.velocity(X, Y)
             vx = np.broadcast_to(vx, X.shape)
             vy = np.broadcast_to(vy, X.shape)
             ux[inside] = vx[inside]
@@ -138,9 +168,19 @@ class State:
         vf = np.zeros((nm,) + vol.shape)
         mass = np.zeros_like(vf)
         ie = np.zeros_like(vf)
-        for r in scene.regions:
-            f = cell_fractions(r.shape, g, scene.numerics.subsample)
-            keep = 1.0 - f
+        fr = [np.broadcast_to(cell_fractions(r.shape, g, scene.numerics.subsample),
+                              vol.shape).copy() for r in scene.regions]
+        # a cell cut by two or more regions: what each covers there is sampled (the later
+        # region on top); covering each earlier one pro rata would make void between two
+        # regions that touch inside the cell (docs/decisions.md, "Painting")
+        cut = sum(((0.0 < f) & (f < 1.0)).astype(int) for f in fr) >= 2
+        if cut.any():
+            vis = visible_fractions(scene.regions, g, scene.numerics.subsample, cut)
+            for f, fv in zip(fr, vis):
+                f[cut] = fv[cut]
+        for j, r in enumerate(scene.regions):
+            f = fr[j]
+            keep = np.where(cut, 1.0, 1.0 - f)
             vf *= keep
             mass *= keep
             ie *= keep

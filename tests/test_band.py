@@ -36,11 +36,16 @@ def test_all_or_nothing_and_conservation_over_whole_runs(name, params):
 def test_band_keeps_cross_accuracy_and_monotone():
     a = run_case("cross", method="mpm").summary
     b = band_run("cross").summary
-    d = abs(b["errors"]["L1_density"] - a["errors"]["L1_density"])
-    print(f"cross L1(rho): all {a['errors']['L1_density']:.4f} band "
-          f"{b['errors']['L1_density']:.4f}; particles max all {a['particles']['max']} "
-          f"band {b['particles']['max']}")
-    assert d <= 0.005  # the band follows the interface: nearly the same answer
+    g = run_case("cross", method="grid").summary
+    print(f"cross L1(rho): all {a['errors']['L1_density']:.2e} band "
+          f"{b['errors']['L1_density']:.4f} grid {g['errors']['L1_density']:.4f}; particles max "
+          f"all {a['particles']['max']} band {b['particles']['max']}")
+    # particles everywhere: the translation is exact (boxes cut at faces, round-off only); in
+    # the band, cells join it part-filled from the grid form, which does not say where in the
+    # cell the material is (their boxes start spread over the cell): an error of the cells
+    # that join, a few per cent of them, so well under a tenth of the grid-only method's
+    assert a["errors"]["L1_density"] <= 1e-12
+    assert b["errors"]["L1_density"] <= 0.1 * g["errors"]["L1_density"]
     assert b["errors"]["density_min"] >= 1 - ROUND and b["errors"]["density_max"] <= 10 + 1e-11
 
 

@@ -25,12 +25,11 @@ def hist(h, name):
 
 
 def test_split_copies_and_merge_combines_mass_weighted_or_max():
-    # the hand-made line of test_particles: a heavy particle at 1.2 (vol 1) is split by the
-    # face x = 2 (daughter 0.3 over), then the mother crosses carrying 0.6 of her 0.7 and
-    # merges with her daughter; the new daughter (0.1) stays behind
+    # the hand-made line of test_particles: a heavy box filling cell 1 (vol 1) moves 0.3, its
+    # leading 0.3 crosses x = 2 as a daughter; the next 0.3 step's daughter joins the first
+    # into one box (pieces of one particle) in cell 2; the mother (0.4) stays behind
     for comb in ("mass", "max"):
         h = line(heavy=(1.0, 2.0), history=(f"origin_x:{comb}",))
-        h.part.x[0] = 1.2
         hist(h, "origin_x")[0] = 1.2
         h.step(0.3)
         p = parts(h)
@@ -39,14 +38,15 @@ def test_split_copies_and_merge_combines_mass_weighted_or_max():
         # give the daughter another value: the merge must combine them
         d = [j for j in range(h.part.n) if h.part.lin[j] >= 0][0]
         hist(h, "origin_x")[d] = 5.0
-        h.step(0.6)
+        h.step(0.3)
         p = parts(h)
         assert len(p) == 2
         o = np.argsort(h.part.x[:h.part.n])
         left, right = hist(h, "origin_x")[o]
-        assert left == 1.2  # the new daughter: a copy of the mother
-        # merged: daughter 0.3 at 5.0 with the mother's 0.6 at 1.2 (one density: volume weights)
-        want = (0.3 * 5.0 + 0.6 * 1.2) / 0.9 if comb == "mass" else 5.0
+        assert left == 1.2  # the mother keeps hers
+        # merged: the first daughter's 0.3 at 5.0 with the second's 0.3 at 1.2 (one density:
+        # volume weights)
+        want = (0.3 * 5.0 + 0.3 * 1.2) / 0.6 if comb == "mass" else 5.0
         assert right == pytest.approx(want, rel=ROUND)
 
 

@@ -38,54 +38,121 @@ def parts(h):
     P = h.part
     n = P.n
     o = np.argsort(P.x[:n])
-    return [dict(x=P.x[j], cell=P.pi[j] - G, vol=P.vol[j], id=P.pid[j], lin=P.lin[j])
-            for j in o]
+    return [dict(x=P.x[j], wx=P.wx[j], cell=P.pi[j] - G, vol=P.vol[j], id=P.pid[j],
+                 lin=P.lin[j]) for j in o]
 
 
-def test_dV_negative_splits_the_crossing_particle():
-    # one particle at x = 1.5 moves 0.6 to 2.1: it crosses x = 2 carrying 1.0 while the face's
-    # flux is 0.6 -> mother (0.6) over at her position, daughter (0.4) stays, on the face
+def moment(h):
+    P = h.part
+    return float(np.sum(P.vol[:P.n] * P.x[:P.n]))
+
+
+def no_merge(h):
+    """Look at a step's sweeps alone (merging would fit the boxes to their volumes)."""
+    h.merge_particles = lambda: None
+
+
+def test_dV_negative_gives_the_leading_part_pro_rata():
+    # one particle of volume 1 whose box is [1.4, 2.0] (narrower than its volume: its part
+    # beyond a face carries more than the geometry) moves 0.6 to [2.0, 2.6]: all of it is
+    # beyond x = 2, which passes 0.6 -> the leading 0.6 of its volume ([2.24, 2.6]) goes over as
+    # a daughter, the rest ([2.0, 2.24]) stays in cell 1; the pair keeps sum V x (2.3)
     h = line()
+    no_merge(h)
+    h.part.x[0], h.part.wx[0] = 1.7, 0.6
     h.step(0.6)
     p = parts(h)
     assert len(p) == 2
-    d, m = p
-    assert m["cell"] == 2 and m["x"] == pytest.approx(2.1) and m["vol"] == pytest.approx(0.6)
-    assert d["cell"] == 1 and d["x"] == 2.0 and d["vol"] == pytest.approx(0.4)
+    m, d = p
+    assert m["cell"] == 1 and m["vol"] == pytest.approx(0.4) and m["x"] == pytest.approx(2.12)
+    assert d["cell"] == 2 and d["vol"] == pytest.approx(0.6) and d["x"] == pytest.approx(2.42)
+    assert d["wx"] == pytest.approx(0.36) and m["wx"] == pytest.approx(0.24)
     assert d["lin"] == m["id"] and m["lin"] == -1
+    assert moment(h) == pytest.approx(2.3, abs=ROUND)
     assert heavy_volumes(h) == pytest.approx([0.0, 0.4, 0.6], abs=ROUND)
 
 
-def test_dV_positive_splits_the_particle_nearest_the_face():
-    # the particle at 1.2 moves to 1.5, not crossing; the face x = 2 passes 0.3 out of a cell
-    # of pure heavy: the particle is split, its daughter (0.3) goes over, onto the face
+def test_dV_positive_takes_a_slab_and_steps_the_source_back():
+    # a box [0.9, 1.5] of volume 1 moves 0.3 to [1.2, 1.8]: nothing beyond x = 2, which passes
+    # 0.3 out of a cell of pure heavy -> a slab of 0.3 from the box's leading side ([1.62, 1.8])
+    # goes against the face ([2.0, 2.18]); what is left ([1.2, 1.62]) steps back by as much as
+    # keeps sum V x (1.5): to 1.41 - 0.3 (2.09 - 1.71) / 0.7
     h = line(heavy=(1.0, 2.0))
-    h.part.x[0] = 1.2
+    no_merge(h)
+    h.part.x[0], h.part.wx[0] = 1.2, 0.6
     h.step(0.3)
     p = parts(h)
     assert len(p) == 2
     m, d = p
-    assert m["cell"] == 1 and m["x"] == pytest.approx(1.5) and m["vol"] == pytest.approx(0.7)
-    assert d["cell"] == 2 and d["x"] == 2.0 and d["vol"] == pytest.approx(0.3)
+    assert m["cell"] == 1 and m["vol"] == pytest.approx(0.7)
+    assert m["x"] == pytest.approx(1.41 - 0.3 * 0.38 / 0.7) and m["wx"] == pytest.approx(0.42)
+    assert d["cell"] == 2 and d["vol"] == pytest.approx(0.3) and d["x"] == pytest.approx(2.09)
     assert d["lin"] == m["id"]
+    assert moment(h) == pytest.approx(1.5, abs=ROUND)
     assert heavy_volumes(h) == pytest.approx([0.0, 0.7, 0.3], abs=ROUND)
 
 
-def test_daughter_merges_back_with_her_mother():
-    # continue: the mother crosses x = 2 (carrying 0.7, flux 0.6: she splits again) and meets
-    # her daughter in cell 2: they merge at the mother's position; the new daughter (0.1) stays
+def test_translation_cuts_boxes_exactly_and_merges_them_back():
+    # a box that fills its cell moves 0.3 (volume flux 0.3): its leading 0.3 crosses, and the
+    # next step's piece joins it in cell 2 into one box again (pieces of one lineage that form
+    # a box merge); with merging, every box's area is its volume
     h = line(heavy=(1.0, 2.0))
-    h.part.x[0] = 1.2
-    h.step(0.3)
-    mother_id = parts(h)[0]["id"]
-    h.step(0.6)
+    for _ in range(2):
+        h.step(0.3)
     p = parts(h)
-    assert len(p) == 2
-    d, m = p
-    assert m["cell"] == 2 and m["id"] == mother_id and m["x"] == pytest.approx(2.1)
-    assert m["vol"] == pytest.approx(0.9)  # 0.3 (daughter) + 0.6 (mother's share)
-    assert d["cell"] == 1 and d["vol"] == pytest.approx(0.1) and d["lin"] == mother_id
-    assert heavy_volumes(h) == pytest.approx([0.0, 0.1, 0.9], abs=ROUND)
+    assert [q["cell"] for q in p] == [1, 2]
+    assert [q["vol"] for q in p] == pytest.approx([0.4, 0.6])
+    assert [q["x"] for q in p] == pytest.approx([1.8, 2.3])
+    assert [q["wx"] for q in p] == pytest.approx([0.4, 0.6])
+    assert heavy_volumes(h) == pytest.approx([0.0, 0.4, 0.6], abs=ROUND)
+
+
+def merge_kernel(x, y, wx, wy, vol, lin, pid=None, vmin=1e-6, nmax=16):
+    """_pmerge.merge on particles of one material in the unit cell (cell key 0)."""
+    from mmpc import _pmerge
+    n = len(x)
+    f = lambda a: np.array(a, float)
+    x, y, wx, wy, vol = f(x), f(y), f(wx), f(wy), f(vol)
+    pid = np.arange(n, dtype=np.int64) if pid is None else np.array(pid, np.int64)
+    lin = np.array(lin, np.int64)
+    rho, e = np.full(n, 2.0), np.arange(n, dtype=float)
+    z = np.zeros(n, np.int32)
+    _pmerge.merge(x, y, wx, wy, z, z, z.copy(), vol, rho, e, pid, lin, n,
+                  np.array([0, n], np.int32), np.arange(n, dtype=np.int32), 1,
+                  np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones((1, 1)), 0.0, vmin, nmax,
+                  np.zeros((0, n)), np.zeros(0, np.int32), False)
+    keep = vol > 0
+    return dict(x=x[keep], y=y[keep], wx=wx[keep], wy=wy[keep], vol=vol[keep], id=pid[keep],
+                e=e[keep])
+
+
+def test_pieces_of_one_particle_merge_only_into_a_box():
+    # mother (id 0) [0, 0.5] x [0, 1] and her daughter [0.5, 1] x [0, 1]: one box again, with
+    # the mother's identity, the volume-weighted centre and the union's widths
+    r = merge_kernel([0.25, 0.75], [0.5, 0.5], [0.5, 0.5], [1, 1], [0.5, 0.5], [-1, 0])
+    assert list(r["id"]) == [0]
+    assert (r["x"][0], r["y"][0], r["wx"][0], r["wy"][0]) == pytest.approx((0.5, 0.5, 1, 1))
+    assert r["vol"][0] == pytest.approx(1.0) and r["e"][0] == pytest.approx(0.5)
+    # the same two with a gap between them ([0, 0.4] and [0.6, 1]): not a box, they stay
+    r = merge_kernel([0.2, 0.8], [0.5, 0.5], [0.4, 0.4], [1, 1], [0.4, 0.4], [-1, 0])
+    assert len(r["id"]) == 2
+    # pieces of different particles that happen to form a box stay apart
+    r = merge_kernel([0.25, 0.75], [0.5, 0.5], [0.5, 0.5], [1, 1], [0.5, 0.5], [-1, -1])
+    assert len(r["id"]) == 2
+
+
+def test_small_and_surplus_particles_merge_where_they_smear_least():
+    # a particle of 1e-7 of the cell merges with its neighbour in line (their union's box
+    # grows least), not with the one across the cell; the volume-weighted centre is kept
+    x, y = [0.1, 0.3, 0.9], [0.5, 0.5, 0.9]
+    r = merge_kernel(x, y, [0.2, 0.2, 0.2], [0.2, 0.2, 0.2], [1e-7, 0.04, 0.04], [-1, -1, -1])
+    assert len(r["id"]) == 2
+    assert r["vol"][0] == pytest.approx(0.04 + 1e-7)
+    assert r["x"][0] == pytest.approx((1e-7 * 0.1 + 0.04 * 0.3) / (0.04 + 1e-7))
+    # more than nmax: the smallest merges away until nmax are left
+    r = merge_kernel([0.1, 0.3, 0.5, 0.7], [0.5] * 4, [0.2] * 4, [0.2] * 4,
+                     [0.01, 0.02, 0.03, 0.04], [-1] * 4, nmax=2)
+    assert len(r["id"]) == 2 and r["vol"].sum() == pytest.approx(0.1)
 
 
 def test_priority_rule_acceptor_pure_in_the_donor_material():
@@ -97,26 +164,6 @@ def test_priority_rule_acceptor_pure_in_the_donor_material():
     h.step(0.3)
     # heavy now [1.8, 3.3]: 0.2 left in cell 1, cell 2 full (what passed x = 3 left the grid)
     assert heavy_volumes(h) == pytest.approx([0.0, 0.2, 1.0], abs=ROUND)
-
-
-def test_a_particle_material_in_the_acceptor_goes_before_a_grid_material_that_is_not():
-    # heavy [0.7, 1], light [1, 1.5], heavy [1.5, 3]: cell 1 holds light and heavy on one
-    # particle (put at 1.6), cell 2 is pure heavy, and cell 0 (cell 1's far side) holds 0.3 of
-    # heavy on a particle at its centre, 0.85 (it crosses x = 1 whole, carrying the face's 0.3),
-    # so the priority rule (far side empty) does not fire at x = 2. That face passes 0.3 and
-    # cell 1's particle (to 1.9) does not cross: heavy is in the acceptor and less than half of
-    # the far side (Particles.front_far), so it fills the flux by splitting before the light,
-    # which is not in the acceptor (the concentration method's order). Exact after the shift:
-    # heavy [1, 1.3] and [1.8, 3.3], so cell 0 holds none, cell 1 0.5, cell 2 stays pure heavy --
-    # light leaking into the body this way was the small-Courant defect of the 2D square
-    h = line(heavy=[(0.7, 1.0), (1.5, 3.0)], n=3)
-    P = h.part
-    for j in range(P.n):
-        P.x[j] = {0: 0.85, 1: 1.6}.get(P.pi[j] - G, P.x[j])
-    h.step(0.3)
-    assert heavy_volumes(h) == pytest.approx([0.0, 0.5, 1.0], abs=ROUND)
-    d = [p for p in parts(h) if p["cell"] == 2 and p["x"] == 2.0]
-    assert len(d) == 1 and d[0]["vol"] == pytest.approx(0.3) and d[0]["lin"] >= 0
 
 
 def test_no_priority_when_the_material_is_also_behind():
@@ -178,7 +225,7 @@ def test_cross_mpm_is_monotone_and_beats_grid_pic_overshoots():
 
 def test_momentum_correction_guard_at_rest():
     # everything at rest: particle momentum is 0 in every cell, lambda is undefined -> 1
-    h = line(u=0.0)
+    h = line(u=0.0, momentum_correction=True)
     for _ in range(3):
         h.step(0.1)
     assert np.all(np.isfinite(h.part.x[:h.part.n]))
@@ -237,25 +284,36 @@ def test_shell_mpm_particles_fall_and_stay_under_the_cap():
         assert abs(m["mass"] / m["mass0"] - 1) <= ROUND
 
 
-def test_shell_mpm_peak_against_grid_and_the_paper():
-    # Measured at 110^2 over cfl 0.45 / 0.5 / 0.55 (bench/merging.py): MPM 17.63 / 16.55 / 17.72,
-    # grid-only 20.19 / 20.19 / 20.17. The paper: MPM 16.03 at t = 0.368, grid 16.49 at 0.369,
-    # the converged 1D peak ~25. Our grid-only lies 22 % above the paper's (the gas-dynamic stage
-    # both methods share), our MPM 10 % above its; MPM / grid is 0.873 against the paper's 0.972.
-    # Under-resolved runs fall short of the converged 25, so the paper's figure is a floor (as
-    # in grid-only's test). Asserted: every MPM peak above 0.95 x 16.03 and below 25; MPM / grid
-    # (medians over three step sizes) in [0.85, 1] -- MPM close to grid-only as in the paper
-    # (the small-volume merge at 0.01 / 0.005 gives 0.77 / 0.52, the rule before the acceptor
-    # classes 0.81); the peak's time within 5 % of the paper's.
-    cfls = (0.45, 0.5, 0.55)
-    mpm = [run_case("shell", method="mpm", cfl=c).summary["diagnostics"] for c in cfls]
-    grid = [run_case("shell", method="grid", cfl=c).summary["diagnostics"] for c in cfls]
-    peaks = [d["max_mean_gas_density"] for d in mpm]
-    ratio = np.median(peaks) / np.median([d["max_mean_gas_density"] for d in grid])
-    print("shell MPM peaks (cfl 0.45, 0.5, 0.55):", peaks, f"MPM / grid {ratio:.4f}")
-    assert 0.85 <= ratio <= 1.0
-    assert all(0.95 * 16.03 <= p < 25.0 for p in peaks)
-    assert all(abs(d["t_max_mean_gas_density"] / 0.368 - 1) <= 0.05 for d in mpm)
+def shell_peaks(cfl):
+    mpm = run_case("shell", method="mpm", cfl=cfl).summary["diagnostics"]
+    grid = run_case("shell", method="grid", cfl=cfl).summary["diagnostics"]
+    ratio = mpm["max_mean_gas_density"] / grid["max_mean_gas_density"]
+    print(f"shell 110^2 cfl {cfl}: MPM {mpm['max_mean_gas_density']:.3f} at "
+          f"{mpm['t_max_mean_gas_density']:.4f}, grid {grid['max_mean_gas_density']:.3f} at "
+          f"{grid['t_max_mean_gas_density']:.4f}, MPM / grid {ratio:.4f}")
+    return mpm, grid, ratio
+
+
+def check_shell(cfl):
+    # Issue 16's target: the MPM's peak of the mean gas density at least 0.95 of grid-only's
+    # (the paper: 16.03 / 16.49 = 0.972) and at the same time within 0.01 (the paper: 0.368 and
+    # 0.369). Both share the gas-dynamic stage; MPM carries the gas and the shell on particles,
+    # so only the remap differs -- a peak more than 5 % above grid-only's would be as wrong as
+    # one below. (The absolute peak at 110^2, 12.7, is below the paper's 16.49 since the shell's
+    # painting no longer puts void between the gas and the shell: docs/decisions.md.)
+    mpm, grid, ratio = shell_peaks(cfl)
+    assert 0.95 <= ratio <= 1.05
+    assert abs(mpm["t_max_mean_gas_density"] - grid["t_max_mean_gas_density"]) <= 0.01
+
+
+def test_shell_mpm_peak_against_grid():
+    check_shell(0.5)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("cfl", [0.45, 0.55])
+def test_shell_mpm_peak_against_grid_other_steps(cfl):
+    check_shell(cfl)
 
 
 def test_blast_mpm_radius_and_symmetry():
@@ -287,20 +345,10 @@ def square_l1(cfl):
     return err
 
 
-def test_square_small_courant_mpm_better_than_grid():
-    # cfl 0.1: many small fluxes a cell. Before particle materials took their place in the
-    # concentration method's classes (acceptor's materials first, front_far), light leaked into
-    # the body at its trailing edges wherever the priority rule's far-side test failed: MPM
-    # 0.50 against grid 0.18. Measured now 0.111 against 0.182 (0.61); asserted below 0.8
-    err = square_l1(0.1)
-    assert err["mpm"] < 0.8 * err["grid"]
-
-
-@pytest.mark.xfail(strict=True, reason="open: at cfl 0.1 the MPM's volume-fraction error is 0.61 "
-                   "of grid-only's (0.111 / 0.182), not the quarter it is at cfl 0.5 (0.020 / "
-                   "0.078); the small-volume merge (min_volume 0.02) is the lever (0.036 without "
-                   "it, 0.042 merging only partners within 0.3 cell widths), but the shell needs "
-                   "it (median peak 7.2 without, 5.0 with the near-partner rule: its gas smears)")
-def test_square_small_courant_mpm_third_of_grid():
-    err = square_l1(0.1)
-    assert err["mpm"] <= err["grid"] / 3  # the issue's 2D target, at any Courant number
+@pytest.mark.parametrize("cfl", [0.5, 0.1])
+def test_square_mpm_third_of_grid_at_any_courant_number(cfl):
+    # issue 16's 2D target: the particles carry the square exactly (boxes cut at the faces,
+    # every flux shared in proportion) -- at most a third of grid-only's error at any Courant
+    # number (measured ~1e-14 against 0.08 / 0.18)
+    err = square_l1(cfl)
+    assert err["mpm"] <= err["grid"] / 3

@@ -1,0 +1,274 @@
+# Merging of marker particles (docs/method.md, "Particles as boxes"; METHOD.md §7), cell by
+# cell. A particle stands for an axis-aligned box (centre x, y; widths wx, wy); a merge keeps
+# mass, energy and volume, and the merged box has the union's area-weighted first and second
+# moments (its centre and widths), so a merge moves no material's centroid.
+
+from libc.math cimport fabs, sqrt
+
+# pieces of one particle merge when together they are a box: the box of their moments has
+# their area to this relative tolerance (round-off of the cuts is ~1e-15; a piece that moved
+# apart by a step's shear differs by ~dt |grad u| ~ 1e-3)
+cdef double BOX_TOL = 1e-6
+
+
+cdef struct Mom:
+    double A, sx, sy, sxx, syy, x0, y0, V, vx, vy
+
+
+cdef inline void _mom_start(Mom* M, double x0, double y0) noexcept nogil:
+    M.A = 0.0; M.sx = 0.0; M.sy = 0.0; M.sxx = 0.0; M.syy = 0.0
+    M.x0 = x0; M.y0 = y0
+    M.V = 0.0; M.vx = 0.0; M.vy = 0.0
+
+
+cdef inline void _mom_add(Mom* M, double x, double y, double wx, double wy,
+                          double vol) noexcept nogil:
+    cdef double a = wx * wy, u = x - M.x0, v = y - M.y0
+    M.V += vol
+    M.vx += vol * u
+    M.vy += vol * v
+    M.A += a
+    M.sx += a * u
+    M.sy += a * v
+    M.sxx += a * (u * u + wx * wx / 12.0)
+    M.syy += a * (v * v + wy * wy / 12.0)
+
+
+cdef inline void _mom_box(Mom* M, double* cx, double* cy, double* wx, double* wy) noexcept nogil:
+    """The box of the moments: centred at the volume-weighted centroid (Σ V x is kept, also
+    where a box's area is not its volume: a width held to the cell's), with the area-weighted
+    second moments about the area's centroid."""
+    cdef double u = M.sx / M.A, v = M.sy / M.A, vx, vy
+    vx = M.sxx / M.A - u * u
+    vy = M.syy / M.A - v * v
+    if M.V > 0.0:
+        u = M.vx / M.V
+        v = M.vy / M.V
+    cx[0] = M.x0 + u
+    cy[0] = M.y0 + v
+    wx[0] = sqrt(12.0 * vx) if vx > 0.0 else 0.0
+    wy[0] = sqrt(12.0 * vy) if vy > 0.0 else 0.0
+
+
+cdef inline double _excess(Mom* M) noexcept nogil:
+    """How much more area the moments' box has than the pieces, relative to theirs."""
+    cdef double cx, cy, wx, wy
+    if M.A <= 0.0:
+        return 1e300
+    _mom_box(M, &cx, &cy, &wx, &wy)
+    return fabs(wx * wy - M.A) / M.A
+
+
+cdef inline void _absorb(Py_ssize_t p, Py_ssize_t q, double[::1] vol, double[::1] rho,
+                         double[::1] e, double[:, ::1] ph, int[::1] hmax) noexcept nogil:
+    """q's mass, energy, volume and history into p (p's geometry is set by the caller)."""
+    cdef double m1 = rho[p] * vol[p], m2 = rho[q] * vol[q], m = m1 + m2
+    cdef Py_ssize_t v
+    for v in range(ph.shape[0]):
+        if hmax[v]:
+            if ph[v, q] > ph[v, p]:
+                ph[v, p] = ph[v, q]
+        elif m > 0.0:
+            ph[v, p] = (ph[v, p] * m1 + ph[v, q] * m2) / m
+    e[p] = (e[p] * m1 + e[q] * m2) / m if m > 0.0 else e[p]
+    vol[p] = vol[p] + vol[q]
+    rho[p] = m / vol[p]
+    vol[q] = 0.0
+
+
+cdef inline double _pair_cost(Py_ssize_t p, Py_ssize_t q, double[::1] x, double[::1] y,
+                              double[::1] wx, double[::1] wy, double[::1] vol) noexcept nogil:
+    """The area the box of p and q's moments has beyond theirs (what merging them smears)."""
+    cdef Mom M
+    cdef double cx, cy, bx, by
+    _mom_start(&M, x[p], y[p])
+    _mom_add(&M, x[p], y[p], wx[p], wy[p], vol[p])
+    _mom_add(&M, x[q], y[q], wx[q], wy[q], vol[q])
+    if M.A <= 0.0:
+        return (x[p] - x[q]) ** 2 + (y[p] - y[q]) ** 2
+    _mom_box(&M, &cx, &cy, &bx, &by)
+    return bx * by - M.A
+
+
+cdef inline void _merge_pair(Py_ssize_t p, Py_ssize_t q, double[::1] x, double[::1] y,
+                             double[::1] wx, double[::1] wy, double[::1] vol, double[::1] rho,
+                             double[::1] e, long[::1] pid, long[::1] lin, double[:, ::1] ph,
+                             int[::1] hmax) noexcept nogil:
+    """Merge q into p: the box of their moments; the identity of the heavier (or the mother)."""
+    cdef Mom M
+    cdef double cx, cy, bx, by
+    _mom_start(&M, x[p], y[p])
+    _mom_add(&M, x[p], y[p], wx[p], wy[p], vol[p])
+    _mom_add(&M, x[q], y[q], wx[q], wy[q], vol[q])
+    if lin[p] == pid[q] or (lin[q] != pid[p] and rho[q] * vol[q] > rho[p] * vol[p]):
+        pid[p] = pid[q]
+        lin[p] = lin[q]
+    if M.A > 0.0:
+        _mom_box(&M, &cx, &cy, &bx, &by)
+        x[p] = cx
+        y[p] = cy
+        wx[p] = bx
+        wy[p] = by
+    _absorb(p, q, vol, rho, e, ph, hmax)
+
+
+def merge(double[::1] x, double[::1] y, double[::1] wx, double[::1] wy, int[::1] pk,
+          int[::1] pi, int[::1] mat, double[::1] vol, double[::1] rho, double[::1] e,
+          long[::1] pid, long[::1] lin, Py_ssize_t n, int[::1] start, int[::1] order,
+          Py_ssize_t NX, double[::1] xn, double[::1] yn, double[:, ::1] cvol, double dist,
+          double vmin, int nmax, double[:, ::1] ph, int[::1] hmax, bint rz):
+    """Merging (§7) cell by cell (start/order: bucket by key pk * NX + pi).
+
+    1. Pieces of one particle (one lineage: a mother and her daughters) merge when together, or
+       two of them, they form a box (BOX_TOL): what a split cut apart is joined again, and a
+       merge never smears a piece over where the material is not.
+    2. A particle smaller than vmin of the cell volume, or the smallest of a material holding
+       more than nmax particles in the cell, merges with the particle of its material whose
+       union smears the least area (_pair_cost); with dist > 0 also any two closer than dist
+       cell widths along both axes.
+    3. Every box's area follows its volume (area = volume, or volume / radius in r-z: the
+       thermodynamics changes the volume, the strain the box), its widths at most the cell's,
+       and in r-z it stays off the axis (y >= wy / 2).
+
+    A merged-away particle gets vol = 0 (compacted by the caller). History (ph, hmax): max or
+    mass-weighted. Returns the number merged away."""
+    cdef Py_ssize_t c, nk = start.shape[0] - 1, a, b, p, q, k, i, merged = 0, count, s, g, surv
+    cdef long root
+    cdef double best, cost, cx, cy, bx, by, target, area, fit, dxc, dyc
+    cdef int again
+    cdef Mom M
+    with nogil:
+        for c in range(nk):
+            if start[c + 1] == start[c]:
+                continue
+            k = c // NX
+            i = c - k * NX
+            dxc = xn[i + 1] - xn[i]
+            dyc = yn[k + 1] - yn[k]
+            # 1. pieces of one lineage
+            again = 1
+            while again and start[c + 1] - start[c] > 1:
+                again = 0
+                for a in range(start[c], start[c + 1]):
+                    p = order[a]
+                    if vol[p] <= 0.0:
+                        continue
+                    root = lin[p] if lin[p] >= 0 else pid[p]
+                    _mom_start(&M, x[p], y[p])
+                    g = 0
+                    surv = p
+                    for b in range(start[c], start[c + 1]):
+                        q = order[b]
+                        if vol[q] <= 0.0 or mat[q] != mat[p]:
+                            continue
+                        if (lin[q] if lin[q] >= 0 else pid[q]) != root:
+                            continue
+                        _mom_add(&M, x[q], y[q], wx[q], wy[q], vol[q])
+                        g += 1
+                        if pid[q] == root:
+                            surv = q
+                    if g < 2:
+                        continue
+                    if _excess(&M) <= BOX_TOL:
+                        _mom_box(&M, &cx, &cy, &bx, &by)
+                        for b in range(start[c], start[c + 1]):
+                            q = order[b]
+                            if q == surv or vol[q] <= 0.0 or mat[q] != mat[p]:
+                                continue
+                            if (lin[q] if lin[q] >= 0 else pid[q]) != root:
+                                continue
+                            _absorb(surv, q, vol, rho, e, ph, hmax)
+                            merged += 1
+                        x[surv] = cx
+                        y[surv] = cy
+                        wx[surv] = bx
+                        wy[surv] = by
+                        again = 1
+                        continue
+                    for b in range(a + 1, start[c + 1]):
+                        q = order[b]
+                        if vol[q] <= 0.0 or mat[q] != mat[p] or vol[p] <= 0.0:
+                            continue
+                        if (lin[q] if lin[q] >= 0 else pid[q]) != root:
+                            continue
+                        _mom_start(&M, x[p], y[p])
+                        _mom_add(&M, x[p], y[p], wx[p], wy[p], vol[p])
+                        _mom_add(&M, x[q], y[q], wx[q], wy[q], vol[q])
+                        if _excess(&M) <= BOX_TOL:
+                            _merge_pair(p, q, x, y, wx, wy, vol, rho, e, pid, lin, ph, hmax)
+                            merged += 1
+                            again = 1
+            # 2. close, small, too many
+            again = 1
+            while again and start[c + 1] - start[c] > 1:
+                again = 0
+                for a in range(start[c], start[c + 1]):
+                    p = order[a]
+                    if vol[p] <= 0.0:
+                        continue
+                    count = 0
+                    s = p
+                    for b in range(start[c], start[c + 1]):
+                        q = order[b]
+                        if vol[q] > 0.0 and mat[q] == mat[p]:
+                            count += 1
+                            if vol[q] < vol[s]:
+                                s = q
+                    if count > nmax:
+                        p = s
+                    elif not vol[p] < vmin * cvol[k, i]:
+                        if dist > 0.0:
+                            for b in range(a + 1, start[c + 1]):
+                                q = order[b]
+                                if vol[q] > 0.0 and mat[q] == mat[p] and \
+                                        fabs(x[p] - x[q]) < dist * dxc and \
+                                        fabs(y[p] - y[q]) < dist * dyc:
+                                    _merge_pair(p, q, x, y, wx, wy, vol, rho, e, pid, lin, ph,
+                                                hmax)
+                                    merged += 1
+                                    again = 1
+                                    break
+                        if again:
+                            break
+                        continue
+                    # p merges with the partner that smears the least
+                    q = -1
+                    best = 1e300
+                    for b in range(start[c], start[c + 1]):
+                        s = order[b]
+                        if s == p or vol[s] <= 0.0 or mat[s] != mat[p]:
+                            continue
+                        cost = _pair_cost(p, s, x, y, wx, wy, vol)
+                        if cost < best:
+                            best = cost
+                            q = s
+                    if q >= 0:
+                        _merge_pair(q, p, x, y, wx, wy, vol, rho, e, pid, lin, ph, hmax)
+                        merged += 1
+                        again = 1
+                        break
+            # 3. the boxes follow their volumes, inside the cell's widths
+            for a in range(start[c], start[c + 1]):
+                p = order[a]
+                if vol[p] <= 0.0:
+                    continue
+                target = vol[p]
+                if rz:
+                    if y[p] < 0.5 * wy[p] or y[p] <= 0.0:
+                        y[p] = 0.5 * wy[p] if wy[p] > 0.0 else 0.25 * dyc
+                    target = vol[p] / y[p]
+                area = wx[p] * wy[p]
+                if area > 0.0 and target > 0.0:
+                    fit = sqrt(target / area)
+                    wx[p] *= fit
+                    wy[p] *= fit
+                elif target > 0.0:
+                    wx[p] = sqrt(target)
+                    wy[p] = wx[p]
+                if wx[p] > dxc:
+                    wx[p] = dxc
+                if wy[p] > dyc:
+                    wy[p] = dyc
+                if rz and y[p] < 0.5 * wy[p]:
+                    y[p] = 0.5 * wy[p]
+    return merged

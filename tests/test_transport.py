@@ -1,0 +1,116 @@
+"""Particles carry interfaces in 2D (issue 16; docs/method.md, "Particles as boxes"): exact
+translation at every Courant number, rotation without lag, a reversing deformation brought
+back, each material's volume kept -- against grid-only beside it."""
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, run_case
+from mmpc.checks import invariants
+
+ROUND = 1e-12
+
+
+@pytest.mark.parametrize("cfl", [0.5, 0.25, 0.1])
+def test_cross_translation_is_exact_at_every_courant_number(cfl):
+    # seed problem 1 at 60^2, one particle per cell: each box crosses a face with exactly the
+    # face's volume flux (its part beyond the face is the flux of a uniform velocity), and the
+    # pieces of one box join again -- the exact field to round-off, and no interior cell of
+    # the cross polluted by the light material
+    r = run_case("cross", method="mpm", cfl=cfl, on_step=invariants)
+    g = r.state.geom
+    from mmpc.cases import load_case
+    ex = load_case("cross").exact_fraction(g, r.state.t)
+    vf = r.state.vf[(1,) + g.interior]
+    print(f"cross cfl {cfl}: L1(vf) {r.summary['errors']['L1_vf']:.2e}")
+    assert r.summary["errors"]["L1_vf"] <= ROUND
+    assert not np.any((ex >= 1.0 - ROUND) & (vf < 1.0 - 1e-6))
+
+
+def vortex(method, n, cfl, **kw):
+    return run_case("vortex", method=method, nx=n, ny=n, cfl=cfl, **kw).summary["errors"]
+
+
+def check_vortex(n, cfl):
+    # one revolution of the disc (r = 0.15, 4 particles per cell). E: the boxes' edges on a
+    # circle are a staircase of a 16th of a cell (the seeding), so E starts at ~0.005 and the
+    # merges of pieces that no longer form a box smear a little more each revolution: the
+    # issue's bound E <= 0.05 has room for that, not for a lag. Lag: the move is second order
+    # and splits and merges keep sum V x, so the centroid turns with the flow; the issue's
+    # bound 0.005 rad is 1/40 of a cell at 50^2 (the radius is 12.5 cells). Grid-only, whose
+    # interface smears over cells, at least 2.5 times worse.
+    mpm = vortex("mpm", n, cfl)
+    grid = vortex("grid", n, cfl)
+    print(f"vortex {n}^2 cfl {cfl}: MPM E {mpm['E_vf']:.4f} lag {mpm['centroid_lag']:.5f}; "
+          f"grid E {grid['E_vf']:.4f} lag {grid['centroid_lag']:.5f}")
+    assert mpm["E_vf"] <= 0.05
+    assert abs(mpm["centroid_lag"]) <= 0.005
+    assert mpm["E_vf"] * 2.5 <= grid["E_vf"]
+    return mpm
+
+
+@pytest.mark.parametrize("cfl", [0.5, 0.1])
+def test_rotation_without_lag(cfl):
+    check_vortex(50, cfl)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("cfl", [0.5, 0.25, 0.1])
+def test_rotation_without_lag_100(cfl):
+    check_vortex(100, cfl)
+
+
+@pytest.mark.slow
+def test_rotation_error_falls_with_resolution():
+    e = [vortex("mpm", n, 0.5)["E_vf"] for n in (50, 100, 200)]
+    print("vortex E at 50, 100, 200:", e, "orders", np.log2(e[0] / e[1]), np.log2(e[1] / e[2]))
+    assert e[0] > e[1] > e[2]
+
+
+def test_pic_keeps_each_materials_volume_in_rotation():
+    # classical PIC moves whole particles, so cells hold lumps of them; their volumes are
+    # kept (a crowded cell holds them denser), so the dye's volume is the disc's to the
+    # painting's sampling (1e-4 of it) and the lumps show as noise, not as a loss
+    r = run_case("vortex", method="pic", nx=50, ny=50, cfl=0.5)
+    s, g = r.state, r.state.geom
+    vol = float(np.sum(s.vf[(1,) + g.interior] * g.vol[g.interior]))
+    print(f"PIC dye volume after a revolution / the disc's: {vol / (np.pi * 0.15 ** 2):.5f}")
+    assert abs(vol / (np.pi * 0.15 ** 2) - 1) <= 0.01
+
+
+def deform(method, n, period):
+    return run_case("deform", method=method, nx=n, ny=n, period=period).summary["errors"]
+
+
+def test_reversing_deformation_comes_back():
+    # T = 2 (a moderate stretch): the particles follow their paths to second order, so the
+    # disc comes back; grid-only's interface smears while it is stretched
+    for n in (32, 64):
+        m, g = deform("mpm", n, 2.0), deform("grid", n, 2.0)
+        print(f"deform T 2 {n}^2: MPM {m['L1_vf_area']:.2e} grid {g['L1_vf_area']:.2e}")
+        assert m["L1_vf_area"] < g["L1_vf_area"]
+
+
+@pytest.mark.slow
+def test_reversing_deformation_beside_plic():
+    # T = 8 (the filament thinner than a cell): MPM below grid-only at every resolution, and
+    # below the published PLIC figures (Rider & Kothe 1998) -- the particles hold the filament
+    from mmpc.cases import load_case
+    RIDER_KOTHE_T8 = load_case("deform").RIDER_KOTHE_T8
+    for n in (32, 64, 128):
+        m, g = deform("mpm", n, 8.0), deform("grid", n, 8.0)
+        print(f"deform T 8 {n}^2: MPM {m['L1_vf_area']:.2e} grid {g['L1_vf_area']:.2e} "
+              f"PLIC {RIDER_KOTHE_T8[n]:.2e}")
+        assert m["L1_vf_area"] < g["L1_vf_area"]
+        assert m["L1_vf_area"] < RIDER_KOTHE_T8[n]
+
+
+def test_rotation_runs_with_every_method(tmp_path):
+    for method in ("grid", "pic", "mpm"):
+        p = subprocess.run([sys.executable, "-m", "mmpc.cli", "run", "vortex", "--method", method,
+                            "--set", "nx=20", "--set", "ny=20", "--set", "t_end=0.05",
+                            "--out", str(tmp_path / method), "--quiet"], cwd=ROOT,
+                           capture_output=True, text=True)
+        assert p.returncode == 0, p.stderr
