@@ -207,16 +207,47 @@ def seed(scene, state, store: ParticleStore, materials, ppc: int, lat=None, rows
                 _add_boxes(state, store, m, k[sel], i[sel], make(k[sel], i[sel]))
 
 
+def _side_boxes(state, m, k, i):
+    """One box of material m in each part-filled cell (k, i), against the side its neighbours
+    hold more of it (the larger of the two central differences of its fraction): the cell's
+    extent across, the fraction's share along (by r dr along the radius of an r-z grid)."""
+    g = state.geom
+    vf = state.vf[m]
+    f = vf[k, i]
+    gx = vf[k, i + 1] - vf[k, i - 1]
+    gy = vf[k + 1, i] - vf[k - 1, i]
+    xl, xr, yb, yt = g.xn[i], g.xn[i + 1], g.yn[k], g.yn[k + 1]
+    along_x = np.abs(gx) >= np.abs(gy)
+    # along x: [xl, xl + f dx] if the material is to the left, else [xr - f dx, xr]
+    x0 = np.where(gx < 0, xl, xr - f * (xr - xl))
+    x1 = np.where(gx < 0, xl + f * (xr - xl), xr)
+    if g.planar:
+        y0 = np.where(gy < 0, yb, yt - f * (yt - yb))
+        y1 = np.where(gy < 0, yb + f * (yt - yb), yt)
+    else:
+        a2, b2 = yb ** 2, yt ** 2
+        y0 = np.where(gy < 0, yb, np.sqrt(np.maximum(b2 - f * (b2 - a2), 0.0)))
+        y1 = np.where(gy < 0, np.sqrt(a2 + f * (b2 - a2)), yt)
+    X0, X1 = np.where(along_x, x0, xl), np.where(along_x, x1, xr)
+    Y0, Y1 = np.where(along_x, yb, y0), np.where(along_x, yt, y1)
+    return (0.5 * (X0 + X1), 0.5 * (Y0 + Y1), X1 - X0, Y1 - Y0, np.arange(len(k)))
+
+
 def seed_cells(state, store: ParticleStore, m: int, cells, lat):
-    """Particles of material m in the given cells ((k, i) index arrays, ghost-layer indices):
-    the lattice boxes of lat = (nx_sub, ny_sub), sharing the cell's volume of m, with the
-    cell's state (creation when a cell enters the band, §6; merging fits their areas to their
-    volumes)."""
+    """Particles of material m in the given cells ((k, i) index arrays, ghost-layer indices),
+    with the cell's state (creation when a cell enters the band, §6): a full cell gets the
+    lattice boxes of lat = (nx_sub, ny_sub); a part-filled one, whose grid form does not say
+    where in it the material is, one box against the side where its neighbours hold more of it
+    (_side_boxes: exact for an interface along a grid line)."""
     k, i = (np.asarray(a) for a in cells)
     if len(k) == 0:
         return
-    h = store.hg[:, m, k, i] if store.nh else None
-    _add_boxes(state, store, m, k, i, _lattice_boxes(state, k, i, lat), h)
+    full = state.vf[m][k, i] >= 1.0 - FULL
+    for sel, make in ((full, lambda kk, ii: _lattice_boxes(state, kk, ii, lat)),
+                      (~full, lambda kk, ii: _side_boxes(state, m, kk, ii))):
+        if sel.any():
+            h = store.hg[:, m, k[sel], i[sel]] if store.nh else None
+            _add_boxes(state, store, m, k[sel], i[sel], make(k[sel], i[sel]), h)
 
 
 def store_back(store: ParticleStore, removed, hmax):

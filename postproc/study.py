@@ -28,21 +28,27 @@ PROBLEMS = {
     "blast": ("shock_radius_rel_error", 0.01, ["grid-2nd", "pic", "mpm-all", "mpm-band"],
               ([20, 40, 80, 160], [50, 100, 200, 400]), {"size": 5.0, "t_end": 20.0}, [1]),
 }
+# the rotating disc (one revolution) at three Courant numbers: "vortex@cfl" runs case vortex
+for _cfl in (0.5, 0.25, 0.1):
+    PROBLEMS[f"vortex@{_cfl}"] = ("E_vf", 0.05, ["grid-2nd", "pic", "mpm-all"],
+                                  ([20, 40], [25, 50, 100]), {"cfl": _cfl}, [4])
 FIELDS = ["problem", "method", "nx", "ny", "ppc", "error", "wall_s", "steps", "particles_max",
           "peak_mem_mb", "error_name", "other_errors"]
 # further norms recorded per problem (interface width as the volume-fraction L1, shock position)
 OTHER = {"cross": ("L1_vf",), "sod": (), "shock1d": ("shock_position",),
-         "blast": ("L1_density_radial", "shock_radius_half_max_spread")}
+         "blast": ("L1_density_radial", "shock_radius_half_max_spread"),
+         "vortex": ("centroid_lag",)}
 
 
 def one(problem, label, n, ppc, fixed):
     from mmpc import cases, run
     method, coverage, order = METHODS[label]
-    mod = cases.load_case(problem)
+    case = problem.split("@")[0]
+    mod = cases.load_case(case)
     params = dict(fixed)
     if "nx" in mod.PARAMS:
         params["nx"] = n
-    if problem in ("cross", "blast"):
+    if case in ("cross", "blast", "vortex"):
         params["ny"] = n
     if problem == "shock1d":  # square cells: 50 x 4 box (a fixed 4-row strip at nx = 400 has
         params["ny"] = max(1, round(0.08 * n))  # dx/dy = 1/8, and its L1 stops converging)
@@ -69,7 +75,7 @@ def one(problem, label, n, ppc, fixed):
             "ppc": ppc if method != "grid" else "", "error": abs(s["errors"][key]),
             "wall_s": wall, "steps": s["steps"], "particles_max": s["particles"]["max"],
             "peak_mem_mb": round(peak, 1), "error_name": key,
-            "other_errors": ";".join(f"{k}={s['errors'][k]:.6g}" for k in OTHER[problem])}
+            "other_errors": ";".join(f"{k}={s['errors'][k]:.6g}" for k in OTHER[case])}
 
 
 def order_of(rows):

@@ -267,18 +267,17 @@ def test_shell_mpm_particles_fall_and_stay_under_the_cap():
     d, p = r.summary["diagnostics"], r.summary["particles"]
     print(f"shell MPM 110^2: max mean gas density {d['max_mean_gas_density']:.3f} at "
           f"t = {d['t_max_mean_gas_density']:.4f} (paper MPM 16.03 at 0.368); particles {p}")
-    # the paper: the count "constantly decreases because both materials are compressed". The
-    # first steps split the 1-per-cell lattice of the moving shell (8092 -> ~13700 by t = 0.05);
-    # then the count stays level within the merging's noise (measured +-1 %, 13600 -> 13738 ->
-    # 13689) while the shell converges, and falls as both materials compress: at the peak it is
-    # below half its maximum (measured 6499 of 14372). Asserted: no sample from t = 0.1 to the
-    # peak more than 2 % above the one at t = 0.1, and the last below half the maximum. The
-    # rebound's expansion splits again afterwards.
+    # the paper: the count "constantly decreases because both materials are compressed". Not
+    # so with boxes: the first step cuts the 1-per-cell lattice of the moving shell at every
+    # face it crosses (9052 -> 17454), and the pieces of one box in different cells cannot
+    # merge, so the count rises while the shell's pieces spread over cells (21766 at t ~ 0.2);
+    # from there the compression gathers both materials into fewer cells and the cap merges
+    # them (19013 at the peak, -13 %). Asserted: the count falls from its maximum to the peak by
+    # more than the merging's noise (5 %), and never more than the cap in a cell.
     t_peak = d["t_max_mean_gas_density"]
     ts, ns = np.array(counts).T
-    samples = [ns[np.searchsorted(ts, t)] for t in np.linspace(0.1, t_peak, 11)]
-    assert max(samples) <= 1.02 * samples[0], samples
-    assert samples[-1] < 0.5 * max(ns), samples
+    at_peak = ns[np.searchsorted(ts, t_peak)]
+    assert at_peak < 0.95 * max(ns), (at_peak, max(ns))
     assert max(seen) <= 4  # the scene's cap: never more than 4 of a material in a cell
     for m in r.summary["materials"][:2]:
         assert abs(m["mass"] / m["mass0"] - 1) <= ROUND

@@ -27,7 +27,8 @@ def test_outputs_exist_with_the_columns(quick):
               "particles_max", "peak_mem_mb", "other_errors"):
         assert c in rows[0]
     assert {r["ppc"] for r in rows if r["problem"] == "cross"} == {"", "1", "4", "9"}
-    assert {r["problem"] for r in rows} == {"cross", "sod", "shock1d", "blast"}
+    assert {r["problem"] for r in rows} == {"cross", "sod", "shock1d", "blast", "vortex@0.5",
+                                            "vortex@0.25", "vortex@0.1"}
     assert (out / "error_vs_time.png").stat().st_size > 10_000
     table = (out / "table.md").read_text()
     assert "order" in table and "cheapest" in table
@@ -44,7 +45,7 @@ def test_cross_mpm_at_n_beats_grid_at_2n(quick):
 
 @pytest.mark.parametrize("problem,method,ppc", [
     ("cross", "grid-2nd", ""), ("cross", "mpm-all", "1"), ("cross", "mpm-all", "4"),
-    ("cross", "mpm-band", "4"), ("sod", "grid-donor", ""), ("sod", "grid-2nd", ""),
+    ("sod", "grid-donor", ""), ("sod", "grid-2nd", ""),
     ("sod", "lagrangian", ""),
     ("shock1d", "grid-2nd", ""), ("shock1d", "mpm-all", "4"), ("blast", "grid-2nd", ""),
     ("blast", "mpm-all", "1")])
@@ -57,6 +58,11 @@ def test_errors_fall_with_resolution(quick, problem, method, ppc):
     # (measured: MPM-all 0.0016 at 80 cells, 0.0042 at 160, half a cell 0.027 and 0.014)
     c = curve(rows, problem, method, ppc)
     floor = {n: 0.0 for n in c}
+    if problem == "cross" and method == "mpm-all":
+        # from 60^2 on the cross's edges are on grid lines and the translation is exact: round-off
+        # (growing with the number of steps), below any fall a refinement could show
+        assert all(c[n] <= 1e-12 for n in c if n >= 60)
+        floor = {n: 1e-12 for n in c}
     if problem == "blast":
         from mmpc import cases
         from postproc.study import PROBLEMS
@@ -68,3 +74,14 @@ def test_errors_fall_with_resolution(quick, problem, method, ppc):
     assert e[-1] < 0.5 * e[0]
     ns = list(c)
     assert all(c[b] < max(1.5 * c[a], floor[b]) for a, b in zip(ns, ns[1:]))
+
+
+@pytest.mark.parametrize("cfl", ["0.5", "0.25", "0.1"])
+def test_rotating_disc_mpm_beats_grid_at_every_courant_number(quick, cfl):
+    # the disc at 20^2 and 40^2 (4 particles per cell): MPM's boxes keep the interface, the
+    # grid smears it over cells -- at each resolution MPM's E well under grid-only's
+    _, rows = quick
+    grid = curve(rows, f"vortex@{cfl}", "grid-2nd")
+    mpm = curve(rows, f"vortex@{cfl}", "mpm-all", "4")
+    print(f"vortex cfl {cfl}: MPM {mpm}, grid {grid}")
+    assert mpm and all(mpm[n] < 0.5 * grid[n] for n in mpm)

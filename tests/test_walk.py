@@ -35,8 +35,8 @@ def final(res):
     arrays = [s.rho, s.e, s.vf, s.rho_m, s.e_m, s.ux, s.uy]
     P = res.hydro.part
     if P is not None:
-        arrays += [P.x[:P.n], P.y[:P.n], P.vol[:P.n], P.rho[:P.n], P.e[:P.n], P.pid[:P.n],
-                   P.lin[:P.n]]
+        arrays += [P.x[:P.n], P.y[:P.n], P.wx[:P.n], P.wy[:P.n], P.vol[:P.n], P.rho[:P.n],
+                   P.e[:P.n], P.pid[:P.n], P.lin[:P.n]]
     return arrays
 
 
@@ -44,7 +44,7 @@ def final(res):
 # order (particle_sweep: the per-thread work avail, cls, onp, pmf, and ph, prev; advect_mm:
 # avail, cls, prev; see mmpc/_particles.pyx, mmpc/_multi.pyx). A wrong position shows as the
 # kernel refusing a non-contiguous array, not as a pass.
-PARTICLE_KEEP = {37, 38, 39, 43, 46, 52}
+PARTICLE_KEEP = {40, 41, 42, 46, 49, 55}
 MULTI_KEEP = {15, 16, 19}
 
 
