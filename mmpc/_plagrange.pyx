@@ -42,7 +42,7 @@ def move(double dt, double[::1] x, double[::1] y, double[::1] wx, double[::1] wy
     """Lagrangian move (§2.2) of the particles and their boxes with the time-centred node
     velocity, bilinear in the cell: the midpoint rule (the velocity at the point half a step
     along the velocity at the start; second order, so a reversing flow brings the particles
-    back: docs/decisions.md, "The particles' move"). The box's widths follow the velocity
+    back: docs/decisions.md, "The move is the midpoint rule"). The box's widths follow the velocity
     gradient there along each axis (its ends move with the flow); sx, sy (out): their ratios
     this step (the first sweep of the remap uses the one across it).
     correct: the paper's per-cell momentum correction lambda = P_cell / P_particles (P_cell =

@@ -112,6 +112,25 @@ cdef inline void _merge_pair(Py_ssize_t p, Py_ssize_t q, double[::1] x, double[:
     _absorb(p, q, vol, rho, e, ph, hmax)
 
 
+cdef inline Py_ssize_t _least_smear(Py_ssize_t p, Py_ssize_t b0, Py_ssize_t b1, int[::1] order,
+                                    int[::1] mat, double[::1] x, double[::1] y,
+                                    double[::1] wx, double[::1] wy,
+                                    double[::1] vol) noexcept nogil:
+    """The particle of p's material in the cell (order[b0:b1]) whose union with p smears the
+    least (_pair_cost), or -1."""
+    cdef Py_ssize_t b, s, q = -1
+    cdef double cost, best = 1e300
+    for b in range(b0, b1):
+        s = order[b]
+        if s == p or vol[s] <= 0.0 or mat[s] != mat[p]:
+            continue
+        cost = _pair_cost(p, s, x, y, wx, wy, vol)
+        if cost < best:
+            best = cost
+            q = s
+    return q
+
+
 def merge(double[::1] x, double[::1] y, double[::1] wx, double[::1] wy, int[::1] pk,
           int[::1] pi, int[::1] mat, double[::1] vol, double[::1] rho, double[::1] e,
           long[::1] pid, long[::1] lin, Py_ssize_t n, int[::1] start, int[::1] order,
@@ -198,55 +217,55 @@ def merge(double[::1] x, double[::1] y, double[::1] wx, double[::1] wy, int[::1]
                             _merge_pair(p, q, x, y, wx, wy, vol, rho, e, pid, lin, ph, hmax)
                             merged += 1
                             again = 1
-            # 2. close, small, too many
-            again = 1
-            while again and start[c + 1] - start[c] > 1:
-                again = 0
+            # 2. small particles, close pairs (dist > 0), then the cap per material
+            for a in range(start[c], start[c + 1]):
+                p = order[a]
+                if vol[p] <= 0.0 or not vol[p] < vmin * cvol[k, i]:
+                    continue
+                q = _least_smear(p, start[c], start[c + 1], order, mat, x, y, wx, wy, vol)
+                if q >= 0:
+                    _merge_pair(q, p, x, y, wx, wy, vol, rho, e, pid, lin, ph, hmax)
+                    merged += 1
+            if dist > 0.0:
                 for a in range(start[c], start[c + 1]):
                     p = order[a]
-                    if vol[p] <= 0.0:
-                        continue
-                    count = 0
-                    s = p
+                    for b in range(a + 1, start[c + 1]):
+                        q = order[b]
+                        if vol[p] > 0.0 and vol[q] > 0.0 and mat[q] == mat[p] and \
+                                fabs(x[p] - x[q]) < dist * dxc and \
+                                fabs(y[p] - y[q]) < dist * dyc:
+                            _merge_pair(p, q, x, y, wx, wy, vol, rho, e, pid, lin, ph, hmax)
+                            merged += 1
+            for a in range(start[c], start[c + 1]):
+                p = order[a]
+                if vol[p] <= 0.0:
+                    continue
+                # once per material: at its first particle in the cell
+                count = 0
+                for b in range(start[c], a):
+                    if vol[order[b]] > 0.0 and mat[order[b]] == mat[p]:
+                        count = 1
+                        break
+                if count:
+                    continue
+                for b in range(a, start[c + 1]):
+                    if vol[order[b]] > 0.0 and mat[order[b]] == mat[p]:
+                        count += 1
+                while count > nmax:
+                    # the smallest merges with the partner that smears the least
+                    s = -1
                     for b in range(start[c], start[c + 1]):
                         q = order[b]
-                        if vol[q] > 0.0 and mat[q] == mat[p]:
-                            count += 1
-                            if vol[q] < vol[s]:
-                                s = q
-                    if count > nmax:
-                        p = s
-                    elif not vol[p] < vmin * cvol[k, i]:
-                        if dist > 0.0:
-                            for b in range(a + 1, start[c + 1]):
-                                q = order[b]
-                                if vol[q] > 0.0 and mat[q] == mat[p] and \
-                                        fabs(x[p] - x[q]) < dist * dxc and \
-                                        fabs(y[p] - y[q]) < dist * dyc:
-                                    _merge_pair(p, q, x, y, wx, wy, vol, rho, e, pid, lin, ph,
-                                                hmax)
-                                    merged += 1
-                                    again = 1
-                                    break
-                        if again:
-                            break
-                        continue
-                    # p merges with the partner that smears the least
-                    q = -1
-                    best = 1e300
-                    for b in range(start[c], start[c + 1]):
-                        s = order[b]
-                        if s == p or vol[s] <= 0.0 or mat[s] != mat[p]:
-                            continue
-                        cost = _pair_cost(p, s, x, y, wx, wy, vol)
-                        if cost < best:
-                            best = cost
-                            q = s
-                    if q >= 0:
-                        _merge_pair(q, p, x, y, wx, wy, vol, rho, e, pid, lin, ph, hmax)
-                        merged += 1
-                        again = 1
+                        if vol[q] > 0.0 and mat[q] == mat[p] and (s < 0 or vol[q] < vol[s]):
+                            s = q
+                    q = _least_smear(s, start[c], start[c + 1], order, mat, x, y, wx, wy, vol)
+                    if q < 0:
                         break
+                    _merge_pair(q, s, x, y, wx, wy, vol, rho, e, pid, lin, ph, hmax)
+                    merged += 1
+                    count -= 1
+                    if vol[p] <= 0.0:  # p itself merged away: the survivor holds its place
+                        p = q
             # 3. the boxes follow their volumes, inside the cell's widths
             for a in range(start[c], start[c + 1]):
                 p = order[a]

@@ -501,7 +501,6 @@ class Hydro:
                                    self.hist_max, not g.planar)
             if merged:
                 P.keep(P.vol[:P.n] > 0)
-        self.n_max = max(self.n_max, P.n)
 
     def advect(self, dt):
         """No gas dynamics: fluxes of the frozen velocity, then cell advection only. Where the
@@ -640,7 +639,8 @@ class Hydro:
         if self.part is not None:
             self.merge_particles()
             if self.scene.particles.coverage == "band":
-                self.update_band()
+                self.update_band()  # cells that joined the band get particles
+            self.n_max = max(self.n_max, self.part.n)
         if self.gas:
             s.ux, s.ux1 = s.ux1, s.ux
             s.uy, s.uy1 = s.uy1, s.uy

@@ -286,13 +286,15 @@ def neighbourhood(mask):
 
 def band(state, m):
     """Cells in the interface band of material m (§6): their 3 x 3 neighbourhood holds m and some
-    other material. Interior cells only."""
+    other material, each more than FULL of a cell (a round-off trace, 1e-15 of light inside a
+    body, is no interface: counting it spread the band over the whole body). Interior cells
+    only."""
     vf = state.vf
-    present = vf[m] > 0
+    present = vf[m] > FULL
     other = np.zeros_like(present)
     for j in range(vf.shape[0]):
         if j != m:
-            other |= vf[j] > 0
+            other |= vf[j] > FULL
     b = neighbourhood(present) & neighbourhood(other)
     g = state.geom
     inner = np.zeros_like(b)

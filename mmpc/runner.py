@@ -90,7 +90,9 @@ class Output:
             arrays = {
                 "material": part.mat[:n], "volume": part.vol[:n], "density": part.rho[:n],
                 "specific_internal_energy": part.e[:n], "mass": part.rho[:n] * part.vol[:n],
-                "id": part.pid[:n], "lineage": part.lin[:n]}
+                "id": part.pid[:n], "lineage": part.lin[:n],
+                # the box the particle stands for (docs/method.md, "Particles as boxes")
+                "box_width_x": part.wx[:n], "box_width_y": part.wy[:n]}
             for v, hname in enumerate(part.history):  # Lagrangian history (mmpc.history)
                 arrays[hname] = part.h[v, :n]
             io.write_points(self.out / f"particles_{j:04d}.vtp", part.x[:n], part.y[:n], arrays)

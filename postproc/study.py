@@ -31,7 +31,7 @@ PROBLEMS = {
 # the rotating disc (one revolution) at three Courant numbers: "vortex@cfl" runs case vortex
 for _cfl in (0.5, 0.25, 0.1):
     PROBLEMS[f"vortex@{_cfl}"] = ("E_vf", 0.05, ["grid-2nd", "pic", "mpm-all"],
-                                  ([20, 40], [25, 50, 100]), {"cfl": _cfl}, [4])
+                                  ([16, 32], [25, 50, 100]), {"cfl": _cfl}, [4])
 FIELDS = ["problem", "method", "nx", "ny", "ppc", "error", "wall_s", "steps", "particles_max",
           "peak_mem_mb", "error_name", "other_errors"]
 # further norms recorded per problem (interface width as the volume-fraction L1, shock position)

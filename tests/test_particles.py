@@ -155,21 +155,20 @@ def test_small_and_surplus_particles_merge_where_they_smear_least():
     assert len(r["id"]) == 2 and r["vol"].sum() == pytest.approx(0.1)
 
 
-def test_priority_rule_acceptor_pure_in_the_donor_material():
-    # trailing edge: cell 1 holds light [1, 1.5] and heavy [1.5, 2] on one particle (seeded at
-    # 1.5); cell 2 is pure heavy, cell 0 light. The particle moves 0.3, not crossing x = 2, and
-    # the face passes 0.3: the acceptor is pure in heavy, which the donor holds and its far
-    # side does not -> heavy goes first (split), not the light behind it
+def test_the_box_beyond_the_face_goes_before_the_grid_material_behind_it():
+    # trailing edge: cell 1 holds light [1, 1.5] (grid) and heavy [1.5, 2] on one box (the
+    # staircase seeding); cell 2 is pure heavy, cell 0 light. The box moves 0.3 to [1.8, 2.3]:
+    # its part beyond x = 2 is the face's flux 0.3, so heavy goes, not the light behind it
     h = line(heavy=(1.5, 3.0), n=3)
     h.step(0.3)
     # heavy now [1.8, 3.3]: 0.2 left in cell 1, cell 2 full (what passed x = 3 left the grid)
     assert heavy_volumes(h) == pytest.approx([0.0, 0.2, 1.0], abs=ROUND)
 
 
-def test_no_priority_when_the_material_is_also_behind():
-    # cell 0: light [0, .5] behind heavy [.5, 1]; cell 1 pure light, inflow of light: light is
-    # on both sides, so it has no priority; the heavy particle (to 1.65) crosses whole and
-    # light fills the rest: heavy [1.2, 1.7] is all in cell 1, as exactly as it should be
+def test_a_box_wholly_beyond_goes_whole_and_the_grid_material_fills_the_rest():
+    # cell 0: light [0, .5] behind heavy [.5, 1] (one box, put at 0.95: [0.7, 1.2]); cell 1 pure
+    # light, inflow of light. The box moves 0.7 to [1.4, 1.9], all of it beyond x = 1: it goes
+    # whole (0.5 of the face's 0.7) and light fills the rest: heavy is all in cell 1
     h = line(heavy=(0.5, 1.0), n=3)
     h.part.x[0] = 0.95
     h.step(0.7)
@@ -255,7 +254,9 @@ def test_shock1d_mpm_close_to_grid_and_quieter_than_pic():
     assert abs(m["mass"] - (m["mass0"] - sum(m["mass_out"].values()))) <= ROUND * m["mass"]
 
 
-def test_shell_mpm_particles_fall_and_stay_under_the_cap():
+@pytest.fixture(scope="module")
+def shell_mpm():
+    """The MPM shell at 110^2, cfl 0.5, invariants checked after every step."""
     seen, counts = [], []
 
     def hook(h):
@@ -263,7 +264,11 @@ def test_shell_mpm_particles_fall_and_stay_under_the_cap():
         seen.append(per_cell_max(h))
         counts.append((h.state.t, h.part.n))
 
-    r = run_case("shell", method="mpm", on_step=hook)
+    return run_case("shell", method="mpm", on_step=hook), seen, counts
+
+
+def test_shell_mpm_particles_fall_and_stay_under_the_cap(shell_mpm):
+    r, seen, counts = shell_mpm
     d, p = r.summary["diagnostics"], r.summary["particles"]
     print(f"shell MPM 110^2: max mean gas density {d['max_mean_gas_density']:.3f} at "
           f"t = {d['t_max_mean_gas_density']:.4f} (paper MPM 16.03 at 0.368); particles {p}")
@@ -283,8 +288,8 @@ def test_shell_mpm_particles_fall_and_stay_under_the_cap():
         assert abs(m["mass"] / m["mass0"] - 1) <= ROUND
 
 
-def shell_peaks(cfl):
-    mpm = run_case("shell", method="mpm", cfl=cfl).summary["diagnostics"]
+def shell_peaks(cfl, mpm=None):
+    mpm = mpm or run_case("shell", method="mpm", cfl=cfl).summary["diagnostics"]
     grid = run_case("shell", method="grid", cfl=cfl).summary["diagnostics"]
     ratio = mpm["max_mean_gas_density"] / grid["max_mean_gas_density"]
     print(f"shell 110^2 cfl {cfl}: MPM {mpm['max_mean_gas_density']:.3f} at "
@@ -293,20 +298,20 @@ def shell_peaks(cfl):
     return mpm, grid, ratio
 
 
-def check_shell(cfl):
+def check_shell(cfl, mpm=None):
     # Issue 16's target: the MPM's peak of the mean gas density at least 0.95 of grid-only's
     # (the paper: 16.03 / 16.49 = 0.972) and at the same time within 0.01 (the paper: 0.368 and
     # 0.369). Both share the gas-dynamic stage; MPM carries the gas and the shell on particles,
     # so only the remap differs -- a peak more than 5 % above grid-only's would be as wrong as
     # one below. (The absolute peak at 110^2, 12.7, is below the paper's 16.49 since the shell's
     # painting no longer puts void between the gas and the shell: docs/decisions.md.)
-    mpm, grid, ratio = shell_peaks(cfl)
+    mpm, grid, ratio = shell_peaks(cfl, mpm)
     assert 0.95 <= ratio <= 1.05
     assert abs(mpm["t_max_mean_gas_density"] - grid["t_max_mean_gas_density"]) <= 0.01
 
 
-def test_shell_mpm_peak_against_grid():
-    check_shell(0.5)
+def test_shell_mpm_peak_against_grid(shell_mpm):
+    check_shell(0.5, shell_mpm[0].summary["diagnostics"])
 
 
 @pytest.mark.slow

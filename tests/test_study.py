@@ -78,7 +78,7 @@ def test_errors_fall_with_resolution(quick, problem, method, ppc):
 
 @pytest.mark.parametrize("cfl", ["0.5", "0.25", "0.1"])
 def test_rotating_disc_mpm_beats_grid_at_every_courant_number(quick, cfl):
-    # the disc at 20^2 and 40^2 (4 particles per cell): MPM's boxes keep the interface, the
+    # the disc at 16^2 and 32^2 (4 particles per cell): MPM's boxes keep the interface, the
     # grid smears it over cells -- at each resolution MPM's E well under grid-only's
     _, rows = quick
     grid = curve(rows, f"vortex@{cfl}", "grid-2nd")
