@@ -310,7 +310,7 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                    int[:, :] pband, double[:, :, :] pfm, double[:, ::1] pmf, int r0, int r1,
                    double[:, ::1] ph, double[:, :, :, :] hg, double[:, :, :, :] hf,
                    double[:, :, :, :] hp, int[::1] hmax, int ng, double[:, :, ::1] prev,
-                   bint radial, double[::1] owid, double[::1] odiv):
+                   bint radial, double[::1] owid, double[::1] odiv, bint follow):
     """One directional sweep with particles, on lines [r0, r1).
 
     Per face, with the donor D's content at the start of the sweep (METHOD.md §4, §5):
@@ -337,7 +337,8 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
     the first sweep, see beyond()); radial: the sweep runs along an r-z grid's radius; owid,
     odiv (per line): the cell width across and the factor that turns a box's area times it
     into volume (the radius of the line's centre for the x sweep of an r-z grid, else 1), for
-    the particles made from grid-form inflow.
+    the particles made from grid-form inflow. follow: the particles' volumes follow their
+    cells' (below).
     pfm (nmat, lines, NC+1): out, the particle mass flux per material and face (for the
     books). avail, cls, onp, pmf (blocks, >= nmat): work, one row per block of lines; the lines
     are cut into that many blocks (by their cells and particles, balanced_cuts), each run on a
@@ -467,12 +468,13 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                 _cells(first, method, vf, rho_m, e_m, own, other, vol, fv, fm, fe, rho, e,
                        is_pmat, has_p, pV, pM, pE, pband, hg, hf, hp, hmax, prev,
                        cut(r0, r1, blk, nb), cut(r0, r1, blk + 1, nb), ng, along)
-        # under MPM each particle's volume (and density) follow its cell's material volume (a
-        # round-off correction); under PIC the particles keep theirs: a cell they crowd holds
-        # them denser than they are, and they are as large as before when they spread again
-        # (PIC's flaw is that noise, not a loss of volume)
+        # `follow`: each particle's volume (and density) follow its cell's material volume -- a
+        # round-off correction under MPM; under PIC with gas dynamics the paper's relaxation of
+        # the particles to their cell. Under PIC in pure advection the particles keep theirs: a
+        # cell they crowd holds them denser than they are, and they are as large as before when
+        # they spread again (PIC's flaw is that noise, not a loss of volume)
         for p in range(nn):
-            if method == MPM and pvol[p] > 0.0 and pV[pmat[p], pb[p], pa[p]] != 0.0:
+            if follow and pvol[p] > 0.0 and pV[pmat[p], pb[p], pa[p]] != 0.0:
                 scale = pE[pmat[p], pb[p], pa[p]]
                 pvol[p] *= scale
                 if scale > 0.0:

@@ -444,7 +444,8 @@ class Hydro:
                 P.h, P.hg if direction == "x" else P.hg.transpose(0, 1, 3, 2),
                 self.hfx if direction == "x" else self.hfy.transpose(0, 1, 3, 2),
                 self.hp if direction == "x" else self.hp.transpose(0, 1, 3, 2),
-                self.hist_max, G, self.prev, radial, owid, odiv)
+                self.hist_max, G, self.prev, radial, owid, odiv,
+                self.method_code == _particles.Method.MPM or self.gas)
             self.drop_outside()
 
     def update_band(self):
