@@ -2,9 +2,9 @@
 
 0 < x < 10, nx = 50 cells, one row; the slab [1, 3] (rho 10) in rho 1, u = (1, 0), t = 3.33 (a
 shift of 16.65 cells: not a whole number, so faces split particles). `ppc` particles per cell
-in a row along x. The monotone particle method with the §4 priority rule moves exactly the
+in a row along x. The monotone particle method (particles as boxes) moves exactly the
 face's volume flux of the slab: the slab's volume in every cell equals the exact shifted field
-to round-off (METHOD.md, "What a prototype of these rules showed").
+to round-off (docs/method.md, "Particles as boxes").
 Errors: the largest deviation of the slab's volume fraction from the exact one; L1 of density.
 """
 import numpy as np

@@ -74,7 +74,7 @@ cdef inline Py_ssize_t cut(Py_ssize_t r0, Py_ssize_t r1, Py_ssize_t blk,
 cdef inline double limited(double up, double don, double down, double sigma,
                            double wratio) noexcept nogil:
     """(1 - sigma) * the van Leer-type limited slope term of CloverLeaf's cell advection
-    (METHOD.md §2.1a), zero unless the differences agree in sign; wratio = donor width over the
+    (the paper's §2.1a), zero unless the differences agree in sign; wratio = donor width over the
     upwind-side width."""
     cdef double duw = don - up, ddw = down - don, a, b, c
     if duw * ddw <= 0.0:
@@ -87,7 +87,7 @@ cdef inline double limited(double up, double don, double down, double sigma,
     return (1.0 - sigma) * (a if ddw > 0.0 else -a)
 
 
-# ---- the concentration method (METHOD.md §3), shared by _multi and _particles -----------------
+# ---- the concentration method (the paper's §3), shared by _multi and _particles -----------------
 
 cdef inline int conc_class(double vD, double vA, double vU) noexcept nogil:
     """A donor material's priority class for a face's flux (vD, vA, vU: its fractions in the

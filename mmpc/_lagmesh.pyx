@@ -1,5 +1,5 @@
 # Kernels of the pure Lagrangian step on a moving, logically rectangular quadrilateral mesh
-# (Effects(remap=False)): the staggered scheme of METHOD.md §2.1 without the remap. Node
+# (Effects(remap=False)): the staggered scheme of the paper's §2.1 without the remap. Node
 # coordinates X, Y and velocities ux, uy (ny+1, nx+1), cell fields (ny, nx), no ghost layers
 # (boundary conditions act on the boundary nodes). Cell corners counter-clockwise:
 # (k, i), (k, i+1), (k+1, i+1), (k+1, i).

@@ -1,4 +1,4 @@
-# Lagrangian-stage kernels of the staggered grid (METHOD.md §2.1).
+# Lagrangian-stage kernels of the staggered grid (the paper's §2.1).
 #
 # Layout (every kernel): C-ordered arrays indexed [k, i] (y row, x column), with G ghost layers.
 #   cells  (NY, NX)          NY = ny + 2G, NX = nx + 2G; interior k in [G, G+ny), i in [G, G+nx)
@@ -99,7 +99,7 @@ def face_fluxes(double dt, double[:, ::1] ux0, double[:, ::1] uy0,
                 double[:, ::1] ux1, double[:, ::1] uy1,
                 double[::1] dxc, double[::1] dyc, double[::1] rc, double[::1] ry,
                 double[:, ::1] vfx, double[:, ::1] vfy):
-    """Face volume fluxes over the step (METHOD.md §3), on every face of the arrays.
+    """Face volume fluxes over the step (the paper's §3), on every face of the arrays.
 
     vfx (x-faces): dt * area * mean of the face's two node velocities at n and n+1 (CloverLeaf
     flux_calc); vfy likewise. Positive = towards +x / +y.

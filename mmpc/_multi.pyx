@@ -1,4 +1,4 @@
-# Multi-material kernels (METHOD.md §1, §2.1 item 2, §3): per-material EOS, the equal-divergence
+# Multi-material kernels (the paper's §1, §2.1 item 2, §3): per-material EOS, the equal-divergence
 # Lagrangian closure with void, and the remap with the concentration method.
 #
 # Per-material arrays vf, rho_m, e_m: (nmat, NY, NX) volume fraction, density, specific internal

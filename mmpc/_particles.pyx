@@ -1,4 +1,4 @@
-# Marker-particle kernels of the remap (docs/method.md, "Particles as boxes"; METHOD.md §4, §5,
+# Marker-particle kernels of the remap (docs/method.md, "Particles as boxes"; the paper's §4, §5,
 # §8): the monotonised sweep (splitting so that the volume particles carry across a face equals
 # the scheme's volume flux) and classical PIC. The Lagrangian stage's particle kernels are in
 # _plagrange.pyx, merging in _pmerge.pyx.
@@ -313,7 +313,7 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                    bint radial, double[::1] owid, double[::1] odiv, bint follow):
     """One directional sweep with particles, on lines [r0, r1).
 
-    Per face, with the donor D's content at the start of the sweep (METHOD.md §4, §5):
+    Per face, with the donor D's content at the start of the sweep (the paper's §4, §5):
     MPM (docs/method.md, "Particles as boxes"): the parts of D's boxes beyond the face fill
     the flux; if they carry more, each gives the same share (pro rata); if less and D holds no
     grid material, each gives as much more; the leading part of a box goes over as a daughter,

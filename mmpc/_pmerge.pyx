@@ -1,4 +1,4 @@
-# Merging of marker particles (docs/method.md, "Particles as boxes"; METHOD.md §7), cell by
+# Merging of marker particles (docs/method.md, "Particles as boxes"; the paper's §7), cell by
 # cell. A particle stands for an axis-aligned box (centre x, y; widths wx, wy); a merge keeps
 # mass, energy and volume, and the merged box has the union's area-weighted first and second
 # moments (its centre and widths), so a merge moves no material's centroid.

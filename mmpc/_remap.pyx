@@ -7,7 +7,7 @@
 # own direction in the second (CloverLeaf advec_cell).
 #
 # order == 1: donor cell; order == 2: donor cell plus the van Leer-type limited correction of
-# CloverLeaf (METHOD.md §2.1a), with Courant number sigma of volume (density) or mass (energy).
+# CloverLeaf (the paper's §2.1a), with Courant number sigma of volume (density) or mass (energy).
 # Stencil indices outside the arrays are clamped (they only ever touch ghost values).
 
 from libc.math cimport fabs

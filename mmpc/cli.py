@@ -1,4 +1,4 @@
-"""The `mmpc` command (CONTRACT.md): cases, run, render.
+"""The `mmpc` command (README.md, "The two commands"): cases, run, render.
 
 Any bad input is one line on stderr and exit status 2, before anything runs.
 """

@@ -151,6 +151,7 @@ class Hydro:
             seed(scene, self.state, self.part, self.pmats, po.ppc, po.lattice, po.nmax)
             self.is_pmat = np.zeros(len(scene.materials), np.int32)
             self.is_pmat[self.pmats] = 1
+            self.ones_x = np.ones_like(self.state.geom.xc)  # the y sweep's odiv
             self.method_code = int({"mpm": _particles.Method.MPM, "pic": _particles.Method.PIC}[po.method])
             NY, NX = self.state.rho.shape
             nm = len(scene.materials)
@@ -433,7 +434,7 @@ class Hydro:
                     P.wx, P.sx, P.pk, P.pi)
             edges, r0, r1 = g.yn, G - 1, G + g.nx + 1
             has_p, sums = self.has_p.T, [T(a) for a in self.psum]
-            ocent, owid, odiv, radial = g.xc, g.dxc, np.ones_like(g.xc), not g.planar
+            ocent, owid, odiv, radial = g.xc, g.dxc, self.ones_x, not g.planar
         with self.timer(f"particle_sweep_{direction}"):
             P.n, P.next_id = _particles.particle_sweep(
                 first, order, self.method_code, *args, P.mat, P.vol, P.rho, P.e, P.pid,

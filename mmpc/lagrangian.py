@@ -1,4 +1,4 @@
-"""A pure Lagrangian run (Effects(remap=False)): the staggered Lagrangian stage of METHOD.md
+"""A pure Lagrangian run (Effects(remap=False)): the staggered Lagrangian stage of the paper
 §2.1 on a mesh that moves with the flow, no remap. The kernels are in _lagmesh.pyx.
 
 Step (predictor-corrector, as the fixed-grid step): EOS, viscosity and dt at time n; the

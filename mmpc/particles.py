@@ -1,5 +1,5 @@
 """The particle store (struct of arrays that grows and compacts without Python loops) and the
-initial seeding (METHOD.md §2.2, issue 4)."""
+initial seeding (the paper's §2.2, issue 4)."""
 from __future__ import annotations
 
 import math
@@ -120,7 +120,7 @@ FULL = 1e-9  # a cell whose fraction of a material is within this of 1 is full o
 SAMPLES = 8  # points along x per band of a partly filled cell (the staircase's resolution)
 
 
-def _volumes(state, k, i, y, w, area, cell):
+def _volumes(state, y, w, area, cell):
     """Each box's share of its cell's volume of the material (the box's area, times its
     radius in r-z, over the sum of those in its cell); cell: the box's cell number."""
     g = state.geom
@@ -181,7 +181,7 @@ def _add_boxes(state, store, m, k, i, boxes, h=None):
     g = state.geom
     X, Y, WX, WY, C = boxes
     vm = state.vf[m][k, i] * g.vol[k, i]
-    vol = _volumes(state, k, i, Y, vm[C], WX * WY, C)
+    vol = _volumes(state, Y, vm[C], WX * WY, C)
     store.add(h=h if h is None else h[:, C], x=X, y=Y, wx=WX, wy=WY, sx=np.ones_like(X),
               sy=np.ones_like(X), pk=k[C], pi=i[C], mat=np.full(len(X), m), vol=vol,
               rho=state.rho_m[m][k[C], i[C]], e=state.e_m[m][k[C], i[C]])

@@ -81,7 +81,7 @@ class IdealGas:
 
 @dataclass(frozen=True)
 class ThreeTerm:
-    """P = (rho0 c0^2 / n) [(rho/rho0)^n - 1] + (gamma - 1) rho e   (METHOD.md §9)."""
+    """P = (rho0 c0^2 / n) [(rho/rho0)^n - 1] + (gamma - 1) rho e   (the paper's §9)."""
     rho0: float
     c0: float
     n: float

@@ -218,7 +218,7 @@ def test_cross_mpm_is_monotone_and_beats_grid_pic_overshoots():
           f"(ratio {ratio:.2f}), PIC {pic['L1_density']:.4f}; PIC range "
           f"[{pic['density_min']:.3f}, {pic['density_max']:.3f}]")
     assert 1 - ROUND <= mpm["density_min"] and mpm["density_max"] <= 10 * (1 + ROUND)
-    assert ratio < 0.5  # measured 0.32: not the paper's "exact" in 2D (METHOD.md: 2D is not)
+    assert ratio < 0.5  # the boxes carry the cross exactly (ratio ~1e-13; tests/test_transport.py)
     assert pic["density_max"] > 10.1 and pic["density_min"] < 0.9  # PIC's non-monotonicity
 
 
