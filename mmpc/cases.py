@@ -13,7 +13,19 @@ from typing import Any, Optional, Tuple
 
 from .scene import SceneError
 
-CASES_DIR = Path(__file__).resolve().parent.parent / "cases"
+
+
+def _cases_dir() -> Path:
+    """The built-in case scripts: the checkout's cases/ folder, shipped in the package as
+    mmpc.builtin (pyproject.toml)."""
+    try:
+        import importlib.resources
+        return Path(str(importlib.resources.files("mmpc.builtin")))
+    except (ImportError, TypeError):
+        return Path(__file__).resolve().parent.parent / "cases"
+
+
+CASES_DIR = _cases_dir()
 
 
 @dataclass(frozen=True)
@@ -72,23 +84,75 @@ def list_cases():
     return sorted(p.stem for p in CASES_DIR.glob("*.py") if not p.stem.startswith("_"))
 
 
-def load_case(name_or_path: str):
+def case_path(name_or_path) -> Path:
+    """The script of a built-in case name or a path to a case script (README, "Case
+    scripts"); one line if there is none."""
+    if not isinstance(name_or_path, (str, Path)):
+        raise SceneError(f"case: expected a case name or a path, got "
+                         f"{type(name_or_path).__name__}")
+    text = str(name_or_path)
+    p = Path(text)
+    if p.suffix == ".py" or "/" in text or p.is_file():
+        if not p.is_file():
+            raise SceneError(f"case: no such file {text}" if not p.exists() else
+                             f"case: {text} is not a file")
+        return p.resolve()
+    path = CASES_DIR / f"{text}.py"
+    if text.startswith("_") or not path.is_file():
+        raise SceneError(f"case: unknown case {text!r}, allowed one of "
+                         f"{', '.join(list_cases())} or a path to a case script")
+    return path
+
+
+def _check_source(path: Path):
+    """Refuse a script that defines no PARAMS or scene() before running any of it."""
+    import ast
+    try:
+        tree = ast.parse(path.read_bytes(), filename=str(path))
+    except SyntaxError as e:
+        raise SceneError(f"case {path}: syntax error at line {e.lineno}: {e.msg}") from None
+    except (OSError, ValueError) as e:
+        raise SceneError(f"case {path}: cannot read it ({e})") from None
+    names = set()
+    for node in tree.body:
+        if isinstance(node, (ast.FunctionDef, ast.ClassDef)):
+            names.add(node.name)
+        elif isinstance(node, (ast.Assign, ast.AnnAssign)):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            names.update(t.id for t in targets if isinstance(t, ast.Name))
+        elif isinstance(node, (ast.Import, ast.ImportFrom)):
+            names.update((a.asname or a.name).split(".")[0] for a in node.names)
+    for attr in ("PARAMS", "scene"):
+        if attr not in names:
+            raise SceneError(f"case {path}: must define {attr} at module level "
+                             f"(README, \"Case scripts\")")
+
+
+def load_case(name_or_path):
     """The case module for a name in cases/ or a path to a script."""
-    p = Path(name_or_path)
-    if p.suffix == ".py" and p.exists():
-        path = p
-    else:
-        path = CASES_DIR / f"{name_or_path}.py"
-        if not path.exists():
-            raise SceneError(f"case: unknown case {name_or_path!r}, allowed one of "
-                             f"{', '.join(list_cases())} or a path to a case script")
+    path = case_path(name_or_path)
+    _check_source(path)
     spec = importlib.util.spec_from_file_location(f"mmpc_case_{path.stem}", path)
     mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    for attr in ("PARAMS", "scene"):
-        if not hasattr(mod, attr):
-            raise SceneError(f"case {path}: must define {attr}")
+    try:
+        spec.loader.exec_module(mod)
+    except SceneError:
+        raise
+    except Exception as e:  # the user's script: say where, in one line
+        raise SceneError(f"case {path}: loading it failed: {type(e).__name__}: {e}") from None
+    if not isinstance(getattr(mod, "PARAMS", None), dict) or not all(
+            isinstance(p, Param) for p in mod.PARAMS.values()):
+        raise SceneError(f"case {path}: PARAMS must be a dict of mmpc.Param")
+    if not callable(getattr(mod, "scene", None)):
+        raise SceneError(f"case {path}: scene must be a function")
+    mod.__mmpc_path__ = path
     return mod
+
+
+def script_hash(path) -> str:
+    """sha256 of a case script (a restart refuses a changed one)."""
+    import hashlib
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def describe(mod) -> str:
@@ -140,7 +204,9 @@ def build(mod, params: dict, method: Optional[str] = None, coverage: Optional[st
     overrides how the case's particle materials are treated."""
     import dataclasses
     generic = {k: params[k] for k in GENERIC if k in params and k not in mod.PARAMS}
-    sc = mod.scene(**{k: v for k, v in params.items() if k not in generic})
+    sc = _call_scene(mod, {k: v for k, v in params.items() if k not in generic})
+    if method is None and sc.particles.materials:
+        method = sc.particles.method  # the scene's own choice
     if method is not None:
         if method != "grid" and not sc.particles.materials:
             raise SceneError(f"--method {method}: case {sc.name!r} declares no particle "
@@ -165,3 +231,96 @@ def build(mod, params: dict, method: Optional[str] = None, coverage: Optional[st
         po = dataclasses.replace(po, history=hist, burn=burn)
         sc = dataclasses.replace(sc, particles=po)
     return dataclasses.replace(sc, params=dict(params))
+
+
+def _call_scene(mod, kwargs):
+    """mod.scene(**kwargs), with a scene() that does not take its PARAMS said in one line."""
+    import inspect
+    from .scene import Scene
+    where = getattr(mod, "__mmpc_path__", mod.__name__)
+    try:
+        sig = inspect.signature(mod.scene)
+        sig.bind(**kwargs)
+    except TypeError as e:
+        raise SceneError(f"case {where}: scene() does not match PARAMS ({e})") from None
+    except ValueError:
+        pass  # no signature to check (a builtin or C callable)
+    try:
+        sc = mod.scene(**kwargs)
+    except SceneError:
+        raise
+    except Exception as e:
+        raise SceneError(f"case {where}: scene() failed: {type(e).__name__}: {e}") from None
+    if not isinstance(sc, Scene):
+        raise SceneError(f"case {where}: scene() must return an mmpc.Scene, got "
+                         f"{type(sc).__name__}")
+    return sc
+
+
+@dataclass(frozen=True)
+class Case:
+    """A case ready to run: its script, resolved parameters, scene and method."""
+    name: str
+    path: Path
+    module: Any
+    params: dict
+    scene: Any
+    method: str
+
+    @property
+    def builtin(self) -> bool:
+        return self.path.parent == CASES_DIR.resolve()
+
+    def analyse(self):
+        return getattr(self.module, "analyse", None)
+
+    def monitor(self):
+        return self.module.monitor() if hasattr(self.module, "monitor") else None
+
+
+METHODS = ("grid", "pic", "mpm")
+COVERAGES = ("all", "band")
+
+
+def prepare(name_or_path, overrides: Optional[dict] = None, method: Optional[str] = None,
+            coverage: Optional[str] = None) -> Case:
+    """Load, resolve and build a case (the one sequence every caller uses)."""
+    if method is not None and method not in METHODS:
+        raise SceneError(f"method: got {method!r}, allowed one of {', '.join(METHODS)}")
+    if coverage is not None and coverage not in COVERAGES:
+        raise SceneError(f"particles: got {coverage!r}, allowed one of {', '.join(COVERAGES)}")
+    mod = load_case(name_or_path)
+    params = resolve_params(mod, overrides or {})
+    sc = build(mod, params, method, coverage)
+    used = sc.particles.method if sc.particles.materials else "grid"
+    return Case(mod.__mmpc_path__.stem, mod.__mmpc_path__, mod, params, sc, used)
+
+
+def restart_case(meta: dict, t: float, overrides: Optional[dict] = None) -> Case:
+    """The case a checkpoint records (its script by path and sha256, so a changed or another
+    script of the same name is refused), with only t_end changeable, never below the
+    checkpoint's time."""
+    script = meta.get("script")
+    if script:
+        path = Path(script)
+        if not path.is_file():
+            raise SceneError(f"--restart: the run's case script {path} is gone")
+        if script_hash(path) != meta.get("script_sha256"):
+            raise SceneError(f"--restart: the case script {path} changed since the run "
+                             f"started; rerun without --restart")
+    else:  # a checkpoint that predates the stored script: the built-in of that name
+        path = case_path(meta["case"])
+    mod = load_case(path)
+    params = dict(meta["params"])
+    for k, v in (overrides or {}).items():
+        if k != "t_end":
+            raise SceneError(f"--set {k}: only t_end can change on a restart")
+        if k not in mod.PARAMS:
+            raise SceneError(f"--set {k}: case {meta['case']!r} has no such parameter")
+        params[k] = mod.PARAMS[k].parse(k, v)
+        if params[k] < t:
+            raise SceneError(f"--set t_end: got {v}, allowed [{t!r}, inf) (the "
+                             f"checkpoint's time)")
+    sc = build(mod, params, meta["method"], meta.get("coverage"))
+    used = sc.particles.method if sc.particles.materials else "grid"
+    return Case(meta["case"], path, mod, params, sc, used)

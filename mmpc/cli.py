@@ -13,8 +13,7 @@ from pathlib import Path
 
 from .scene import SceneError
 
-METHODS = ("grid", "pic", "mpm")
-AVAILABLE_METHODS = METHODS
+from .cases import COVERAGES, METHODS
 
 
 class _Parser(argparse.ArgumentParser):
@@ -43,39 +42,31 @@ def cmd_cases(args):
 
 
 def cmd_run(args):
-    from . import cases, io
-    from .checks import invariants
-    from .runner import CHECKPOINT, run
+    from . import cases
+    from .io import folder
+    from .budget import check_budget
+    from .checks import particle_invariants
+    from .runner import run
     sets = cases.parse_sets(args.set)
     if args.restart:
-        out = Path(args.restart)
-        ck = out / CHECKPOINT
-        if not ck.exists():
-            raise SceneError(f"--restart: no checkpoint in {out}")
-        _, meta = io.load_checkpoint(ck)
-        mod = cases.load_case(meta["case"])
-        params = dict(meta["params"])
-        for k, v in sets.items():
-            if k not in mod.PARAMS:
-                raise SceneError(f"--set {k}: unknown parameter, allowed one of "
-                                 f"{', '.join(mod.PARAMS)}")
-            if k != "t_end":
-                raise SceneError(f"--set {k}: only t_end can change on a restart")
-            params[k] = mod.PARAMS[k].parse(k, v)
-        case_name, method = meta["case"], meta["method"]
+        for flag, given in (("CASE", args.case), ("--method", args.method),
+                            ("--particles", args.particles), ("--out", args.out),
+                            ("--overwrite", args.overwrite or None)):
+            if given is not None:
+                raise SceneError(f"--restart: {flag} cannot be given (a restart continues the "
+                                 f"run recorded in {args.restart} as it was set up)")
+        out = folder.run_folder(args.restart, restart=True)
+        arrays, meta = folder.read_checkpoint(out)
+        case = cases.restart_case(meta, float(arrays["_t"]), sets)
+        del arrays
     else:
         if args.case is None:
             raise SceneError("run: give a CASE (see `mmpc cases`) or --restart DIR")
-        mod = cases.load_case(args.case)
-        params = cases.resolve_params(mod, sets)
-        case_name = Path(args.case).stem
-        method = args.method or getattr(mod, "METHOD", "grid")
-        out = Path(args.out) if args.out else Path("runs") / case_name
-    if method not in AVAILABLE_METHODS:
-        raise SceneError(f"--method: {method!r} is not available yet, allowed one of "
-                         f"{', '.join(AVAILABLE_METHODS)}")
-    coverage = args.particles if not args.restart else meta.get("coverage")
-    scene = cases.build(mod, params, method, coverage)
+        case = cases.prepare(args.case, sets, args.method, args.particles)
+        out = args.out if args.out is not None else Path("runs") / case.name
+        if not args.explain:
+            out = folder.run_folder(out, overwrite=args.overwrite, dry=True)
+    scene = case.scene
     if args.explain:
         from .driver import Hydro, resolve_effects
         gas, why = resolve_effects(scene)
@@ -83,10 +74,16 @@ def cmd_run(args):
         for name in Hydro.stage_names(scene):
             print(name)
         return 0
-    res = run(scene, out, method=method, max_steps=args.max_steps, restart=bool(args.restart),
-              progress=not args.quiet, analyse=getattr(mod, "analyse", None), case=case_name,
-              monitor=mod.monitor() if hasattr(mod, "monitor") else None,
-              on_step=invariants if args.check else None)
+    check_budget(scene, out)
+    try:
+        res = run(scene, out, method=case.method, max_steps=args.max_steps,
+                  restart=bool(args.restart), progress=not args.quiet, analyse=case.analyse(),
+                  case=case.name, monitor=case.monitor(), overwrite=args.overwrite,
+                  on_step=particle_invariants if args.check else None,
+                  script=case.path, command=["mmpc"] + list(sys.argv[1:]))
+    except OSError as e:  # disk full, a folder removed under the run: say what is intact
+        raise RunFailed(_write_failure(e, Path(out))) from None
+    case_name = case.name
     if not args.quiet:
         s = res.summary
         state = "complete" if s["complete"] else "interrupted (checkpoint written)"
@@ -101,33 +98,48 @@ def cmd_run(args):
     return 128 + int(getattr(signal, stopped)) if stopped else 0
 
 
+class RunFailed(Exception):
+    """A run that stopped on an error of its environment (status 1, one line)."""
+
+
+def _write_failure(e: OSError, out: Path) -> str:
+    import errno
+    from .io import folder
+    what = "disk full" if e.errno in (errno.ENOSPC, errno.EDQUOT) else (e.strerror or str(e))
+    where = f" writing {e.filename}" if e.filename else ""
+    try:
+        arrays, _ = folder.read_checkpoint(out)
+        keep = (f"the checkpoint holds t = {float(arrays['_t']):.6g}; make room, then "
+                f"`mmpc run --restart {out}`")
+    except Exception:
+        keep = "no checkpoint was written yet; make room and run again"
+    return (f"run failed: {what}{where}: the files in {out} are whole (each is written "
+            f"aside and moved into place); {keep}")
+
+
 def cmd_render(args):
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-    from postproc.render import render_raster
+    from .postproc.render import render_raster
     out = render_raster(args.dir, field=args.field, particles=args.particles, out=args.out)
     print(out)
     return 0
 
 
 def cmd_export(args):
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-    from postproc.export import export
+    from .postproc.export import export
     for f in export(args.dir, args.format, args.out):
         print(f)
     return 0
 
 
 def cmd_study(args):
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-    from postproc.study import study
+    from .postproc.study import study
     out = study(args.out, quick=args.quick, progress=None if args.quiet else print)
     print(out / "table.md")
     return 0
 
 
 def cmd_figures(args):
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-    from postproc.figures import figures
+    from .postproc.figures import figures
     print(figures(args.out, quick=args.quick))
     return 0
 
@@ -142,7 +154,10 @@ def main(argv=None):
     r.add_argument("case", nargs="?", help="case name or path to a case script")
     r.add_argument("--out", help="run folder (default runs/CASE)")
     r.add_argument("--method", choices=METHODS)
-    r.add_argument("--particles", choices=("all", "band"))
+    r.add_argument("--particles", choices=COVERAGES)
+    r.add_argument("--overwrite", action="store_true",
+                   help="clear another run's files from --out first (else such a folder is "
+                        "refused)")
     r.add_argument("--set", action="append", metavar="KEY=VALUE", default=[])
     r.add_argument("--quiet", action="store_true")
     r.add_argument("--explain", action="store_true", help="print the stages and exit")
@@ -189,6 +204,12 @@ def main(argv=None):
     except FloatingPointError as e:  # an invariant or the time step broke: say where, status 1
         sys.stderr.write(f"mmpc: run failed: {e}\n")
         return 1
+    except RunFailed as e:
+        sys.stderr.write(f"mmpc: {e}\n")
+        return 1
+    except BrokenPipeError:  # `mmpc cases | head -1`: the reader left; not an error of ours
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":

@@ -14,6 +14,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from . import io
+from .io import folder
 from .driver import SIDES, Hydro
 from .scene import Scene
 from .state import State
@@ -24,9 +25,43 @@ CHECKPOINT = "checkpoint.npz"
 
 @dataclass
 class Result:
+    """A finished run: the final state, the summary (summary.json's contents) and the step
+    object; fields(), particles() and to_pyvista() give its arrays without ghost cells."""
     state: State
     summary: dict
     hydro: Hydro = field(repr=False)
+
+    def fields(self) -> dict:
+        """Interior arrays by name (copies): cell arrays (ny, nx) as in the grid snapshots,
+        `velocity` at the nodes (ny+1, nx+1, 3)."""
+        return fields_of(self.hydro)
+
+    def particles(self) -> dict:
+        """The particles' arrays by name (x, y and those of particles_NNNN.vtp); empty
+        arrays for a run without particles."""
+        return particles_of(self.hydro)
+
+    def to_pyvista(self):
+        """(grid, particles): a pyvista RectilinearGrid (StructuredGrid for a moving mesh)
+        with the cell and point arrays, and a PolyData of the particles (None without)."""
+        return to_pyvista(self.hydro)
+
+
+def particle_arrays(part, state: State):
+    """Point arrays of the particle cloud (docs/method.md, "Particles as boxes"); cell_i,
+    cell_j: the 0-based interior indices of the cell holding each particle (a split part on a
+    face cannot be placed by its position)."""
+    from .state import G
+    n = part.n
+    arrays = {
+        "material": part.mat[:n], "volume": part.vol[:n], "density": part.rho[:n],
+        "specific_internal_energy": part.e[:n], "mass": part.rho[:n] * part.vol[:n],
+        "id": part.pid[:n], "lineage": part.lin[:n],
+        "cell_i": part.pi[:n] - G, "cell_j": part.pk[:n] - G,
+        "box_width_x": part.wx[:n], "box_width_y": part.wy[:n]}
+    for v, hname in enumerate(part.history):  # Lagrangian history (mmpc.history)
+        arrays[hname] = part.h[v, :n]
+    return arrays
 
 
 def snapshot_fields(state: State, scene: Scene):
@@ -85,23 +120,19 @@ class Output:
         j = len(self.entries)
         name = f"grid_{j:04d}.vts" if mesh is not None else f"grid_{j:04d}.vtr"
         cells, points = snapshot_fields(state, scene)
+        names = [m.name for m in scene.materials]
+        pname = ""
         if part is not None:
-            n = part.n
-            arrays = {
-                "material": part.mat[:n], "volume": part.vol[:n], "density": part.rho[:n],
-                "specific_internal_energy": part.e[:n], "mass": part.rho[:n] * part.vol[:n],
-                "id": part.pid[:n], "lineage": part.lin[:n],
-                # the box the particle stands for (docs/method.md, "Particles as boxes")
-                "box_width_x": part.wx[:n], "box_width_y": part.wy[:n]}
-            for v, hname in enumerate(part.history):  # Lagrangian history (mmpc.history)
-                arrays[hname] = part.h[v, :n]
-            io.write_points(self.out / f"particles_{j:04d}.vtp", part.x[:n], part.y[:n], arrays)
+            pname = f"particles_{j:04d}.vtp"
+            io.write_points(self.out / pname, part.x[:part.n], part.y[:part.n],
+                            particle_arrays(part, state), time=state.t, names=names)
         if mesh is not None:  # a pure Lagrangian run: the moved mesh
-            io.write_structured(self.out / name, mesh.X, mesh.Y, cells, points)
+            io.write_structured(self.out / name, mesh.X, mesh.Y, cells, points, time=state.t,
+                                names=names)
         else:
             io.write_grid(self.out / name, g.xn[g.interior_nodes[1]], g.yn[g.interior_nodes[0]],
-                          cells, points)
-        self.entries.append((state.t, name))
+                          cells, points, time=state.t, names=names)
+        self.entries.append((state.t, name, pname))
         io.write_pvd(self.out / "run.pvd", self.entries)
 
 
@@ -128,7 +159,8 @@ def _stop_on_signals():
             signal.signal(sig, h)
 
 
-def _save_checkpoint(out, hydro, n_out, wall, writer, totals0, n_initial, scene, case, method):
+def _save_checkpoint(out, hydro, n_out, wall, writer, totals0, n_initial, scene, case, method,
+                     script=None):
     """Every array the next step reads and the run's scalars, atomically: a crash while
     writing leaves the previous checkpoint whole."""
     s, part = hydro.state, hydro.part
@@ -150,22 +182,79 @@ def _save_checkpoint(out, hydro, n_out, wall, writer, totals0, n_initial, scene,
             "wall_s": wall, "entries": writer.entries, "case": case or scene.name,
             "method": method, "params": dict(scene.params),
             "coverage": scene.particles.coverage if part is not None else None}
+    if script is not None:  # a restart rebuilds the case from this script, if unchanged
+        from .cases import script_hash
+        meta.update(script=str(Path(script).resolve()), script_sha256=script_hash(script))
     io.save_checkpoint(out / CHECKPOINT, arrays, meta)
 
 
 def run(scene: Scene, out=None, *, method: str = "grid", max_steps: Optional[int] = None,
         restart: bool = False, progress: bool = False, analyse: Optional[Callable] = None,
         on_step: Optional[Callable] = None, case: Optional[str] = None,
-        monitor=None) -> Result:
+        monitor=None, on_output: Optional[Callable] = None, overwrite: bool = False,
+        script=None, command=None) -> Result:
     """Run `scene` to its t_end (or for max_steps steps) and return the final state and summary.
 
-    out: run folder for run.pvd, snapshots, checkpoint and summary.json (None: write nothing).
+    out: run folder for run.pvd, snapshots, checkpoint and summary.json (None: write nothing);
+    the run holds the folder's lock (a second run into it is refused); overwrite: clear the
+    folder's run files first.
     restart: continue from the checkpoint in `out` (bit for bit as if never stopped).
-    analyse(state, scene) -> {"errors": {...}, "diagnostics": {...}} for the summary.
+    analyse(state, scene) -> {"errors": {...}, "diagnostics": {...}} for the summary; if it
+    raises, the summary records the failure (`analyse_failed`) and is written all the same.
     on_step(hydro): called after every step (debug invariants).
     monitor: a case's per-step diagnostic, called as monitor(hydro) after every step (and once
     at the start); monitor.diagnostics() is merged into the summary's diagnostics.
+    on_output(snapshot): called at the start and at every output time with a Snapshot (t,
+    fields(), particles()): an in-memory series.
+    script, command: the case script and the command line, recorded for restarts and the
+    summary.
     """
+    if out is None:
+        return _run(scene, None, method, max_steps, restart, progress, analyse, on_step, case,
+                    monitor, on_output, script, command)
+    out = Path(out)
+    if not restart:
+        folder.run_folder(out, overwrite=True)  # creatable and writable: one line if not
+    with folder.lock(out):
+        if overwrite and not restart:
+            folder.clear_run_files(out)
+        return _run(scene, out, method, max_steps, restart, progress, analyse, on_step, case,
+                    monitor, on_output, script, command)
+
+
+@dataclass
+class Snapshot:
+    """The state at an output time (on_output's argument): valid during the call only."""
+    t: float
+    hydro: Hydro = field(repr=False)
+
+    def fields(self):
+        return fields_of(self.hydro)
+
+    def particles(self):
+        return particles_of(self.hydro)
+
+
+def fields_of(hydro: Hydro) -> dict:
+    """Interior arrays by name, copies: the snapshot's cell arrays (ny, nx) and the node
+    velocity (ny+1, nx+1, 3)."""
+    cells, points = snapshot_fields(hydro.state, hydro.scene)
+    return {k: np.array(v) for k, v in {**cells, **points}.items()}
+
+
+def particles_of(hydro: Hydro) -> dict:
+    """The particles' point arrays (x, y and those of particles_NNNN.vtp), copies; empty
+    arrays without particles."""
+    part = hydro.part
+    if part is None:
+        return {"x": np.zeros(0), "y": np.zeros(0)}
+    out = {"x": part.x[:part.n].copy(), "y": part.y[:part.n].copy()}
+    out.update({k: np.array(v) for k, v in particle_arrays(part, hydro.state).items()})
+    return out
+
+
+def _run(scene, out, method, max_steps, restart, progress, analyse, on_step, case, monitor,
+         on_output, script, command) -> Result:
     hydro = Hydro(scene)
     s = hydro.state
     outputs = scene.control.output_times()
@@ -175,7 +264,7 @@ def run(scene: Scene, out=None, *, method: str = "grid", max_steps: Optional[int
     if restart:
         for tmp in out.glob(".*.tmp*"):  # half-written files of a killed run (io.atomic_path)
             tmp.unlink()
-        arrays, meta = io.load_checkpoint(out / CHECKPOINT)
+        arrays, meta = folder.read_checkpoint(out)
         for k, v in arrays.items():
             if k.startswith("_") or k.startswith("p_"):
                 continue
@@ -204,9 +293,10 @@ def run(scene: Scene, out=None, *, method: str = "grid", max_steps: Optional[int
         wall_before = 0.0
         n_initial = hydro.part.n if hydro.part is not None else 0
         if out is not None:
-            out.mkdir(parents=True, exist_ok=True)
             writer = Output(out)
             writer.write(s, scene, hydro.part, hydro.lag)
+        if on_output is not None:
+            on_output(Snapshot(s.t, hydro))
 
     if monitor is not None:
         monitor(hydro)
@@ -242,16 +332,19 @@ def run(scene: Scene, out=None, *, method: str = "grid", max_steps: Optional[int
                 monitor(hydro)
             if bar is not None:
                 bar.update(s.t - t_before)
-                bar.set_postfix_str(f"step={s.step} dt={dt:.3g}", refresh=False)
+                npart = f" particles={hydro.part.n}" if hydro.part is not None else ""
+                bar.set_postfix_str(f"step={s.step} dt={dt:.3g}{npart}", refresh=False)
             if s.t == target:
                 n_out += 1
+                if on_output is not None:
+                    on_output(Snapshot(s.t, hydro))
                 if writer is not None:
                     writer.write(s, scene, hydro.part, hydro.lag)
                     # with every snapshot a checkpoint: a run killed later restarts from here
                     if n_out < len(outputs):
                         _save_checkpoint(out, hydro, n_out, time.perf_counter() - t0 + wall_before,
                                          writer, (mass0, energy0, mat0), n_initial, scene, case,
-                                         method)
+                                         method, script)
             if steps_here >= limit and n_out < len(outputs):
                 interrupted = True
                 break
@@ -268,7 +361,12 @@ def run(scene: Scene, out=None, *, method: str = "grid", max_steps: Optional[int
     pcount = {"initial": n_initial, "final": part.n if part else 0,
               "max": hydro.n_max if part else 0}
     out_m = hydro.mass_out_m
-    ana = analyse(s, scene) if (analyse is not None and not interrupted) else {}
+    ana, failed = {}, None
+    if analyse is not None and not interrupted:
+        try:
+            ana = analyse(s, scene)
+        except Exception as e:  # the summary is kept, the failure recorded in it
+            failed = f"{type(e).__name__}: {e}"
     if monitor is not None:
         ana.setdefault("diagnostics", {}).update(monitor.diagnostics())
     g = s.geom
@@ -299,10 +397,61 @@ def run(scene: Scene, out=None, *, method: str = "grid", max_steps: Optional[int
         "stages": hydro.timer.report(),
         "threads": hydro.threads,  # of the line-parallel sweeps (the results do not depend on it)
     }
+    summary.update(provenance(command))
+    if failed:
+        summary["analyse_failed"] = failed
     if stopped_by:
         summary["stopped_by"] = stopped_by
     if out is not None:
         _save_checkpoint(out, hydro, n_out, wall, writer, (mass0, energy0, mat0), n_initial,
-                         scene, case, method)
+                         scene, case, method, script)
         io.write_json(out / "summary.json", summary)
     return Result(s, summary, hydro)
+
+
+def provenance(command=None) -> dict:
+    """What made the run: mmpc's version, the git commit of a checkout (when known), and the
+    command line (None from Python)."""
+    import subprocess
+    from . import __version__
+    commit = None
+    root = Path(__file__).resolve().parent.parent
+    if (root / ".git").exists():
+        try:
+            r = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"],
+                               capture_output=True, text=True, timeout=5)
+            commit = r.stdout.strip() or None
+        except (OSError, subprocess.SubprocessError):
+            pass
+    return {"mmpc_version": __version__, "git_commit": commit,
+            "command": list(command) if command is not None else None}
+
+
+def to_pyvista(hydro: Hydro):
+    """The run's state as pyvista objects (Result.to_pyvista)."""
+    import pyvista as pv
+    s = hydro.state
+    g = s.geom
+    cells, points = snapshot_fields(s, hydro.scene)
+    if hydro.lag is not None:
+        X, Y = hydro.lag.X, hydro.lag.Y  # (ny+1, nx+1); transposed, pyvista's points run x fastest
+        grid = pv.StructuredGrid(X.T, Y.T, np.zeros_like(X.T))
+    else:
+        grid = pv.RectilinearGrid(g.xn[g.interior_nodes[1]], g.yn[g.interior_nodes[0]],
+                                  np.zeros(1))
+    for k, v in cells.items():  # x fastest, as in the snapshots
+        grid.cell_data[k] = np.asarray(v).ravel()
+    for k, v in points.items():
+        v = np.asarray(v)
+        grid.point_data[k] = v.reshape(-1, v.shape[-1]) if v.ndim == 3 else v.ravel()
+    grid.field_data["TimeValue"] = [s.t]
+    cloud = None
+    if hydro.part is not None:
+        p = particles_of(hydro)
+        xyz = np.column_stack([p["x"], p["y"], np.zeros(len(p["x"]))])
+        cloud = pv.PolyData(xyz)
+        for k, v in p.items():
+            if k not in ("x", "y"):
+                cloud.point_data[k] = v
+        cloud.field_data["TimeValue"] = [s.t]
+    return grid, cloud

@@ -346,7 +346,9 @@ class Control:
         _num("max_steps", self.max_steps, lo=1, integer=True)
 
     def output_times(self):
-        return [self.t_end * (j + 1) / self.outputs for j in range(self.outputs)]
+        """Evenly spaced, the last exactly t_end."""
+        n = self.outputs
+        return [self.t_end * (j + 1) / n if j + 1 < n else self.t_end for j in range(n)]
 
 
 @dataclass(frozen=True)

@@ -55,42 +55,97 @@ def export(run_dir, fmt="xdmf", out=None):
     """Write the series of run_dir as XDMF (+HDF5) time series or one .vtu per snapshot into
     `out` (default run_dir/export). Returns the files written."""
     import meshio
-    from mmpc.io import read_grid, read_points, read_series
+    from mmpc.io import read_points, write_pvd
     from mmpc.scene import SceneError
     if fmt not in ("xdmf", "vtu"):
         raise SceneError(f"--format: got {fmt!r}, allowed one of xdmf, vtu")
-    run_dir = Path(run_dir)
-    out = Path(out) if out else run_dir / "export"
-    out.mkdir(parents=True, exist_ok=True)
-    series = read_series(run_dir)
-    parts = [(t, f.with_name(f.name.replace("grid_", "particles_")).with_suffix(".vtp"))
-             for t, f in series]
-    written = []
+    run_dir = Path(run_dir).resolve()  # absolute: the xdmf writer changes directory
+    series = run_series(run_dir)
+    out = Path(out).resolve() if out else run_dir / "export"
+    if out.exists() and not out.is_dir():
+        raise SceneError(f"--out: {out} is a file, not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise SceneError(f"--out: cannot make the folder {out} ({e.strerror})") from None
+    parts = _particle_files(run_dir, series)
+    written, indexes = [], []  # returned as indexes (.pvd) + data files, each in time order
+
+    def write_particles():  # particle counts change: one .vtu per snapshot, and their times
+        entries = []
+        for j, (t, p) in enumerate(parts):
+            path = out / f"particles_{j:04d}.vtu"
+            meshio.write(path, particle_mesh(read_points(p)))
+            written.append(path)
+            entries.append((t, path.name))
+        if entries:
+            write_pvd(out / "particles.pvd", entries)
+            indexes.append(out / "particles.pvd")
+
     if fmt == "vtu":
+        entries = []
         for j, (t, f) in enumerate(series):
             path = out / f"grid_{j:04d}.vtu"
-            meshio.write(path, grid_mesh(read_grid(f)))
+            meshio.write(path, grid_mesh(_read_grid(f)))
             written.append(path)
-            if parts[j][1].exists():
-                path = out / f"particles_{j:04d}.vtu"
-                meshio.write(path, particle_mesh(read_points(parts[j][1])))
-                written.append(path)
-        return written
+            entries.append((t, path.name))
+        write_pvd(out / "grid.pvd", entries)
+        indexes.append(out / "grid.pvd")
+        write_particles()
+        return indexes + written
     if str(series[0][1]).endswith(".vts"):
         # an XDMF time series here holds one mesh; a Lagrangian run's mesh moves
         raise SceneError("--format xdmf: this run's mesh moves (remap off); use --format vtu "
                          "(one file per snapshot, each with its own nodes)")
-    first = grid_mesh(read_grid(series[0][1]))
+    first = grid_mesh(_read_grid(series[0][1]))
     with _cwd(out):  # meshio writes the .h5 beside the working directory
         with meshio.xdmf.TimeSeriesWriter("grid.xdmf") as w:
             w.write_points_cells(first.points, first.cells)
             for t, f in series:
-                m = grid_mesh(read_grid(f))
+                m = grid_mesh(_read_grid(f))
                 w.write_data(t, cell_data=m.cell_data, point_data=m.point_data)
     written += [out / "grid.xdmf", out / "grid.h5"]
-    if all(p.exists() for _, p in parts):
-        for j, (t, p) in enumerate(parts):  # particle counts change: one file per snapshot
-            path = out / f"particles_{j:04d}.vtu"
-            meshio.write(path, particle_mesh(read_points(p)))
-            written.append(path)
-    return written
+    write_particles()
+    return indexes + written
+
+
+def run_series(run_dir):
+    """The grid series of a run folder, or one line saying why there is none."""
+    from mmpc.io import read_series
+    from mmpc.scene import SceneError
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise SceneError(f"{run_dir}: no such run folder")
+    if not (run_dir / "run.pvd").is_file():
+        raise SceneError(f"{run_dir}: no run.pvd (not a run folder, or a run that wrote nothing)")
+    try:
+        series = read_series(run_dir)
+    except Exception as e:  # a damaged index
+        raise SceneError(f"{run_dir / 'run.pvd'} is damaged ({e})") from None
+    if not series:
+        raise SceneError(f"{run_dir / 'run.pvd'} lists no snapshot")
+    return series
+
+
+def _particle_files(run_dir, series):
+    """(t, path) of the particle clouds run.pvd lists (part 1); older runs: by name."""
+    from mmpc.io import read_series
+    parts = read_series(run_dir, part=1)
+    if not parts:
+        parts = [(t, f.with_name(f.name.replace("grid_", "particles_")).with_suffix(".vtp"))
+                 for t, f in series]
+        parts = [(t, p) for t, p in parts if p.exists()]
+    return parts
+
+
+def _read_grid(path):
+    """A snapshot's arrays; an unreadable or empty snapshot is one line, never an empty
+    export."""
+    from mmpc.io import read_grid
+    from mmpc.scene import SceneError
+    if not Path(path).is_file():
+        raise SceneError(f"snapshot {path} is missing")
+    snap = read_grid(path)
+    if "density" not in snap or snap["density"].size == 0:
+        raise SceneError(f"snapshot {path} reads back empty (damaged?)")
+    return snap

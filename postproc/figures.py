@@ -47,7 +47,7 @@ def save_figure(fig, path):
 
 
 def cross(out: Path, quick: bool):
-    from postproc.render import render_raster
+    from .render import render_raster
     n = 30 if quick else 60
     rows, files, counts = [], [], {}
     for method in METHODS:

@@ -1,64 +1,157 @@
-"""Off-screen density rasters of a run's last snapshot (pyvista), optionally particles on top."""
+"""Off-screen pictures of a run's last snapshot: the field's raster (and the particles) drawn by
+pyvista, framed by matplotlib (axes in the scene's units, a colour bar beside the data, a title
+naming case, field, method and time); a 1D run is a line plot."""
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
+
+import numpy as np
 
 os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
 
 
+def _title(run_dir: Path, field: str, t: float) -> str:
+    """case, field, method and time (from summary.json or the checkpoint, else the folder)."""
+    meta = {}
+    for name in ("summary.json",):
+        try:
+            meta = json.loads((run_dir / name).read_text())
+        except (OSError, ValueError):
+            pass
+    case = meta.get("case", run_dir.name)
+    method = meta.get("method")
+    return f"{case}: {field}" + (f" ({method})" if method else "") + f", t = {t:.4g}"
+
+
+def _scalars(values, field):
+    """The values and whether to show them on a log scale: a history variable such as
+    peak_pressure spans decades (r^-3): the top 4 decades of the positive values."""
+    v = np.asarray(values, float)
+    pos = v[v > 0]
+    if pos.size and pos.max() > 100 * pos.min():
+        lo = max(pos.min(), 1e-4 * pos.max())
+        return np.maximum(v, lo), True
+    return v, False
+
+
 def render_raster(run_dir, field="density", particles=False, out=None, size=(800, 800),
                   cmap="viridis"):
-    """Render `field` of the last snapshot in run_dir to a PNG; return its path. A field of
-    the particles (a history variable such as peak_pressure) colours the particles over the
-    grid's density in grey."""
-    import pyvista as pv
-    from mmpc.io import read_series
-
-    pv.OFF_SCREEN = True
+    """Render `field` of the last snapshot in run_dir to a PNG of `size` pixels; return its
+    path. A field of the particles (a history variable such as peak_pressure) colours the
+    particles over the grid's density in grey."""
+    from mmpc.scene import SceneError
+    from .export import run_series, _particle_files
     run_dir = Path(run_dir)
-    series = read_series(run_dir)
+    series = run_series(run_dir)
     t, last = series[-1]
-    mesh = pv.read(last)
-    pfile = last.with_name(last.name.replace("grid_", "particles_")).with_suffix(".vtp")
-    pts = pv.read(pfile) if pfile.exists() else None
+    out = Path(out) if out else run_dir / f"{field}.png"
+    if out.parent and not out.parent.is_dir():
+        raise SceneError(f"--out: no such folder {out.parent}")
+    import pyvista as pv
+    from mmpc.io.vtk import quiet_vtk
+    pv.OFF_SCREEN = True
+    pfile = dict(_particle_files(run_dir, series)).get(t)
+    with quiet_vtk():
+        mesh = pv.read(last) if last.is_file() else None
+        pts = pv.read(pfile) if pfile is not None and Path(pfile).is_file() else None
+    if mesh is None or mesh.n_cells == 0:
+        raise SceneError(f"snapshot {last} is missing or reads back empty (damaged?)")
+    if particles and pts is None:
+        raise SceneError(f"--particles: the run in {run_dir} has no particles")
     on_particles = field not in mesh.cell_data
-    if on_particles and not (particles and pts is not None and field in pts.point_data):
-        from mmpc.scene import SceneError
+    if on_particles and not (particles and field in pts.point_data):
         allowed = list(mesh.cell_data.keys())
         if pts is not None:
             allowed += [f"{k} (with --particles)" for k in pts.point_data.keys()]
         raise SceneError(f"--field: {field!r} is not in the snapshot, allowed one of "
                          f"{', '.join(allowed)}")
-    pl = pv.Plotter(off_screen=True, window_size=list(size))
+    x0, x1, y0, y1 = mesh.bounds[:4]
+    dims = mesh.dimensions
+    ncell = sorted((dims[0] - 1, dims[1] - 1))
+    if ncell[0] <= 4 and ncell[1] > 4 * ncell[0]:  # a 1D problem: a strip a few cells wide
+        return _line_plot(mesh, pts if particles else None, field, on_particles,
+                          _title(run_dir, field, t), out, size)
+
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LogNorm, Normalize
+
+    # the data's raster at the data's aspect: parallel projection filling the window exactly
+    W = 1000
+    H = max(50, int(round(W * (y1 - y0) / max(x1 - x0, 1e-300))))
+    if H > 1000:
+        W, H = max(50, int(round(1000 * (x1 - x0) / (y1 - y0)))), 1000
+    pl = pv.Plotter(off_screen=True, window_size=[W, H])
     if on_particles:
-        pl.add_mesh(mesh, scalars="density", preference="cell", cmap="Greys", show_edges=False,
+        pl.add_mesh(mesh, scalars="density", preference="cell", cmap="Greys",
                     show_scalar_bar=False)
+        vals, log = _scalars(pts[field], field)
+        pts["_c"] = vals
+        lo, hi = float(vals.min()), float(vals.max())
+        pl.add_mesh(pts, scalars="_c", cmap=cmap, point_size=4, log_scale=log,
+                    clim=(lo, hi), render_points_as_spheres=False, show_scalar_bar=False)
     else:
-        pl.add_mesh(mesh, scalars=field, preference="cell", cmap=cmap, show_edges=False,
-                    scalar_bar_args={"title": field, "vertical": True})
-    if particles and pts is not None and pts.n_points:
-        if on_particles:
-            import numpy as np
-            v = np.asarray(pts[field], float)
-            # a history variable such as peak_pressure spans decades (r^-3): a log scale over
-            # the top 4 decades of the positive values (smaller ones, and zeros, at its foot)
-            pos = v[v > 0]
-            log = bool(pos.size and pos.max() > 100 * pos.min())
-            scal = field
-            if log:
-                lo = max(pos.min(), 1e-4 * pos.max())
-                scal = f"{field} (log)"
-                pts[scal] = np.maximum(v, lo)
-            pl.add_mesh(pts, scalars=scal, cmap=cmap, point_size=4, log_scale=log,
-                        render_points_as_spheres=False,
-                        scalar_bar_args={"title": scal, "vertical": True})
-        else:
+        vals, log = np.asarray(mesh.cell_data[field], float), False
+        lo, hi = float(vals.min()), float(vals.max())
+        pl.add_mesh(mesh, scalars=field, preference="cell", cmap=cmap, clim=(lo, hi),
+                    show_scalar_bar=False)
+        if particles and pts.n_points:
             pl.add_mesh(pts, color="white", point_size=3, render_points_as_spheres=False)
-    pl.add_text(f"{run_dir.name}  t = {t:.4g}", font_size=10)
     pl.view_xy()
-    pl.camera.tight(padding=0.05, adjust_render_window=False)
-    out = Path(out) if out else run_dir / f"{field}.png"
-    pl.screenshot(str(out))
+    cam = pl.camera
+    cam.parallel_projection = True
+    cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+    cam.focal_point = (cx, cy, 0.0)
+    cam.position = (cx, cy, 1.0 + max(x1 - x0, y1 - y0))
+    cam.up = (0.0, 1.0, 0.0)
+    cam.parallel_scale = 0.5 * (y1 - y0)
+    img = pl.screenshot(return_img=True)
     pl.close()
+
+    dpi = 100
+    fig = plt.figure(figsize=(size[0] / dpi, size[1] / dpi), dpi=dpi)
+    ax = fig.add_subplot()
+    ax.imshow(img, extent=(x0, x1, y0, y1), origin="upper", interpolation="nearest")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.set_title(_title(run_dir, field, t), fontsize=10)
+    from mpl_toolkits.axes_grid1 import make_axes_locatable
+    cax = make_axes_locatable(ax).append_axes("right", size="4%", pad=0.15)
+    norm = LogNorm(lo, hi) if log and lo > 0 else Normalize(lo, hi if hi > lo else lo + 1)
+    cb = fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=cmap), cax=cax)
+    cb.set_label(field + (" (log)" if log else ""))
+    fig.tight_layout()
+    fig.savefig(out, dpi=dpi)
+    plt.close(fig)
+    return out
+
+
+def _line_plot(mesh, pts, field, on_particles, title, out, size):
+    """A 1D run: the field along the grid's long direction, the particles' values as dots."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    dims = mesh.dimensions
+    axis = 0 if dims[0] >= dims[1] else 1
+    centres = np.asarray(mesh.cell_centers().points)[:, axis]
+    dpi = 100
+    fig, ax = plt.subplots(figsize=(size[0] / dpi, size[1] / dpi), dpi=dpi)
+    if not on_particles:
+        order = np.argsort(centres)
+        ax.plot(centres[order], np.asarray(mesh.cell_data[field])[order], "-", lw=1.2,
+                label="cells")
+    if pts is not None and pts.n_points and field in pts.point_data:
+        ax.plot(np.asarray(pts.points)[:, axis], np.asarray(pts[field]), ".", ms=2,
+                label="particles")
+        ax.legend()
+    ax.set_xlabel("xy"[axis])
+    ax.set_ylabel(field)
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(out, dpi=dpi)
+    plt.close(fig)
     return out

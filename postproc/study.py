@@ -143,7 +143,7 @@ def _curves(rows, problem):
 
 
 def plot(rows, out):
-    from postproc.figures import _plt, save_figure
+    from .figures import _plt, save_figure
     plt = _plt()
     probs = [p for p in PROBLEMS if any(r["problem"] == p for r in rows)]
     fig, axes = plt.subplots(1, len(probs), figsize=(5 * len(probs), 4), squeeze=False)

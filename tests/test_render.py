@@ -56,4 +56,5 @@ def test_export_xdmf_and_vtu_read_back_with_meshio(tmp_path):
     vt = export(run, "vtu", tmp_path / "v")
     m = meshio.read(tmp_path / "v" / "grid_0002.vtu")
     assert np.allclose(m.cell_data["density"][0], g["density"].ravel())
-    assert len(files) > 2 and len(vt) == 6
+    # three grids, three particle clouds, and an index (.pvd) of each series
+    assert len(files) > 2 and len(vt) == 8

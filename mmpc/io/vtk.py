@@ -2,11 +2,42 @@
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
 from .atomic import atomic_path
+
+
+@contextmanager
+def quiet_vtk():
+    """VTK's own error messages off (a damaged file is reported by the caller in one line)."""
+    from vtkmodules.vtkCommonCore import vtkObject
+    was = vtkObject.GetGlobalWarningDisplay()
+    vtkObject.GlobalWarningDisplayOff()
+    try:
+        yield
+    finally:
+        vtkObject.SetGlobalWarningDisplay(was)
+
+
+def _add_field_data(data, time=None, names=None):
+    """Field data of a snapshot: TimeValue (the time ParaView and pyvista show) and the
+    material names (index = the `material` point array of the particles)."""
+    from vtkmodules.util.numpy_support import numpy_to_vtk
+    from vtkmodules.vtkCommonCore import vtkStringArray
+    fd = data.GetFieldData()
+    if time is not None:
+        v = numpy_to_vtk(np.array([float(time)]), deep=True)
+        v.SetName("TimeValue")
+        fd.AddArray(v)
+    if names is not None:
+        s = vtkStringArray()
+        s.SetName("material_names")
+        for n in names:
+            s.InsertNextValue(str(n))
+        fd.AddArray(s)
 
 
 def _add_arrays(grid, cell_data: dict, point_data: dict):
@@ -45,8 +76,9 @@ def _write_xml(writer, grid, path):
             raise OSError(f"could not write {path}")
 
 
-def write_grid(path, xn, yn, cell_data: dict, point_data: dict):
-    """One snapshot: cells (ny, nx) arrays, points (ny+1, nx+1[, 3]) arrays; x fastest."""
+def write_grid(path, xn, yn, cell_data: dict, point_data: dict, time=None, names=None):
+    """One snapshot: cells (ny, nx) arrays, points (ny+1, nx+1[, 3]) arrays; x fastest;
+    time and material names as field data."""
     from vtkmodules.util.numpy_support import numpy_to_vtk
     from vtkmodules.vtkCommonDataModel import vtkRectilinearGrid
     from vtkmodules.vtkIOXML import vtkXMLRectilinearGridWriter
@@ -57,10 +89,11 @@ def write_grid(path, xn, yn, cell_data: dict, point_data: dict):
                         (np.zeros(1), grid.SetZCoordinates)):
         setter(numpy_to_vtk(np.ascontiguousarray(arr, dtype=float), deep=True))
     _add_arrays(grid, cell_data, point_data)
+    _add_field_data(grid, time, names)
     _write_xml(vtkXMLRectilinearGridWriter(), grid, path)
 
 
-def write_structured(path, X, Y, cell_data: dict, point_data: dict):
+def write_structured(path, X, Y, cell_data: dict, point_data: dict, time=None, names=None):
     """One snapshot of a moving (Lagrangian) mesh: node coordinates X, Y (ny+1, nx+1), cells
     (ny, nx) arrays, points (ny+1, nx+1[, 3]) arrays; x fastest (.vts)."""
     from vtkmodules.vtkCommonDataModel import vtkStructuredGrid
@@ -71,6 +104,7 @@ def write_structured(path, X, Y, cell_data: dict, point_data: dict):
     grid.SetDimensions(nx1, ny1, 1)
     grid.SetPoints(_points(X, Y))
     _add_arrays(grid, cell_data, point_data)
+    _add_field_data(grid, time, names)
     _write_xml(vtkXMLStructuredGridWriter(), grid, path)
 
 
@@ -83,7 +117,8 @@ def read_grid(path):
     if str(path).endswith(".vts"):  # a moving mesh: 'X', 'Y' node coordinates (ny+1, nx+1)
         r = vtkXMLStructuredGridReader()
         r.SetFileName(str(path))
-        r.Update()
+        with quiet_vtk():
+            r.Update()
         g = r.GetOutput()
         dims = [0, 0, 0]
         g.GetDimensions(dims)
@@ -94,7 +129,8 @@ def read_grid(path):
     else:
         r = vtkXMLRectilinearGridReader()
         r.SetFileName(str(path))
-        r.Update()
+        with quiet_vtk():
+            r.Update()
         g = r.GetOutput()
         x = vtk_to_numpy(g.GetXCoordinates()).copy()
         y = vtk_to_numpy(g.GetYCoordinates()).copy()
@@ -108,28 +144,35 @@ def read_grid(path):
 
 
 def write_pvd(path, entries):
-    """entries: list of (time, relative file name)."""
+    """entries: list of (time, grid file name[, particle file name]) relative to the .pvd:
+    the grid is part 0 and the particle cloud of the same time part 1, so ParaView and
+    pyvista open both as one multiblock series."""
     root = ET.Element("VTKFile", type="Collection", version="0.1", byte_order="LittleEndian")
     coll = ET.SubElement(root, "Collection")
-    for t, name in entries:
-        ET.SubElement(coll, "DataSet", timestep=repr(float(t)), group="", part="0", file=name)
+    for t, *names in entries:
+        for part, name in enumerate(names):
+            if name:
+                ET.SubElement(coll, "DataSet", timestep=repr(float(t)), group="",
+                              part=str(part), file=name)
     ET.indent(root)
     with atomic_path(path) as tmp:
         ET.ElementTree(root).write(tmp, xml_declaration=True, encoding="utf-8")
 
 
-def read_series(path):
-    """(time, Path) of every dataset a .pvd (or its folder) lists, in order."""
+def read_series(path, part=0):
+    """(time, Path) of every dataset of one part (0: grids, 1: particle clouds) a .pvd (or
+    its folder's run.pvd) lists, in order."""
     path = Path(path)
     if path.is_dir():
         path = path / "run.pvd"
     root = ET.parse(path).getroot()
     return [(float(d.get("timestep")), path.parent / d.get("file"))
-            for d in root.iter("DataSet")]
+            for d in root.iter("DataSet") if int(d.get("part", "0")) == part]
 
 
-def write_points(path, x, y, point_data: dict):
-    """Particles as a point cloud (.vtp): one vertex per particle with its point arrays."""
+def write_points(path, x, y, point_data: dict, time=None, names=None):
+    """Particles as a point cloud (.vtp): one vertex per particle with its point arrays;
+    time and material names as field data."""
     from vtkmodules.util.numpy_support import numpy_to_vtk, numpy_to_vtkIdTypeArray
     from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkPolyData
     from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
@@ -145,6 +188,7 @@ def write_points(path, x, y, point_data: dict):
         v = numpy_to_vtk(np.ascontiguousarray(a), deep=True)
         v.SetName(name)
         poly.GetPointData().AddArray(v)
+    _add_field_data(poly, time, names)
     _write_xml(vtkXMLPolyDataWriter(), poly, path)
 
 
@@ -155,7 +199,8 @@ def read_points(path):
 
     r = vtkXMLPolyDataReader()
     r.SetFileName(str(path))
-    r.Update()
+    with quiet_vtk():
+        r.Update()
     p = r.GetOutput()
     out = {}
     if p.GetNumberOfPoints():

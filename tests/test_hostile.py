@@ -1,0 +1,276 @@
+"""Hostile input and shared folders: one line on stderr, exit status 2, nothing allocated or
+written; case scripts and their restarts; a failing analyse keeps the summary."""
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+
+MMPC = [sys.executable, "-m", "mmpc.cli"]
+SMALL = ["--quiet", "--set", "nx=12", "--set", "ny=12", "--set", "outputs=1"]
+
+
+def mmpc(*args):
+    """The command in this process (as `mmpc ARGS` would run; an escaping exception, i.e. a
+    traceback, fails the test)."""
+    import contextlib
+    import io
+    from mmpc import cli
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            rc = cli.main([str(a) for a in args])
+        except SystemExit as e:  # argparse's own refusals
+            rc = e.code
+    return subprocess.CompletedProcess(args, rc, out.getvalue(), err.getvalue())
+
+
+def refused(r, *words):
+    assert r.returncode == 2, (r.returncode, r.stdout, r.stderr)
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
+    for w in words:
+        assert w in lines[0], lines[0]
+    return lines[0]
+
+
+def test_a_run_larger_than_memory_is_refused_before_allocating(tmp_path):
+    out = tmp_path / "big"
+    line = refused(mmpc("run", "cross", "--out", out, "--set", "nx=200000", "--set",
+                        "ny=200000"), "memory", "GiB")
+    assert "available" in line
+    assert not out.exists()
+
+
+def test_outputs_that_would_fill_the_disk_are_refused(tmp_path):
+    out = tmp_path / "many"
+    refused(mmpc("run", "sod", "--out", out, "--set", "nx=2000000", "--set",
+                 "outputs=100000000"), "disk", "outputs")
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("kind", ["file", "under_file", "empty"])
+def test_bad_out_folders_are_one_line(tmp_path, kind):
+    f = tmp_path / "afile"
+    f.write_text("x")
+    out = {"file": f, "under_file": f / "sub", "empty": ""}[kind]
+    refused(mmpc("run", "sod", "--out", out, *SMALL), "--out")
+    assert f.read_text() == "x"
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
+def test_a_read_only_out_is_one_line(tmp_path):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    try:
+        refused(mmpc("run", "sod", "--out", ro / "x", *SMALL), "--out")
+    finally:
+        ro.chmod(0o755)
+
+
+def test_render_and_export_of_missing_folders_are_one_line(tmp_path):
+    refused(mmpc("render", tmp_path / "nothing"), "no such run folder")
+    refused(mmpc("export", tmp_path / "nothing"), "no such run folder")
+    run = tmp_path / "run"
+    assert mmpc("run", "sod", "--out", run, *SMALL).returncode == 0
+    refused(mmpc("render", run, "--out", tmp_path / "missing" / "d.png"), "no such folder")
+    refused(mmpc("render", run, "--field", "bogus"), "--field", "density")
+
+
+@pytest.mark.parametrize("damage", ["truncated", "corrupted", "empty"])
+def test_a_damaged_checkpoint_is_one_line(tmp_path, damage):
+    run = tmp_path / "run"
+    assert mmpc("run", "sod", "--out", run, *SMALL, "--max-steps", "3").returncode == 0
+    ck = run / "checkpoint.npz"
+    data = ck.read_bytes()
+    if damage == "truncated":
+        ck.write_bytes(data[: len(data) // 2])
+    elif damage == "corrupted":
+        mid = len(data) // 2
+        ck.write_bytes(data[:mid] + bytes(b ^ 0xFF for b in data[mid:mid + 64]) + data[mid + 64:])
+    else:
+        ck.write_bytes(b"")
+    refused(mmpc("run", "--restart", run), "checkpoint.npz is damaged",
+            "rerun without --restart")
+
+
+def test_a_second_run_into_a_locked_folder_is_refused_naming_the_pid(tmp_path):
+    from mmpc.io import folder
+    out = tmp_path / "shared"
+    out.mkdir()
+    with folder.lock(out):  # this process plays the first run
+        line = refused(mmpc("run", "sod", "--out", out, *SMALL), "another run")
+        assert str(os.getpid()) in line
+    assert not (out / "run.pvd").exists()
+    assert mmpc("run", "sod", "--out", out, *SMALL).returncode == 0  # free again
+
+
+def test_a_folder_with_another_runs_files_needs_overwrite(tmp_path):
+    out = tmp_path / "r"
+    assert mmpc("run", "sod", "--out", out, "--quiet", "--set", "nx=12").returncode == 0
+    before = sorted(p.name for p in out.glob("grid_*"))
+    assert len(before) == 5
+    refused(mmpc("run", "sod", "--out", out, *SMALL), "--overwrite", "another run's files")
+    assert sorted(p.name for p in out.glob("grid_*")) == before  # untouched
+    assert mmpc("run", "sod", "--out", out, *SMALL, "--overwrite").returncode == 0
+    # the old run's later snapshots are gone: the series is the new run's alone
+    assert sorted(p.name for p in out.glob("grid_*")) == ["grid_0000.vtr", "grid_0001.vtr"]
+    # and a new run killed before its first snapshot cannot leave the old checkpoint behind
+    assert mmpc("run", "sod", "--out", out, *SMALL, "--overwrite",
+                "--max-steps", "1").returncode == 0
+    _, meta = __import__("mmpc.io", fromlist=["x"]).load_checkpoint(out / "checkpoint.npz")
+    assert meta["step"] == 1
+
+
+def test_a_failing_analyse_keeps_the_summary(tmp_path):
+    out = tmp_path / "b"
+    r = mmpc("run", "blast", "--out", out, "--quiet", "--set", "nx=3", "--set", "ny=3")
+    assert r.returncode == 0, r.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["complete"] and "analyse_failed" in s and s["errors"] == {}
+
+
+def test_restart_refuses_what_it_cannot_honour(tmp_path):
+    run = tmp_path / "run"
+    assert mmpc("run", "sod", "--out", run, "--quiet", "--set", "nx=12",
+                "--max-steps", "3").returncode == 0
+    for extra, word in ((["sod"], "CASE"), (["--method", "grid"], "--method"),
+                        (["--particles", "band"], "--particles"),
+                        (["--out", tmp_path / "else"], "--out"),
+                        (["--set", "t_end=1e-9"], "t_end")):
+        refused(mmpc("run", "--restart", run, *extra), word)
+    assert not (tmp_path / "else").exists()
+
+
+SCRIPT = '''
+"""A disc of dye in a uniform flow (a user's script)."""
+import mmpc
+from mmpc import Param
+
+PARAMS = {"nx": Param(12, "cells", lo=4), "t_end": Param(0.5, "end", lo=0.0, lo_open=True),
+          "rho": Param(RHO, "disc density", lo=0.0, lo_open=True)}
+
+
+def rotation(x, y):
+    return -(y - 0.5), x - 0.5
+
+
+def scene(nx, t_end, rho):
+    return mmpc.Scene(
+        name="dye", grid=mmpc.Grid(0.0, 1.0, 0.0, 1.0, nx, nx),
+        materials=[mmpc.Material("water", mmpc.IdealGas(1.4)),
+                   mmpc.Material("dye", mmpc.IdealGas(1.4))],
+        regions=[mmpc.Region(mmpc.Everywhere(), "water", 1.0, 0.0, velocity=rotation),
+                 mmpc.Region(mmpc.Circle(0.5, 0.7, 0.15), "dye", rho, 0.0, velocity=rotation)],
+        control=mmpc.Control(t_end=t_end, cfl=0.5, outputs=2),
+        boundaries=mmpc.Boundaries("wall", "wall", "wall", "wall"),
+        effects=mmpc.Effects(gas_dynamics=False),
+        particles=mmpc.Particles(method="mpm", materials=("dye",), ppc=4))
+'''
+
+
+def write_script(path, rho=2.0, body=SCRIPT):
+    path.write_text(textwrap.dedent(body).replace("RHO", repr(rho)))
+    return path
+
+
+def test_a_script_without_method_runs_its_scenes_particles(tmp_path):
+    script = write_script(tmp_path / "dye.py")
+    r = mmpc("run", script, "--out", tmp_path / "o", "--quiet")
+    assert r.returncode == 0, r.stderr
+    s = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert s["method"] == "mpm" and s["particles"]["initial"] > 0
+    assert s["case"] == "dye"
+
+
+def test_bad_scripts_are_one_line_and_never_run(tmp_path):
+    marker = tmp_path / "ran"
+    no_params = tmp_path / "noparams.py"
+    no_params.write_text(f"open({str(marker)!r}, 'w').write('x')\ndef scene(): pass\n")
+    refused(mmpc("run", no_params, "--out", tmp_path / "o"), "PARAMS")
+    assert not marker.exists()  # refused before any of it ran
+    mismatch = write_script(tmp_path / "mismatch.py",
+                            body=SCRIPT.replace("def scene(nx, t_end, rho)", "def scene(nx)"))
+    refused(mmpc("run", mismatch, "--out", tmp_path / "o"), "scene()", "PARAMS")
+    refused(mmpc("run", tmp_path / "missing.py"), "no such file")
+    broken = tmp_path / "broken.py"
+    broken.write_text("PARAMS = {}\ndef scene(:\n")
+    refused(mmpc("run", broken), "syntax error", "line 2")
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_script_case_restarts_as_itself_and_refuses_a_changed_script(tmp_path):
+    # a user's script named like a built-in case restarts as the script, not the built-in
+    script = write_script(tmp_path / "cross.py", rho=3.0)
+    full, part = tmp_path / "full", tmp_path / "part"
+    assert mmpc("run", script, "--out", full, "--quiet").returncode == 0
+    assert mmpc("run", script, "--out", part, "--quiet", "--max-steps", "4").returncode == 0
+    r = mmpc("run", "--restart", part, "--quiet")
+    assert r.returncode == 0, r.stderr
+    from mmpc.io import load_checkpoint
+    a, _ = load_checkpoint(full / "checkpoint.npz")
+    b, _ = load_checkpoint(part / "checkpoint.npz")
+    for k in a:
+        assert np.array_equal(a[k], b[k]), k
+    assert json.loads((part / "summary.json").read_text())["density_max"] == pytest.approx(
+        3.0, rel=0.2)  # the script's disc, not the built-in cross (density 10)
+    assert mmpc("run", script, "--out", part, "--quiet", "--max-steps", "2",
+                "--overwrite").returncode == 0
+    write_script(script, rho=4.0)
+    refused(mmpc("run", "--restart", part), "changed")
+
+
+def test_a_full_disk_mid_run_is_one_line_and_the_restart_finishes(tmp_path, monkeypatch):
+    import errno
+    import mmpc.io as vtk  # the runner writes through mmpc.io
+    from mmpc.io import load_checkpoint
+    full, cut = tmp_path / "full", tmp_path / "cut"
+    args = ["--quiet", "--set", "nx=24", "--set", "outputs=4"]
+    assert mmpc("run", "sod", "--out", full, *args).returncode == 0
+    real = vtk.write_grid
+    calls = {"n": 0}
+
+    def fills_up(path, *a, **k):
+        calls["n"] += 1
+        if calls["n"] == 3:  # the disk fills while the second output is written
+            raise OSError(errno.ENOSPC, "No space left on device", str(path))
+        return real(path, *a, **k)
+
+    monkeypatch.setattr(vtk, "write_grid", fills_up)
+    r = mmpc("run", "sod", "--out", cut, *args)
+    line = r.stderr.strip()
+    assert r.returncode == 1 and len(line.splitlines()) == 1 and "Traceback" not in line
+    assert "disk full" in line and "--restart" in line and "t = 0.05" in line
+    monkeypatch.setattr(vtk, "write_grid", real)
+    assert mmpc("run", "--restart", cut, "--quiet").returncode == 0
+    a, _ = load_checkpoint(full / "checkpoint.npz")
+    b, _ = load_checkpoint(cut / "checkpoint.npz")
+    for k in a:  # the restart continues bit for bit
+        assert np.array_equal(a[k], b[k]), k
+
+
+def test_check_runs_the_particle_invariants_and_the_summary_says_what_ran(tmp_path,
+                                                                         monkeypatch):
+    from mmpc import __version__
+    from mmpc.driver import Hydro
+    out = tmp_path / "ok"
+    assert mmpc("run", "cross", "--out", out, "--check", *SMALL).returncode == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["mmpc_version"] == __version__ and s["command"][0] == "mmpc"
+    step = Hydro.step
+
+    def leak(self, dt):  # one particle loses volume: V_xi = sum V_p breaks in its cell
+        step(self, dt)
+        if self.state.step == 2:
+            self.part.vol[0] *= 0.5
+
+    monkeypatch.setattr(Hydro, "step", leak)
+    r = mmpc("run", "cross", "--out", tmp_path / "bad", "--check", *SMALL)
+    assert r.returncode == 1 and "sum of particle volumes" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
