@@ -71,26 +71,22 @@ def export(run_dir, fmt="xdmf", out=None):
     parts = _particle_files(run_dir, series)
     written, indexes = [], []  # returned as indexes (.pvd) + data files, each in time order
 
-    def write_particles():  # particle counts change: one .vtu per snapshot, and their times
+    def write_vtu(name, files, mesh_of):  # one .vtu a snapshot, and a .pvd of their times
         entries = []
-        for j, (t, p) in enumerate(parts):
-            path = out / f"particles_{j:04d}.vtu"
-            meshio.write(path, particle_mesh(read_points(p)))
+        for j, (t, f) in enumerate(files):
+            path = out / f"{name}_{j:04d}.vtu"
+            meshio.write(path, mesh_of(f))
             written.append(path)
             entries.append((t, path.name))
         if entries:
-            write_pvd(out / "particles.pvd", entries)
-            indexes.append(out / "particles.pvd")
+            write_pvd(out / f"{name}.pvd", entries)
+            indexes.append(out / f"{name}.pvd")
+
+    def write_particles():  # particle counts change: one file a snapshot in either format
+        write_vtu("particles", parts, lambda p: particle_mesh(read_points(p)))
 
     if fmt == "vtu":
-        entries = []
-        for j, (t, f) in enumerate(series):
-            path = out / f"grid_{j:04d}.vtu"
-            meshio.write(path, grid_mesh(_read_grid(f)))
-            written.append(path)
-            entries.append((t, path.name))
-        write_pvd(out / "grid.pvd", entries)
-        indexes.append(out / "grid.pvd")
+        write_vtu("grid", series, lambda f: grid_mesh(_read_grid(f)))
         write_particles()
         return indexes + written
     if str(series[0][1]).endswith(".vts"):
