@@ -1,11 +1,21 @@
-# Boundary (ghost-layer) kernels. Sides are numbered 0 left, 1 right, 2 bottom, 3 top.
-#
-# Cell fields, mode per side:  0 mirror (wall / symmetry / axis),  1 copy of the boundary cell
-#   (zero gradient: outflow),  2 fixed value (inflow state, boundary pressure).
-# Node velocity components, mode per side:  0 odd mirror, boundary node set to 0 (normal
-#   component at a wall);  1 even mirror (tangential component at a wall);  2 copy of the
-#   boundary node (zero gradient);  3 fixed value on the boundary node and the ghosts (inflow).
+# Boundary (ghost-layer) kernels. Sides are numbered 0 left, 1 right, 2 bottom, 3 top; each
+# kernel takes a mode per side (CellMode, NodeMode) and a value per side (for the fixed modes).
 # x sides are done first over interior rows, then y sides over all columns (fills corners).
+
+
+cpdef enum CellMode:
+    # a cell field's ghosts
+    CELL_MIRROR = 0  # mirror (wall / symmetry / axis)
+    CELL_COPY = 1    # copy of the boundary cell (zero gradient: outflow)
+    CELL_FIXED = 2   # fixed value (inflow state, boundary pressure)
+
+
+cpdef enum NodeMode:
+    # a node velocity component's boundary node and ghosts
+    NODE_ODD = 0     # odd mirror, boundary node set to 0 (the normal component at a wall)
+    NODE_EVEN = 1    # even mirror (the tangential component at a wall)
+    NODE_COPY = 2    # copy of the boundary node (zero gradient)
+    NODE_FIXED = 3   # fixed value on the boundary node and the ghosts (inflow)
 
 
 def halo_cells(double[:, ::1] a, int[::1] mode, double[::1] val, int G):
@@ -15,30 +25,30 @@ def halo_cells(double[:, ::1] a, int[::1] mode, double[::1] val, int G):
         for k in range(G, G + ny):
             for j in range(G):
                 # left: ghost G-1-j
-                if mode[0] == 0:
+                if mode[0] == CELL_MIRROR:
                     a[k, G - 1 - j] = a[k, G + j]
-                elif mode[0] == 1:
+                elif mode[0] == CELL_COPY:
                     a[k, G - 1 - j] = a[k, G]
-                else:
+                else:  # CELL_FIXED
                     a[k, G - 1 - j] = val[0]
                 # right: ghost G+nx+j
-                if mode[1] == 0:
+                if mode[1] == CELL_MIRROR:
                     a[k, G + nx + j] = a[k, G + nx - 1 - j]
-                elif mode[1] == 1:
+                elif mode[1] == CELL_COPY:
                     a[k, G + nx + j] = a[k, G + nx - 1]
                 else:
                     a[k, G + nx + j] = val[1]
         for j in range(G):
             for i in range(NX):
-                if mode[2] == 0:
+                if mode[2] == CELL_MIRROR:
                     a[G - 1 - j, i] = a[G + j, i]
-                elif mode[2] == 1:
+                elif mode[2] == CELL_COPY:
                     a[G - 1 - j, i] = a[G, i]
                 else:
                     a[G - 1 - j, i] = val[2]
-                if mode[3] == 0:
+                if mode[3] == CELL_MIRROR:
                     a[G + ny + j, i] = a[G + ny - 1 - j, i]
-                elif mode[3] == 1:
+                elif mode[3] == CELL_COPY:
                     a[G + ny + j, i] = a[G + ny - 1, i]
                 else:
                     a[G + ny + j, i] = val[3]
@@ -48,17 +58,17 @@ cdef inline void _node_side_x(double[:, ::1] u, int mode, double val, Py_ssize_t
                               Py_ssize_t b, Py_ssize_t s, int G) noexcept nogil:
     """Ghost nodes b + s*(j+1), j < G, of node row k; boundary node b; s = -1 left, +1 right."""
     cdef Py_ssize_t j
-    if mode == 0:
+    if mode == NODE_ODD:
         u[k, b] = 0.0
         for j in range(G):
             u[k, b + s * (j + 1)] = -u[k, b - s * (j + 1)]
-    elif mode == 1:
+    elif mode == NODE_EVEN:
         for j in range(G):
             u[k, b + s * (j + 1)] = u[k, b - s * (j + 1)]
-    elif mode == 2:
+    elif mode == NODE_COPY:
         for j in range(G):
             u[k, b + s * (j + 1)] = u[k, b]
-    else:
+    else:  # NODE_FIXED
         u[k, b] = val
         for j in range(G):
             u[k, b + s * (j + 1)] = val
@@ -67,17 +77,17 @@ cdef inline void _node_side_x(double[:, ::1] u, int mode, double val, Py_ssize_t
 cdef inline void _node_side_y(double[:, ::1] u, int mode, double val, Py_ssize_t i,
                               Py_ssize_t b, Py_ssize_t s, int G) noexcept nogil:
     cdef Py_ssize_t j
-    if mode == 0:
+    if mode == NODE_ODD:
         u[b, i] = 0.0
         for j in range(G):
             u[b + s * (j + 1), i] = -u[b - s * (j + 1), i]
-    elif mode == 1:
+    elif mode == NODE_EVEN:
         for j in range(G):
             u[b + s * (j + 1), i] = u[b - s * (j + 1), i]
-    elif mode == 2:
+    elif mode == NODE_COPY:
         for j in range(G):
             u[b + s * (j + 1), i] = u[b, i]
-    else:
+    else:  # NODE_FIXED
         u[b, i] = val
         for j in range(G):
             u[b + s * (j + 1), i] = val

@@ -46,8 +46,8 @@ def _inflow_material(scene: Scene, b):
 
 
 def _halo_modes(scene: Scene):
-    """Per field, the (modes, values) of the four sides for the halo kernels; per material m
-    the fields vf, rho_m, e_m are keyed (name, m)."""
+    """Per field, the (modes, values) of the four sides for the halo kernels (_halo.CellMode,
+    NodeMode); per material m the fields vf, rho_m, e_m are keyed (name, m)."""
     nm = len(scene.materials)
     fields = ["rho", "e", "p", "q"] + [(f, m) for m in range(nm) for f in ("vf", "rho_m", "e_m")]
     cell = {f: (np.zeros(4, np.int32), np.zeros(4)) for f in fields}
@@ -57,32 +57,32 @@ def _halo_modes(scene: Scene):
         tangent = "uy" if s < 2 else "ux"
         if b.reflective:
             for f in cell:
-                cell[f][0][s] = 0
-            node[normal][0][s] = 0
-            node[tangent][0][s] = 1
+                cell[f][0][s] = _halo.CellMode.CELL_MIRROR
+            node[normal][0][s] = _halo.NodeMode.NODE_ODD
+            node[tangent][0][s] = _halo.NodeMode.NODE_EVEN
         elif b.kind == "inflow":
             mi = _inflow_material(scene, b)
             eos = scene.materials[mi].eos
             vals = dict(rho=b.rho, e=b.e, p=float(pressure(eos, b.rho, b.e)), q=0.0)
             for f in cell:
-                cell[f][0][s] = 2
+                cell[f][0][s] = _halo.CellMode.CELL_FIXED
                 if isinstance(f, tuple):
                     name, m = f
                     cell[f][1][s] = {"vf": 1.0, "rho_m": b.rho, "e_m": b.e}[name] if m == mi else 0.0
                 else:
                     cell[f][1][s] = vals[f]
             for j, c in enumerate(("ux", "uy")):
-                node[c][0][s] = 3
+                node[c][0][s] = _halo.NodeMode.NODE_FIXED
                 node[c][1][s] = b.velocity[j]
         else:  # outflow, pressure: zero gradient; a pressure side holds p and no viscosity
             for f in cell:
-                cell[f][0][s] = 1
+                cell[f][0][s] = _halo.CellMode.CELL_COPY
             if b.kind == "pressure":
-                cell["p"][0][s] = 2
+                cell["p"][0][s] = _halo.CellMode.CELL_FIXED
                 cell["p"][1][s] = b.pressure
-                cell["q"][0][s] = 2
+                cell["q"][0][s] = _halo.CellMode.CELL_FIXED
             for c in node:
-                node[c][0][s] = 2
+                node[c][0][s] = _halo.NodeMode.NODE_COPY
     return cell, node
 
 
