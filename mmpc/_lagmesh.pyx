@@ -11,6 +11,11 @@
 from libc.math cimport fabs, sqrt
 
 from mmpc._inline cimport eos_c2, eos_p
+from mmpc._lagrange cimport DT_DIVERGENCE, DT_SOUND, DtControl, DtParams
+
+# added to c^2 + 2 q / rho under the square root of the Courant limit, so that a cell at rest
+# with no sound speed (c = q = 0) gives a huge dt rather than a division by zero
+cdef double C2_FLOOR = 1e-300
 
 
 cdef inline void corners(double[:, ::1] X, double[:, ::1] Y, Py_ssize_t k, Py_ssize_t i,
@@ -52,21 +57,24 @@ def geometry(double[:, ::1] X, double[:, ::1] Y, double[:, ::1] A, double[:, ::1
 def eos_visc_dt(double[:, ::1] rho, double[:, ::1] e, int[:, ::1] mat, double[:, ::1] eosp,
                 double[:, ::1] X, double[:, ::1] Y, double[:, ::1] ux, double[:, ::1] uy,
                 double[:, ::1] A, double[:, ::1] p, double[:, ::1] cs, double[:, ::1] q,
-                double qquad, double qlin, double cfl, double dvol_max, bint visc):
-    """Pressure, sound speed, viscosity (compression only: q = rho (qquad (L div)^2 + qlin c L
-    |div|) with div = (dA/dt) / A and L = sqrt(A)) and the stable time step: cfl L / sqrt(c^2 +
-    2 q / rho), and no cell's area changing by more than dvol_max in a step.
-    Returns (dt, k, i) of the limiting cell."""
+                DtParams prm):
+    """Pressure, sound speed, viscosity (compression only: q = rho (q_quad (L div)^2 + q_lin c
+    L |div|) with div = (dA/dt) / A and L = sqrt(A)) and the stable time step: cfl L / sqrt(c^2
+    + 2 q / rho), and no cell's area changing by more than dvol_max in a step (prm: a dict of
+    _lagrange.DtParams). Returns (dt, control, k, i): the limiting cell and which limit it was
+    (DT_SOUND, DT_DIVERGENCE)."""
     cdef Py_ssize_t k, i, a, b, d, ny = rho.shape[0], nx = rho.shape[1], mk = 0, mi = 0
     cdef double x[4]
     cdef double y[4]
     cdef double u[4]
     cdef double v[4]
-    cdef double dAdt, div, L, c2, dt = 1e300, dtc, m
+    cdef double dAdt, div, L, c2, dt = 1e300, dtc
+    cdef double qquad = prm.q_quad, qlin = prm.q_lin, cfl = prm.cfl, dvol_max = prm.dvol_max
+    cdef bint visc = prm.viscosity
+    cdef DtControl control = DT_SOUND, ctl
     with nogil:
         for k in range(ny):
             for i in range(nx):
-                m = mat[k, i]
                 p[k, i] = eos_p(rho[k, i], e[k, i], eosp[mat[k, i], 0], eosp[mat[k, i], 1],
                                 eosp[mat[k, i], 2], eosp[mat[k, i], 3])
                 c2 = eos_c2(rho[k, i], e[k, i], p[k, i], eosp[mat[k, i], 0], eosp[mat[k, i], 1],
@@ -84,14 +92,17 @@ def eos_visc_dt(double[:, ::1] rho, double[:, ::1] e, int[:, ::1] mat, double[:,
                 q[k, i] = 0.0
                 if visc and div < 0.0:
                     q[k, i] = rho[k, i] * (qquad * (L * div) ** 2 + qlin * cs[k, i] * L * fabs(div))
-                dtc = cfl * L / sqrt(c2 + 2.0 * q[k, i] / rho[k, i] + 1e-300)
+                dtc = cfl * L / sqrt(c2 + 2.0 * q[k, i] / rho[k, i] + C2_FLOOR)
+                ctl = DT_SOUND
                 if dAdt != 0.0 and dvol_max * fabs(A[k, i] / dAdt) < dtc:
                     dtc = dvol_max * fabs(A[k, i] / dAdt)
+                    ctl = DT_DIVERGENCE
                 if dtc < dt:
                     dt = dtc
                     mk = k
                     mi = i
-    return dt, mk, mi
+                    control = ctl
+    return dt, control, mk, mi
 
 
 cdef inline void hourglass(double[:, ::1] ux, double[:, ::1] uy, Py_ssize_t k, Py_ssize_t i,
@@ -115,7 +126,7 @@ def corner_forces(double[:, ::1] X, double[:, ::1] Y, double[:, ::1] p, double[:
     cdef int ii[4]
     cdef double x[4]
     cdef double y[4]
-    cdef double s, hx, hy, g
+    cdef double s, g, hx = 0.0, hy = 0.0  # hx, hy: hourglass() sets them
     with nogil:
         Fx[:, :] = 0.0
         Fy[:, :] = 0.0
@@ -166,7 +177,7 @@ def compatible_energy(double dt, double[:, ::1] X, double[:, ::1] Y, double[:, :
     cdef double v0[4]
     cdef double u1[4]
     cdef double v1[4]
-    cdef double s, w, hx, hy, g
+    cdef double s, w, g, hx = 0.0, hy = 0.0  # hx, hy: hourglass() sets them
     with nogil:
         for k in range(ny):
             for i in range(nx):

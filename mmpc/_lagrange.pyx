@@ -11,31 +11,52 @@
 #   cell volume V = dxc[i] dyc[k] rc[k]; x-face area dyc[k] rc[k]; y-face area dxc[i] ry[k];
 #   in r-z these are per radian. Momentum is area-weighted (Wilkins): node forces and node masses
 #   use the planar cell area dxc dyc, so a pressure gradient accelerates as in planar geometry.
+#   The factors are a GridAxes; a material's EOS parameters eos = (gamma, rho0, c0, n), a row
+#   of the multi-material kernels' eosp.
 # Kernels take explicit index ranges [k0, k1) x [i0, i1) and allocate nothing.
 
 from libc.math cimport sqrt, fabs
 
 from mmpc._inline cimport eos_c2, eos_p
 
+# DtControl's names (Hydro.dt_control)
+DT_CONTROL_NAMES = {DT_SOUND: "sound", DT_VELOCITY: "velocity", DT_DIVERGENCE: "divergence"}
+
+
+cdef class GridAxes:
+    """The fixed grid's 1-D factors dxc (columns), dyc, rc (rows), ry (node rows)."""
+
+    def __init__(self, double[::1] dxc, double[::1] dyc, double[::1] rc, double[::1] ry):
+        self.dxc = dxc
+        self.dyc = dyc
+        self.rc = rc
+        self.ry = ry
+
+
 def eos_visc_dt(double[:, ::1] rho, double[:, ::1] e, double[:, ::1] p, double[:, ::1] cs,
-                double[:, ::1] q, double[:, ::1] ux, double[:, ::1] uy,
-                double[::1] dxc, double[::1] dyc, double[::1] rc, double[::1] ry,
-                double gam, double rho0, double c0, double nexp,
-                double cq, double cl, double cfl, double dvmax, bint do_visc,
-                int k0, int k1, int i0, int i1, bint do_eos=True):
+                double[:, ::1] q, double[:, ::1] ux, double[:, ::1] uy, GridAxes axes,
+                double[::1] eos, DtParams prm, int k0, int k1, int i0, int i1,
+                bint do_eos=True):
     """One pass over cells at time n: pressure, sound speed, viscosity, time-step limit.
 
-    rho, e (cells, n) -> p, cs, q (cells, n).  ux, uy (nodes, n).
-    Viscosity acts in compression only: q = rho (cq J^2 + cl c |J|), J = L div < 0 the velocity
-    jump across the cell, L the cell width along the compression.
+    rho, e (cells, n) -> p, cs, q (cells, n).  ux, uy (nodes, n). prm: a dict of DtParams.
+    Viscosity acts in compression only: q = rho (q_quad J^2 + q_lin c |J|), J = L div < 0 the
+    velocity jump across the cell, L the cell width along the compression.
     do_eos false: p and cs are given (the multi-material EOS filled them) and kept.
-    Returns (dt, k, i) of the limiting cell: dt = min over cells of
-    cfl * min(dx / (c_eff + |u_x|), dy / (c_eff + |u_y|)) and dvmax / |dV/V per unit time|.
+    Returns (dt, control, k, i): dt = min over cells of
+    cfl * min(dx / (c_eff + |u_x|), dy / (c_eff + |u_y|)) and dvol_max / |dV/V per unit time|;
+    the limiting cell (k, i) and which limit it was (DtControl: a Courant limit whose c_eff is
+    at least the flow speed is DT_SOUND, else DT_VELOCITY; the volume change DT_DIVERGENCE).
     """
     cdef Py_ssize_t k, i
     cdef double dt = 1e300, dtc, du, dv, div, dvt, J, L, r, c2, ceff, uxm, uym, t
     cdef double dx, dy, vol
+    cdef double gam = eos[0], rho0 = eos[1], c0 = eos[2], nexp = eos[3]
+    cdef double cq = prm.q_quad, cl = prm.q_lin, cfl = prm.cfl, dvmax = prm.dvol_max
+    cdef bint do_visc = prm.viscosity
+    cdef double[::1] dxc = axes.dxc, dyc = axes.dyc, rc = axes.rc, ry = axes.ry
     cdef int kmin = -1, imin = -1
+    cdef DtControl control = DT_SOUND
     with nogil:
         for k in range(k0, k1):
             dy = dyc[k]
@@ -79,10 +100,12 @@ def eos_visc_dt(double[:, ::1] rho, double[:, ::1] e, double[:, ::1] p, double[:
                     dtc = cfl * dx / (ceff + uxm)
                     if dtc < dt:
                         dt = dtc; kmin = k; imin = i
+                        control = DT_SOUND if ceff >= uxm else DT_VELOCITY
                 if ceff + uym > 0.0:
                     dtc = cfl * dy / (ceff + uym)
                     if dtc < dt:
                         dt = dtc; kmin = k; imin = i
+                        control = DT_SOUND if ceff >= uym else DT_VELOCITY
                 # true relative volume change rate (includes the r-z hoop term)
                 vol = dx * dy * rc[k]
                 dvt = (0.5 * dy * rc[k] * (ux[k, i + 1] + ux[k + 1, i + 1] - ux[k, i] - ux[k + 1, i])
@@ -92,12 +115,12 @@ def eos_visc_dt(double[:, ::1] rho, double[:, ::1] e, double[:, ::1] p, double[:
                     dtc = dvmax / fabs(dvt)
                     if dtc < dt:
                         dt = dtc; kmin = k; imin = i
-    return dt, kmin, imin
+                        control = DT_DIVERGENCE
+    return dt, control, kmin, imin
 
 
 def face_fluxes(double dt, double[:, ::1] ux0, double[:, ::1] uy0,
-                double[:, ::1] ux1, double[:, ::1] uy1,
-                double[::1] dxc, double[::1] dyc, double[::1] rc, double[::1] ry,
+                double[:, ::1] ux1, double[:, ::1] uy1, GridAxes axes,
                 double[:, ::1] vfx, double[:, ::1] vfy):
     """Face volume fluxes over the step (the paper's §3), on every face of the arrays.
 
@@ -107,6 +130,7 @@ def face_fluxes(double dt, double[:, ::1] ux0, double[:, ::1] uy0,
     cdef Py_ssize_t k, i
     cdef Py_ssize_t NY = vfx.shape[0], NX = vfy.shape[1]
     cdef double a
+    cdef double[::1] dxc = axes.dxc, dyc = axes.dyc, rc = axes.rc, ry = axes.ry
     with nogil:
         for k in range(NY):
             a = 0.25 * dt * dyc[k] * rc[k]
@@ -119,16 +143,16 @@ def face_fluxes(double dt, double[:, ::1] ux0, double[:, ::1] uy0,
 
 
 def pdv_predict(double dt, double[:, ::1] rho0, double[:, ::1] e0, double[:, ::1] p,
-                double[:, ::1] q, double[:, ::1] ux0, double[:, ::1] uy0,
-                double[::1] dxc, double[::1] dyc, double[::1] rc, double[::1] ry,
-                double gam, double rhoref, double c0, double nexp,
-                int k0, int k1, int i0, int i1):
+                double[:, ::1] q, double[:, ::1] ux0, double[:, ::1] uy0, GridAxes axes,
+                double[::1] eos, int k0, int k1, int i0, int i1):
     """PdV predictor: half-step volume change with the velocities at n; p(n) -> p(n+1/2) in place.
 
     e1 = e0 - (p + q) dV / m,  rho1 = rho0 V / (V + dV);  p <- EOS(rho1, e1).
     """
     cdef Py_ssize_t k, i
     cdef double hdt = 0.25 * dt * 0.5, dV, vol, r1, e1
+    cdef double gam = eos[0], rhoref = eos[1], c0 = eos[2], nexp = eos[3]
+    cdef double[::1] dxc = axes.dxc, dyc = axes.dyc, rc = axes.rc, ry = axes.ry
     with nogil:
         for k in range(k0, k1):
             for i in range(i0, i1):
@@ -144,10 +168,8 @@ def pdv_predict(double dt, double[:, ::1] rho0, double[:, ::1] e0, double[:, ::1
 
 
 def pdv_correct(double[:, ::1] rho0, double[:, ::1] e0, double[:, ::1] p, double[:, ::1] q,
-                double[:, ::1] vfx, double[:, ::1] vfy,
-                double[::1] dxc, double[::1] dyc, double[::1] rc,
-                double[:, ::1] rho1, double[:, ::1] e1,
-                int k0, int k1, int i0, int i1):
+                double[:, ::1] vfx, double[:, ::1] vfy, GridAxes axes,
+                double[:, ::1] rho1, double[:, ::1] e1, int k0, int k1, int i0, int i1):
     """PdV corrector: the full step with the face fluxes (time-centred velocities) and p(n+1/2).
 
     rho0, e0 (n) -> rho1, e1 (n+1/2, the Lagrangian state) on the range; the same fluxes the
@@ -155,6 +177,7 @@ def pdv_correct(double[:, ::1] rho0, double[:, ::1] e0, double[:, ::1] p, double
     """
     cdef Py_ssize_t k, i
     cdef double dV, vol
+    cdef double[::1] dxc = axes.dxc, dyc = axes.dyc, rc = axes.rc
     with nogil:
         for k in range(k0, k1):
             for i in range(i0, i1):
@@ -174,7 +197,7 @@ def pdv_correct(double[:, ::1] rho0, double[:, ::1] e0, double[:, ::1] p, double
 
 def accelerate(double dt, double[:, ::1] rho0, double[:, ::1] p, double[:, ::1] q,
                double[:, ::1] ux0, double[:, ::1] uy0, double[:, ::1] ux1, double[:, ::1] uy1,
-               double[::1] dxc, double[::1] dyc, int k0, int k1, int i0, int i1):
+               GridAxes axes, int k0, int k1, int i0, int i1):
     """Node acceleration from p(n+1/2) + q of the four cells around each node (area-weighted).
 
     Node range [k0, k1) x [i0, i1) (nodes); the cells around node (k, i) are (k-1..k, i-1..i).
@@ -182,6 +205,7 @@ def accelerate(double dt, double[:, ::1] rho0, double[:, ::1] p, double[:, ::1] 
     """
     cdef Py_ssize_t k, i
     cdef double m, s, fx, fy
+    cdef double[::1] dxc = axes.dxc, dyc = axes.dyc
     with nogil:
         for k in range(k0, k1):
             for i in range(i0, i1):

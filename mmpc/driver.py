@@ -186,8 +186,6 @@ class Hydro:
             # at least 128 bytes, so that two threads never write one cache line)
             self.avail_t = np.zeros((self.threads, max(16, len(scene.materials))))
             self.cls_t = np.zeros((self.threads, max(32, len(scene.materials))), np.int32)
-            self.onp_t = np.zeros_like(self.cls_t)
-            self.pmf_t = np.zeros_like(self.avail_t)
             self.prev = np.zeros((3, len(scene.materials), max(s.rho.shape)))  # per line
             NY, NX = s.rho.shape
             nm = len(scene.materials)
@@ -336,8 +334,8 @@ class Hydro:
                               s.uy, s.vfx, s.vfy, g.dxc, g.dyc, g.rc, g.ry, s.p, s.rho, s.e,
                               self.dvm, G, G + ny, G, G + nx)
             else:
-                _lagrange.pdv_correct(s.rho, s.e, s.p, s.q, s.vfx, s.vfy, g.dxc, g.dyc, g.rc,
-                                      s.rho, s.e, G, G + ny, G, G + nx)
+                _lagrange.pdv_correct(s.rho, s.e, s.p, s.q, s.vfx, s.vfy, self.axes, s.rho, s.e,
+                                      G, G + ny, G, G + nx)
         if self.part is not None:
             self.particle_thermo(*before)
             if self.part.nh:
@@ -348,11 +346,9 @@ class Hydro:
     def move_particles(self, dt, ux1, uy1):
         s, g, P, po = self.state, self.state.geom, self.part, self.scene.particles
         with self.timer("particles_move"):
-            P.ensure(0)
-            up = [np.empty(P.cap), np.empty(P.cap)]
-            _plagrange.move(dt, P.x, P.y, P.wx, P.wy, P.sx, P.sy, P.pk, P.pi, P.vol, P.rho,
-                            P.n, s.ux, s.uy, ux1, uy1, g.xn, g.yn, up[0], up[1], *self.cellw,
-                            po.lam_range[0], po.lam_range[1], po.momentum_correction)
+            _plagrange.move(dt, P.kernel_arrays(), P.n, s.ux, s.uy, ux1, uy1, g.xn, g.yn,
+                            self.pwork, po.lam_range[0], po.lam_range[1],
+                            po.momentum_correction)
 
     def particle_thermo(self, vf0, rho0, e0):
         """Formulas (1)-(3) from each material's Lagrangian change in each cell."""
@@ -363,14 +359,14 @@ class Hydro:
                 r_ratio = np.where(rho0 > 0, s.rho_m / np.where(rho0 > 0, rho0, 1.0), 1.0)
                 v_ratio = np.where(vf0 > 0, s.vf * (g.vol + dV) / (vf0 * g.vol), 1.0)
             de = s.e_m - e0
-            self.ke_floor_added += _plagrange.thermo(P.mat, P.pk, P.pi, P.rho, P.e, P.vol, P.n,
-                                                     r_ratio, de, v_ratio, self.ke_floor_m)
+            self.ke_floor_added += _plagrange.thermo(P.kernel_arrays(), P.n, r_ratio, de,
+                                                     v_ratio, self.ke_floor_m)
 
     def init_history(self):
         """History at t = 0: peaks from the initial state, burn 0, origins the positions; the
         grid copy from each material's cell state (0 where the material is absent)."""
         s, P, po = self.state, self.part, self.scene.particles
-        NONE = -1e300
+        NONE = _particles.NO_VALUE
         n = P.n
         pc = cell_pressure(s, self.scene)
         for v, name in enumerate(P.history):
@@ -589,7 +585,7 @@ class Hydro:
                     if self.part is not None:
                         P = self.part
                         self.ke_floor_added += _plagrange.ke_to_particles(
-                            s.dk, P.pk, P.pi, P.mat, self.is_pmat, P.e, P.rho, P.vol, P.n, floor)
+                            s.dk, P.kernel_arrays(), P.n, floor)
                 else:
                     self.ke_floor_added += _remap.ke_to_cells(s.dk, s.e, s.rho, g.vol,
                                                               floor[0], G, G + ny, G, G + nx)

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import _lagmesh
+from . import _lagmesh, _lagrange
 from .scene import Scene, SceneError, pressure
 from .state import G
 
@@ -73,14 +73,19 @@ class LagrangeMesh:
         self.p_ext = [s.pressure if s.kind == "pressure" else 0.0 for s in b.sides()]
         self.ux[self.fix_x] = 0.0
         self.uy[self.fix_y] = 0.0
+        self.dt_control = None
 
     # ------------------------------------------------------------------ the step
     def timestep(self):
-        num, c = self.scene.numerics, self.scene.control
-        dt, _, _ = _lagmesh.eos_visc_dt(self.rho, self.e, self.mat, self.eosp, self.X, self.Y,
-                                        self.ux, self.uy, self.A, self.p, self.cs, self.q,
-                                        num.q_quad, num.q_lin, c.cfl, num.dvol_max,
-                                        self.scene.effects.viscosity)
+        """EOS, viscosity and the stable dt; dt_control: what limited it, (control, k, i) in
+        the mesh's cells (see Hydro.dt_control)."""
+        num = self.scene.numerics
+        prm = dict(q_quad=num.q_quad, q_lin=num.q_lin, cfl=self.scene.control.cfl,
+                   dvol_max=num.dvol_max, viscosity=self.scene.effects.viscosity)
+        dt, control, k, i = _lagmesh.eos_visc_dt(self.rho, self.e, self.mat, self.eosp, self.X,
+                                                 self.Y, self.ux, self.uy, self.A, self.p,
+                                                 self.cs, self.q, prm)
+        self.dt_control = (_lagrange.DT_CONTROL_NAMES[control], k, i)
         return dt
 
     def _pressure(self, rho, e):
@@ -196,9 +201,3 @@ class LagrangeMesh:
         self.ux = np.ascontiguousarray(state.ux[N])
         self.uy = np.ascontiguousarray(state.uy[N])
         _lagmesh.geometry(self.X, self.Y, self.A, self.V, self.rz)
-
-    def centroids(self):
-        """Cell centres (mean of the four corners) of the moved mesh."""
-        X, Y = self.X, self.Y
-        return (0.25 * (X[:-1, :-1] + X[:-1, 1:] + X[1:, :-1] + X[1:, 1:]),
-                0.25 * (Y[:-1, :-1] + Y[:-1, 1:] + Y[1:, :-1] + Y[1:, 1:]))
