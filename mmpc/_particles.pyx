@@ -8,41 +8,184 @@
 # column, ghost-layer indices as the grid), mat, vol, rho, e, pid (id), lin (lineage: the
 # original mother's id, or -1 for a particle that is nobody's daughter).
 #
-# The sweep works on "lines" (rows for the x sweep; the y sweep passes every grid array
-# transposed and the particle arrays with the roles of x/y, wx/wy, sx/sy and pi/pk swapped),
-# like _multi.advect_mm, whose concentration method it applies to the grid materials.
+# The sweep works on "lines" (rows for the x sweep; the y sweep's SweepGrid holds every grid
+# array transposed, and the sweep takes the particle arrays with the roles of x/y, wx/wy, sx/sy
+# and pi/pk swapped), like _multi.advect_mm, whose concentration method it applies to the grid
+# materials. The kernels' shared types (ParticleArrays, SweepGrid, ParticleWork) are declared in
+# _particles.pxd.
 
 from libc.math cimport fabs, sqrt
 from cython.parallel cimport prange
-from libc.stdlib cimport calloc, free, malloc
+
+import numpy as np
 
 from mmpc._boxes cimport box_cut, box_measure
 from mmpc._inline cimport (clamp, conc_class, conc_fill, conc_fill_class, cut, material_flux,
                             remnant_bounds, settle, swept_volume, walk)
 
-cpdef enum Method:
-    MPM = 0
-    PIC = 1
+
+# "no value yet" of a max-combined history variable, below any value one takes (the combine by
+# max starts from it; mmpc.driver and mmpc.particles use it too)
+NO_VALUE = -1e300
+cdef double NONE = NO_VALUE
 
 
-def bucket(int[::1] pb, int[::1] pa, Py_ssize_t n, Py_ssize_t NC, int[::1] start,
-           int[::1] order, int[::1] cursor):
+cdef class ParticleArrays:
+    """The particle store's arrays as the kernels take them (mmpc.particles.ParticleStore:
+    FIELDS and the history h, nh x capacity). Taken once per capacity: the store makes a new
+    one when it reallocates (ParticleStore.kernel_arrays)."""
+
+    def __init__(self, store):
+        self.x = store.x
+        self.y = store.y
+        self.wx = store.wx
+        self.wy = store.wy
+        self.sx = store.sx
+        self.sy = store.sy
+        self.vol = store.vol
+        self.rho = store.rho
+        self.e = store.e
+        self.pk = store.pk
+        self.pi = store.pi
+        self.mat = store.mat
+        self.pid = store.pid
+        self.lin = store.lin
+        self.h = store.h
+        self.cap = self.vol.shape[0]
+        self.nh = self.h.shape[0]
+
+
+SWEEP_ARRAYS = {
+    # name: role (every cell array is indexed [line, cell along the sweep], materials first;
+    # face arrays have one more cell along; the y sweep passes the transposed views)
+    "vf": "material volume fractions (nmat, lines, NC), updated",
+    "rho_m": "material densities, updated",
+    "e_m": "material specific internal energies, updated",
+    "rho": "cell density (lines, NC), out",
+    "e": "cell specific internal energy, out",
+    "own": "the step's face volume fluxes along the sweep (lines, NC + 1)",
+    "other": "the face volume fluxes across (for the swept volume, _inline.swept_volume)",
+    "vol": "cell volume",
+    "mf": "out: mass flux per face (lines, NC + 1)",
+    "ef": "out: internal-energy flux per face",
+    "fv": "out: grid-form material volume flux per face (nmat, lines, NC + 1)",
+    "fm": "out: grid-form material mass flux per face",
+    "fe": "out: grid-form material energy flux per face",
+    "pfm": "out: particle mass flux per material and face (for the books)",
+    "edges": "node coordinates along the sweep (NC + 1)",
+    "ocent": "the cell-centre coordinate across the sweep, per line",
+    "owid": "the cell width across, per line",
+    "odiv": "per line: what turns a box's area times owid into volume (the radius of the "
+            "line's centre for the x sweep of an r-z grid, else 1)",
+    "is_pmat": "per material: 1 if it is a particle material",
+    "has_p": "work (lines, NC): bit m set where the cell holds particles of material m at "
+             "the start of the sweep",
+    "pband": "bit m set where material m lives on particles this step (everywhere under "
+             "coverage all, the interface band under band)",
+    "pV": "out (nmat, lines, NC): the particles' volume per material and cell after the sweep",
+    "pM": "out: their mass",
+    "pE": "out: their internal energy",
+    "gone": "out: 1 where the particles there are deleted into the grid form (conflict a)",
+    "ratio": "out: the particles' volume factor of the cell update (their material's final "
+             "volume over pV; 0 where gone)",
+    "hg": "the history's grid copy (nh, nmat, lines, NC), updated",
+    "hf": "work: the history per face (nh, nmat, lines, NC + 1)",
+    "hp": "work: the particles' history per cell (nh, nmat, lines, NC)",
+    "hmax": "per history variable: 1 if combined by max, else mass-weighted",
+}
+
+
+cdef class SweepGrid:
+    """The grid-side arrays of one sweep direction (SWEEP_ARRAYS gives each one's role), by
+    keyword; axis 0: the x sweep (lines are rows, the particles' x along), 1: the y sweep (the
+    transposed views, the particles' y along); radial: the sweep runs along an r-z grid's
+    radius; ng: ghost layers. `arrays` keeps what was given, by name."""
+
+    def __init__(self, int axis, bint radial, int ng, **arrays):
+        missing = set(SWEEP_ARRAYS) - set(arrays)
+        extra = set(arrays) - set(SWEEP_ARRAYS)
+        if missing or extra:
+            raise TypeError(f"SweepGrid: missing {sorted(missing)}, unknown {sorted(extra)}")
+        self.axis = axis
+        self.radial = radial
+        self.ng = ng
+        self.arrays = arrays
+        a = arrays
+        self.vf = a["vf"]; self.rho_m = a["rho_m"]; self.e_m = a["e_m"]
+        self.rho = a["rho"]; self.e = a["e"]
+        self.own = a["own"]; self.other = a["other"]; self.vol = a["vol"]
+        self.mf = a["mf"]; self.ef = a["ef"]
+        self.fv = a["fv"]; self.fm = a["fm"]; self.fe = a["fe"]; self.pfm = a["pfm"]
+        self.edges = a["edges"]; self.ocent = a["ocent"]; self.owid = a["owid"]
+        self.odiv = a["odiv"]
+        self.is_pmat = a["is_pmat"]; self.has_p = a["has_p"]; self.pband = a["pband"]
+        self.pV = a["pV"]; self.pM = a["pM"]; self.pE = a["pE"]
+        self.gone = a["gone"]; self.ratio = a["ratio"]
+        self.hg = a["hg"]; self.hf = a["hf"]; self.hp = a["hp"]; self.hmax = a["hmax"]
+
+
+cdef class ParticleWork:
+    """The particle kernels' scratch, allocated once (per cell and per thread) and grown with
+    the particle store's capacity (per particle), so no kernel call allocates:
+    start, cursor (cells + 1): the particles bucketed by cell (bucket_cells), order (capacity)
+    their order; keys, dest, tmp (capacity): the face each new particle of a sweep came from and
+    reorder_new's permutation; fstart (faces + 1): reorder_new's counts; avail, cls, onp, pmf:
+    one row per thread (a block of lines), rows of at least 128 bytes so that two threads never
+    write one cache line; base, end, cuts: the blocks' ranges; prev (3, nmat, lines): the
+    previous cell's grid-form state on each line (_inline.settle); upx, upy (capacity), M, Px,
+    Py (cells): _plagrange.move's velocities and momentum sums."""
+
+    def __init__(self, int threads, int nmat, shape):
+        cdef Py_ssize_t NY = shape[0], NX = shape[1]
+        self.threads = threads
+        self.start = np.zeros(NY * NX + 1, np.int32)
+        self.cursor = np.zeros(NY * NX + 1, np.int32)
+        self.fstart = np.zeros(max(NY * (NX + 1), NX * (NY + 1)) + 1, np.int32)
+        self.avail = np.zeros((threads, max(16, nmat)))
+        self.pmf = np.zeros((threads, max(16, nmat)))
+        self.cls = np.zeros((threads, max(32, nmat)), np.int32)
+        self.onp = np.zeros((threads, max(32, nmat)), np.int32)
+        self.base = np.zeros(threads + 1, np.intp)
+        self.end = np.zeros(threads, np.intp)
+        self.cuts = np.zeros(threads + 1, np.intp)
+        self.prev = np.zeros((3, nmat, max(NY, NX)))
+        self.M = np.zeros((NY, NX))
+        self.Px = np.zeros((NY, NX))
+        self.Py = np.zeros((NY, NX))
+        self.cap = 0
+        self.reserve(1)
+
+    cdef int reserve(self, Py_ssize_t cap) except -1:
+        """Room for cap particles (only when the store grew: no allocation otherwise)."""
+        if cap <= self.cap:
+            return 0
+        self.order = np.empty(cap, np.int32)
+        self.keys = np.empty(cap, np.int32)
+        self.dest = np.empty(cap, np.int32)
+        self.tmp = np.empty(cap)
+        self.upx = np.empty(cap)
+        self.upy = np.empty(cap)
+        self.cap = cap
+        return 0
+
+
+cdef void bucket_cells(int* pb, int* pa, Py_ssize_t n, Py_ssize_t NC, int[::1] start,
+                       int[::1] order, int[::1] cursor) noexcept nogil:
     """Counting sort of particles by cell key pb * NC + pa: the particles of cell key c are
-    order[start[c]:start[c+1]]. start and cursor have length lines * NC + 1."""
+    order[start[c]:start[c+1]]. start and cursor have length (cell keys) + 1."""
     cdef Py_ssize_t p, c, nk = start.shape[0] - 1
-    with nogil:
-        for c in range(nk + 1):
-            start[c] = 0
-        for p in range(n):
-            start[pb[p] * NC + pa[p] + 1] += 1
-        for c in range(nk):
-            start[c + 1] += start[c]
-        for c in range(nk + 1):
-            cursor[c] = start[c]
-        for p in range(n):
-            c = pb[p] * NC + pa[p]
-            order[cursor[c]] = p
-            cursor[c] += 1
+    for c in range(nk + 1):
+        start[c] = 0
+    for p in range(n):
+        start[pb[p] * NC + pa[p] + 1] += 1
+    for c in range(nk):
+        start[c + 1] += start[c]
+    for c in range(nk + 1):
+        cursor[c] = start[c]
+    for p in range(n):
+        c = pb[p] * NC + pa[p]
+        order[cursor[c]] = p
+        cursor[c] += 1
 
 
 cdef struct Parts:
@@ -67,8 +210,6 @@ cdef struct Parts:
     bint radial    # the sweep runs along the radius of an r-z grid (box_measure)
     bint first     # the first sweep of the step
 
-
-cdef double NONE = -1e300  # "no value yet" of a max-combined history variable
 # Relative round-off of volume sums: a split whose smaller part would be below SLIVER of the
 # particle is not made (the particle goes whole), and what is left of a face's flux below
 # SLIVER of it after a filling stage is round-off, not a volume to fill (it would make a
@@ -82,6 +223,9 @@ cdef double PWEIGHT = 0.25
 # nearest particle per filling stage (four classes and the last) and one particle per material
 # entering from the grid form (conflict b); driver.Hydro.particle_sweep reserves it
 cdef Py_ssize_t FACE_ROOM = 5
+# under PIC the grid materials of a cell with particles keep at least this share of the cell
+# (the particles take the rest; _cells)
+cdef double PIC_GRID_MIN = 1e-6
 
 
 cdef inline double unfilled(double R, double F) noexcept nogil:
@@ -295,23 +439,13 @@ cdef inline double cross_fill(Parts P, int[::1] order, Py_ssize_t b0, Py_ssize_t
     return need - given
 
 
-def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
-                   double[:, :, :] rho_m, double[:, :, :] e_m, double[:, :] own,
-                   double[:, :] other, double[:, :] vol, double[:, :] mf, double[:, :] ef,
-                   double[:, :, :] fv, double[:, :, :] fm, double[:, :, :] fe,
-                   double[:, :] rho, double[:, :] e, int[::1] is_pmat,
-                   double[::1] ps, double[::1] po, double[::1] pws, double[::1] pwo,
-                   double[::1] pst, int[::1] pa, int[::1] pb, int[::1] pmat,
-                   double[::1] pvol, double[::1] prho, double[::1] pe, long[::1] pid,
-                   long[::1] plin, Py_ssize_t n, long next_id, double[::1] edges,
-                   int[::1] start, int[::1] border, int[::1] cursor, int[:, :] has_p,
-                   double[:, :, :] pV, double[:, :, :] pM, double[:, :, :] pE,
-                   double[:, ::1] avail, int[:, ::1] cls, int[:, ::1] onp, double[::1] ocent,
-                   int[:, :] pband, double[:, :, :] pfm, double[:, ::1] pmf, int r0, int r1,
-                   double[:, ::1] ph, double[:, :, :, :] hg, double[:, :, :, :] hf,
-                   double[:, :, :, :] hp, int[::1] hmax, int ng, double[:, :, ::1] prev,
-                   bint radial, double[::1] owid, double[::1] odiv, bint follow):
-    """One directional sweep with particles, on lines [r0, r1).
+def particle_sweep(SweepGrid grid, ParticleArrays parts, ParticleWork work, Py_ssize_t n,
+                   long next_id, bint first, int order, int method, int r0, int r1,
+                   bint follow):
+    """One directional sweep with particles, on lines [r0, r1) of grid (a SweepGrid: the
+    direction's arrays, SWEEP_ARRAYS); parts: the particles 0..n-1 (ids from next_id on for
+    the new ones); work: scratch (ParticleWork, one block of lines per thread row);
+    order: the remap order; method: Method.MPM or Method.PIC.
 
     Per face, with the donor D's content at the start of the sweep (the paper's §4, §5):
     MPM (docs/method.md, "Particles as boxes"): the parts of D's boxes beyond the face fill
@@ -327,73 +461,54 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
     after the sweep the particle materials take the volume the grid materials leave.
     Grid materials and particle materials in cells without particles go by _multi's rules.
     Returns (n, next_id): the particle count and the next free id after the splits.
-    has_p (lines, NC): work; pV, pM, pE (nmat, lines, NC): particle volume, mass, energy sums.
-    ocent: the cell-centre coordinate across the sweep, per line (for particles created from
-    grid-form inflow). pband (lines, NC): bit m set where material m lives on particles this
-    step (everywhere under coverage "all", the interface band under "band"). Particles that
-    end in a cell without the bit are deleted into the grid form there (conflict (a) of §6);
-    a daughter left behind by a split towards such a cell is an ordinary particle.
-    pws, pwo: the boxes' widths along and across the sweep; pst: their strain across (used in
-    the first sweep, see beyond()); radial: the sweep runs along an r-z grid's radius; owid,
-    odiv (per line): the cell width across and the factor that turns a box's area times it
-    into volume (the radius of the line's centre for the x sweep of an r-z grid, else 1), for
-    the particles made from grid-form inflow. follow: the particles' volumes follow their
-    cells' (below).
-    pfm (nmat, lines, NC+1): out, the particle mass flux per material and face (for the
-    books). avail, cls, onp, pmf (blocks, >= nmat): work, one row per block of lines; the lines
-    are cut into that many blocks (by their cells and particles, balanced_cuts), each run on a
-    thread, making its particles in its own range of the arrays; they are compacted and put in
-    line order after (reorder_new), so the result does not depend on the blocks. The arrays
-    need room for 3 n + (FACE_ROOM + nmat) faces particles (checked): a particle splits at
-    most once at each of its cell's two faces.
-    History (mmpc.history): ph (nh, capacity) the particles' values; hg (nh, nmat, lines, NC)
-    the grid copy, advected here where a particle material is in grid form (interior cells, ng
-    ghost layers) with the material's mass fluxes, combined by max where hmax[v] else
-    mass-weighted; particles deleted into the grid form give it theirs, particles created from
-    grid-form inflow take the donor's. hf (nh, nmat, lines, NC+1), hp (nh, nmat, lines, NC): work.
-    prev (3, nmat, lines): work (a grid-form material's old state in the previous cell of each
-    line, for the bounds of a round-off remnant, see _inline.settle).
+    Particles that end in a cell without their material's pband bit are deleted into the grid
+    form there (conflict (a) of §6; grid.gone); a daughter left behind by a split towards such
+    a cell is an ordinary particle. Grid-form material entering a cell where it is on
+    particles becomes a particle there (conflict (b)), a box against the face with the cell's
+    width across (ocent, owid, odiv). In the first sweep a box's part beyond a face is divided
+    by its strain across (beyond()). follow: the particles' volumes follow their cells' (below).
+    The lines are cut into work.threads blocks (by their cells and particles, balanced_cuts),
+    each run on a thread, making its particles in its own range of the arrays; they are
+    compacted and put in line order after (reorder_new), so the result does not depend on the
+    blocks. The arrays need room for 3 n + (FACE_ROOM + nmat) faces particles (checked): a
+    particle splits at most once at each of its cell's two faces.
+    History (mmpc.history): the particles' values parts.h; the grid copy grid.hg, advected
+    here where a particle material is in grid form (interior cells, ng ghost layers) with the
+    material's mass fluxes, combined by max where hmax[v] else mass-weighted; particles
+    deleted into the grid form give it theirs, particles created from grid-form inflow take
+    the donor's.
     """
-    cdef Py_ssize_t nm = vf.shape[0], NL = vf.shape[1], NC = vf.shape[2]
-    cdef Py_ssize_t r, j, m, p
+    cdef Py_ssize_t nm = grid.vf.shape[0], NL = grid.vf.shape[1], NC = grid.vf.shape[2]
+    cdef Py_ssize_t m, p, r = 0, j = 0  # r, j: set by walk()
     cdef double scale
     cdef long nid = next_id
-    cdef Py_ssize_t nn = n, nh = ph.shape[0], v
+    cdef Py_ssize_t nn = n, nh = parts.nh, v
     cdef double hval
     cdef Py_ssize_t outer, inner, a, b
     # lines are independent: walk them in memory order (the y sweep's transposed arrays are
     # contiguous across lines, so there faces and cells go line-interleaved); the particles a
     # sweep makes are then put in line-by-line order (reorder_new), so the result does not
     # depend on the walk
-    cdef bint along = vf.strides[2] <= vf.strides[1]
-    cdef Py_ssize_t blk, nb = avail.shape[0]
-    cdef int failed = 0
+    cdef bint along = grid.vf.strides[2] <= grid.vf.strides[1]
+    cdef Py_ssize_t blk, nb = work.threads
     if nb > r1 - r0:
         nb = r1 - r0
     if nb < 1:
         nb = 1
-    if 3 * n + (FACE_ROOM + nm) * (r1 - r0) * (NC + 1) > pvol.shape[0]:
+    if 3 * n + (FACE_ROOM + nm) * (r1 - r0) * (NC + 1) > parts.cap:
         raise ValueError("particle_sweep: the particle arrays have no room for a sweep's splits "
                          "(Particles.ensure)")
-    cdef int* keys = <int*> malloc(pvol.shape[0] * sizeof(int))
-    cdef Py_ssize_t* base = <Py_ssize_t*> malloc((nb + 1) * sizeof(Py_ssize_t))
-    cdef Py_ssize_t* end = <Py_ssize_t*> malloc(nb * sizeof(Py_ssize_t))
-    cdef Py_ssize_t* cuts = <Py_ssize_t*> malloc((nb + 1) * sizeof(Py_ssize_t))
-    if keys == NULL or base == NULL or end == NULL or cuts == NULL:
-        free(keys); free(base); free(end); free(cuts)
-        raise MemoryError()
-    cdef Parts P
-    P.key = keys
-    P.s = &ps[0]; P.o = &po[0]; P.pa = &pa[0]; P.pb = &pb[0]; P.mat = &pmat[0]
-    P.ws = &pws[0]; P.wo = &pwo[0]; P.st = &pst[0]
-    P.radial = radial
-    P.first = first
-    P.vol = &pvol[0]; P.rho = &prho[0]; P.e = &pe[0]; P.pid = &pid[0]; P.lin = &plin[0]
-    P.nh = nh
-    P.hs = ph.shape[1]
-    P.h = &ph[0, 0] if nh > 0 else NULL
-    bucket(pb, pa, n, NC, start, border, cursor)
+    work.reserve(parts.cap)
+    cdef Parts P = _parts(parts, grid.axis, grid.radial, first, &work.keys[0])
+    cdef double[:, :, :] pV = grid.pV, pM = grid.pM, pE = grid.pE, ratio = grid.ratio
+    cdef double[:, :, :, :] hp = grid.hp
+    cdef int[:, :] has_p = grid.has_p
+    cdef int[::1] hmax = grid.hmax
+    cdef Py_ssize_t* base = &work.base[0]
+    cdef Py_ssize_t* end = &work.end[0]
+    cdef Py_ssize_t* cuts = &work.cuts[0]
     with nogil:
+        bucket_cells(P.pb, P.pa, n, NC, work.start, work.order, work.cursor)
         # which cells hold particles of which material (start of the sweep)
         outer = NL if along else NC
         inner = NC if along else NL
@@ -404,34 +519,27 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                 else:
                     has_p[b, a] = 0
         for p in range(n):
-            has_p[pb[p], pa[p]] |= (1 << pmat[p])
+            has_p[P.pb[p], P.pa[p]] |= (1 << P.mat[p])
         # the faces, a block of lines per thread, each making its particles in its own range
-        balanced_cuts(start, NC, r0, r1, nb, cuts)
+        balanced_cuts(work.start, NC, r0, r1, nb, cuts)
         base[0] = n
         for blk in range(nb):
             a = cuts[blk]
             b = cuts[blk + 1]
-            base[blk + 1] = (base[blk] + 2 * (start[b * NC] - start[a * NC])
+            base[blk + 1] = (base[blk] + 2 * (work.start[b * NC] - work.start[a * NC])
                              + (FACE_ROOM + nm) * (b - a) * (NC + 1))
         if nb == 1:
-            end[0] = _faces(P, first, order, method, vf, rho_m, e_m, own, other, vol, mf, ef,
-                            fv, fm, fe, is_pmat, ps, pa, pvol, edges, start, border, has_p,
-                            ocent, pband, pfm, hg, hf, hmax, r0, r1, n, next_id, &avail[0, 0],
-                            &cls[0, 0], &onp[0, 0], &pmf[0, 0], owid, odiv, along)
+            end[0] = _faces(P, grid, work, 0, first, order, method, r0, r1, n, next_id, along)
         else:
             for blk in prange(nb, num_threads=nb, schedule="static"):
-                end[blk] = _faces(P, first, order, method, vf, rho_m, e_m, own, other, vol,
-                                  mf, ef, fv, fm, fe, is_pmat, ps, pa, pvol, edges, start,
-                                  border, has_p, ocent, pband, pfm, hg, hf, hmax,
-                                  cuts[blk], cuts[blk + 1], base[blk],
-                                  next_id + base[blk] - n, &avail[blk, 0], &cls[blk, 0],
-                                  &onp[blk, 0], &pmf[blk, 0], owid, odiv, along)
+                end[blk] = _faces(P, grid, work, blk, first, order, method, cuts[blk],
+                                  cuts[blk + 1], base[blk], next_id + base[blk] - n, along)
         nn = n
         for blk in range(nb):
             _move(P, base[blk], nn, end[blk] - base[blk])
             nn += end[blk] - base[blk]
         if nn > n and (nb > 1 or not along):
-            failed = reorder_new(P, n, nn, next_id, NL * (NC + 1))
+            reorder_new(P, n, nn, next_id, NL * (NC + 1), work)
         nid = next_id + (nn - n)
         # particle sums per cell after the sweep
         outer = NL if along else NC
@@ -446,46 +554,58 @@ def particle_sweep(bint first, int order, int method, double[:, :, :] vf,
                     for v in range(nh):
                         hp[v, m, r, j] = NONE if hmax[v] else 0.0
         for p in range(nn):
-            if pvol[p] <= 0.0:
+            if P.vol[p] <= 0.0:
                 continue
-            pV[pmat[p], pb[p], pa[p]] += pvol[p]
-            pM[pmat[p], pb[p], pa[p]] += prho[p] * pvol[p]
-            pE[pmat[p], pb[p], pa[p]] += prho[p] * pvol[p] * pe[p]
+            pV[P.mat[p], P.pb[p], P.pa[p]] += P.vol[p]
+            pM[P.mat[p], P.pb[p], P.pa[p]] += P.rho[p] * P.vol[p]
+            pE[P.mat[p], P.pb[p], P.pa[p]] += P.rho[p] * P.vol[p] * P.e[p]
             for v in range(nh):
                 hval = P.h[v * P.hs + p]
                 if hmax[v]:
-                    if hval > hp[v, pmat[p], pb[p], pa[p]]:
-                        hp[v, pmat[p], pb[p], pa[p]] = hval
+                    if hval > hp[v, P.mat[p], P.pb[p], P.pa[p]]:
+                        hp[v, P.mat[p], P.pb[p], P.pa[p]] = hval
                 else:
-                    hp[v, pmat[p], pb[p], pa[p]] += prho[p] * pvol[p] * hval
+                    hp[v, P.mat[p], P.pb[p], P.pa[p]] += P.rho[p] * P.vol[p] * hval
         # cell update (line-parallel only along rows: across lines, the y sweep, two threads
         # took as long as one for it, measured; its faces do gain)
         if nb == 1 or not along:
-            _cells(first, method, vf, rho_m, e_m, own, other, vol, fv, fm, fe, rho, e, is_pmat,
-                   has_p, pV, pM, pE, pband, hg, hf, hp, hmax, prev, r0, r1, ng, along)
+            _cells(grid, work.prev, first, method, r0, r1, along)
         else:
             for blk in prange(nb, num_threads=nb, schedule="static"):
-                _cells(first, method, vf, rho_m, e_m, own, other, vol, fv, fm, fe, rho, e,
-                       is_pmat, has_p, pV, pM, pE, pband, hg, hf, hp, hmax, prev,
-                       cut(r0, r1, blk, nb), cut(r0, r1, blk + 1, nb), ng, along)
+                _cells(grid, work.prev, first, method, cut(r0, r1, blk, nb),
+                       cut(r0, r1, blk + 1, nb), along)
         # `follow`: each particle's volume (and density) follow its cell's material volume -- a
         # round-off correction under MPM; under PIC with gas dynamics the paper's relaxation of
         # the particles to their cell. Under PIC in pure advection the particles keep theirs: a
         # cell they crowd holds them denser than they are, and they are as large as before when
         # they spread again (PIC's flaw is that noise, not a loss of volume)
         for p in range(nn):
-            if follow and pvol[p] > 0.0 and pV[pmat[p], pb[p], pa[p]] != 0.0:
-                scale = pE[pmat[p], pb[p], pa[p]]
-                pvol[p] *= scale
+            if follow and P.vol[p] > 0.0 and pV[P.mat[p], P.pb[p], P.pa[p]] != 0.0:
+                scale = ratio[P.mat[p], P.pb[p], P.pa[p]]
+                P.vol[p] *= scale
                 if scale > 0.0:
-                    prho[p] /= scale
-    free(keys)
-    free(base)
-    free(end)
-    free(cuts)
-    if failed:
-        raise MemoryError("particle_sweep: no memory to put the new particles in line order")
+                    P.rho[p] /= scale
     return nn, nid
+
+
+cdef Parts _parts(ParticleArrays A, int axis, bint radial, bint first, int* keys) noexcept:
+    """The sweep's view of the particles: along the sweep x (axis 0) or y (axis 1)."""
+    cdef Parts P
+    if axis == 0:
+        P.s = &A.x[0]; P.o = &A.y[0]; P.ws = &A.wx[0]; P.wo = &A.wy[0]; P.st = &A.sy[0]
+        P.pa = &A.pi[0]; P.pb = &A.pk[0]
+    else:
+        P.s = &A.y[0]; P.o = &A.x[0]; P.ws = &A.wy[0]; P.wo = &A.wx[0]; P.st = &A.sx[0]
+        P.pa = &A.pk[0]; P.pb = &A.pi[0]
+    P.mat = &A.mat[0]
+    P.vol = &A.vol[0]; P.rho = &A.rho[0]; P.e = &A.e[0]; P.pid = &A.pid[0]; P.lin = &A.lin[0]
+    P.nh = A.nh
+    P.hs = A.h.shape[1]
+    P.h = &A.h[0, 0] if A.nh > 0 else NULL
+    P.key = keys
+    P.radial = radial
+    P.first = first
+    return P
 
 
 cdef void balanced_cuts(int[::1] start, Py_ssize_t NC, Py_ssize_t r0, Py_ssize_t r1,
@@ -514,22 +634,25 @@ cdef void balanced_cuts(int[::1] start, Py_ssize_t NC, Py_ssize_t r0, Py_ssize_t
     cuts[nb] = r1
 
 
-cdef Py_ssize_t _faces(Parts P, bint first, int order, int method,
-                       double[:, :, :] vf, double[:, :, :] rho_m, double[:, :, :] e_m,
-                       double[:, :] own, double[:, :] other, double[:, :] vol, double[:, :] mf,
-                       double[:, :] ef, double[:, :, :] fv, double[:, :, :] fm,
-                       double[:, :, :] fe, int[::1] is_pmat, double[::1] ps, int[::1] pa,
-                       double[::1] pvol, double[::1] edges, int[::1] start, int[::1] border,
-                       int[:, :] has_p, double[::1] ocent, int[:, :] pband, double[:, :, :] pfm,
-                       double[:, :, :, :] hg, double[:, :, :, :] hf, int[::1] hmax,
-                       Py_ssize_t r0, Py_ssize_t r1, Py_ssize_t nn, long nid, double* avail,
-                       int* cls, int* onp, double* pmf, double[::1] owid, double[::1] odiv,
-                       bint along) noexcept nogil:
-    """particle_sweep's faces on the lines [r0, r1) (one block of lines; avail, cls, onp, pmf its
-    work): the fluxes, and the particles moved, split and made (from index nn on, with ids from
-    nid). Returns the index after the last particle made."""
+cdef Py_ssize_t _faces(Parts P, SweepGrid g, ParticleWork W, Py_ssize_t row, bint first,
+                       int order, int method, Py_ssize_t r0, Py_ssize_t r1, Py_ssize_t nn,
+                       long nid, bint along) noexcept nogil:
+    """particle_sweep's faces on the lines [r0, r1) (one block of lines; row: its row of W's
+    per-thread work): the fluxes, and the particles moved, split and made (from index nn on,
+    with ids from nid). Returns the index after the last particle made."""
+    cdef double[:, :, :] vf = g.vf, rho_m = g.rho_m, e_m = g.e_m
+    cdef double[:, :] own = g.own, other = g.other, vol = g.vol, mf = g.mf, ef = g.ef
+    cdef double[:, :, :] fv = g.fv, fm = g.fm, fe = g.fe, pfm = g.pfm
+    cdef double[:, :, :, :] hg = g.hg, hf = g.hf
+    cdef double[::1] edges = g.edges, ocent = g.ocent, owid = g.owid, odiv = g.odiv
+    cdef int[::1] is_pmat = g.is_pmat, hmax = g.hmax, start = W.start, border = W.order
+    cdef int[:, :] has_p = g.has_p, pband = g.pband
+    cdef double* avail = &W.avail[row, 0]
+    cdef double* pmf = &W.pmf[row, 0]
+    cdef int* cls = &W.cls[row, 0]
+    cdef int* onp = &W.onp[row, 0]
     cdef Py_ssize_t nm = vf.shape[0], NC = vf.shape[2], nh = P.nh
-    cdef Py_ssize_t r, j, m, q, b0, b1, p, c, v, outer, inner, a, b
+    cdef Py_ssize_t m, q, b0, b1, p, c, v, outer, inner, a, b, r = 0, j = 0  # r, j: walk()
     cdef int D, A, U, L, nonp, gridD, mask
     cdef double f, F, sgn, edge, pvD, R, e2, dlo, dhi, alo, ahi
     cdef double pflux_e
@@ -558,11 +681,11 @@ cdef Py_ssize_t _faces(Parts P, bint first, int order, int method,
                 if L != D:
                     for q in range(start[r * NC + L], start[r * NC + L + 1]):
                         p = border[q]
-                        if pa[p] == L and P.s[p] + 0.5 * P.ws[p] > edge:
+                        if P.pa[p] == L and P.s[p] + 0.5 * P.ws[p] > edge:
                             P.s[p] = edge - 0.5 * P.ws[p]
                     for q in range(start[r * NC + D], start[r * NC + D + 1]):
                         p = border[q]
-                        if pa[p] == D and P.s[p] - 0.5 * P.ws[p] < edge:
+                        if P.pa[p] == D and P.s[p] - 0.5 * P.ws[p] < edge:
                             P.s[p] = edge + 0.5 * P.ws[p]
                 continue
             if f > 0.0:
@@ -674,20 +797,22 @@ cdef Py_ssize_t _faces(Parts P, bint first, int order, int method,
     return nn
 
 
-cdef void _cells(bint first, int method,
-                 double[:, :, :] vf, double[:, :, :] rho_m, double[:, :, :] e_m, double[:, :] own,
-                 double[:, :] other, double[:, :] vol, double[:, :, :] fv, double[:, :, :] fm,
-                 double[:, :, :] fe, double[:, :] rho, double[:, :] e, int[::1] is_pmat,
-                 int[:, :] has_p, double[:, :, :] pV, double[:, :, :] pM, double[:, :, :] pE,
-                 int[:, :] pband, double[:, :, :, :] hg, double[:, :, :, :] hf,
-                 double[:, :, :, :] hp, int[::1] hmax, double[:, :, ::1] prev,
-                 Py_ssize_t r0, Py_ssize_t r1, int ng, bint along) noexcept nogil:
+cdef void _cells(SweepGrid g, double[:, :, ::1] prev, bint first, int method, Py_ssize_t r0,
+                 Py_ssize_t r1, bint along) noexcept nogil:
     """particle_sweep's cell update on the lines [r0, r1) (one block of lines)."""
-    cdef Py_ssize_t nm = vf.shape[0], NC = vf.shape[2], nh = hg.shape[0]
-    cdef Py_ssize_t r, j, m, outer, inner, a, b
-    cdef double pv, vpost, ratio, take
+    cdef double[:, :, :] vf = g.vf, rho_m = g.rho_m, e_m = g.e_m
+    cdef double[:, :] own = g.own, other = g.other, vol = g.vol, rho = g.rho, e = g.e
+    cdef double[:, :, :] fv = g.fv, fm = g.fm, fe = g.fe
+    cdef double[:, :, :] pV = g.pV, pM = g.pM, pE = g.pE, ratio = g.ratio
+    cdef int[:, :, :] gone = g.gone
+    cdef double[:, :, :, :] hg = g.hg, hf = g.hf, hp = g.hp
+    cdef int[::1] is_pmat = g.is_pmat, hmax = g.hmax
+    cdef int[:, :] has_p = g.has_p, pband = g.pband
+    cdef Py_ssize_t nm = vf.shape[0], NC = vf.shape[2], nh = hg.shape[0], ng = g.ng
+    cdef Py_ssize_t m, outer, inner, a, b, r = 0, j = 0  # r, j: set by walk()
+    cdef double pv, vpost, take
     cdef double vsum, msum, esum, vmm, mmm, emm, vgrid, vpart, scale
-    cdef double M0, V0, thv, thm, rn, en, vf_old, rho_old, e_old
+    cdef double M0, V0, thv, thm, vf_old, rho_old, e_old, rn = 0.0, en = 0.0  # rn, en: settle()
     cdef double bnd[4]
     # cell update
     for r in range(r0, r1):
@@ -709,6 +834,7 @@ cdef void _cells(bint first, int method,
                 vf_old = vf[m, r, j]
                 rho_old = rho_m[m, r, j]
                 e_old = e_m[m, r, j]
+                gone[m, r, j] = 0
                 if is_pmat[m] and (pband[r, j] >> m) & 1:
                     # on particles here: the particles' sums (§8)
                     vmm = pV[m, r, j]
@@ -736,11 +862,11 @@ cdef void _cells(bint first, int method,
                         emm += pE[m, r, j]
                         thv += pV[m, r, j]
                         thm += pM[m, r, j]
-                        pV[m, r, j] = -1.0  # mark: these particles go
+                        gone[m, r, j] = 1
                     if is_pmat[m] and ng <= j < NC - ng and mmm > 0.0:
                         _grid_history(hg, hf, hp, hmax, nh, m, r, j, M0, mmm,
                                       fm[m, r, j] > 0.0, fm[m, r, j + 1] < 0.0,
-                                      pV[m, r, j] < 0.0)
+                                      gone[m, r, j])
                     remnant_bounds(bnd, prev, vf, rho_m, e_m, m, r, j)
                     settle(V0, M0, thv, thm, vpost, &vmm, &mmm, &emm, bnd, &rn, &en)
                     rho_m[m, r, j] = rn
@@ -757,33 +883,33 @@ cdef void _cells(bint first, int method,
             if method == PIC and vpart > 0.0:
                 # the particles keep their volumes (so pure advection keeps every material's)
                 # and the grid materials take the rest of the cell, their masses kept; only
-                # where that would leave them less than 1e-6 of the cell, or in a cell of
-                # particles alone, do the particles take what the grid materials leave
+                # where that would leave them less than PIC_GRID_MIN of the cell, or in a cell
+                # of particles alone, do the particles take what the grid materials leave
                 if vgrid > 0.0:
                     take = vpost - vpart
-                    if take < 1e-6 * vpost:
-                        take = 1e-6 * vpost
+                    if take < PIC_GRID_MIN * vpost:
+                        take = PIC_GRID_MIN * vpost
                     scale = take / vgrid
                     for m in range(nm):
-                        if not (pV[m, r, j] > 0.0 or (has_p[r, j] >> m) & 1) \
-                                and vf[m, r, j] > 0.0:
+                        if not ((pV[m, r, j] > 0.0 and not gone[m, r, j])
+                                or (has_p[r, j] >> m) & 1) and vf[m, r, j] > 0.0:
                             vf[m, r, j] *= scale
                             rho_m[m, r, j] /= scale
                     vgrid = take
                 scale = (vpost - vgrid) / vpart
                 for m in range(nm):
-                    if pV[m, r, j] > 0.0:
+                    if pV[m, r, j] > 0.0 and not gone[m, r, j]:
                         vf[m, r, j] *= scale
                 vsum = vpost
             for m in range(nm):
                 vf[m, r, j] = vf[m, r, j] / vsum if vsum > 0.0 else 0.0
                 # the density that keeps the material's mass in its final volume
                 vmm = vf[m, r, j] * vpost
-                if pV[m, r, j] > 0.0:
+                if gone[m, r, j]:
+                    ratio[m, r, j] = 0.0  # deleted into the grid form
+                elif pV[m, r, j] > 0.0:
                     rho_m[m, r, j] = pM[m, r, j] / vmm if vmm > 0.0 else 0.0
-                    pE[m, r, j] = vmm / pV[m, r, j]  # from here on: particle volume ratio
-                elif pV[m, r, j] < 0.0:
-                    pE[m, r, j] = 0.0  # deleted into the grid form
+                    ratio[m, r, j] = vmm / pV[m, r, j]
                 elif vmm > 0.0 and vsum != vpost:
                     rho_m[m, r, j] *= vsum / vpost
             rho[r, j] = msum / vpost
@@ -814,18 +940,17 @@ cdef void _move(Parts P, Py_ssize_t src, Py_ssize_t dst, Py_ssize_t cnt) noexcep
             P.h[v * P.hs + dst + q] = P.h[v * P.hs + src + q]
 
 
-cdef int reorder_new(Parts P, Py_ssize_t n, Py_ssize_t nn, long next_id,
-                     Py_ssize_t nkeys) noexcept nogil:
+cdef void reorder_new(Parts P, Py_ssize_t n, Py_ssize_t nn, long next_id, Py_ssize_t nkeys,
+                      ParticleWork W) noexcept nogil:
     """Put the particles [n, nn) a sweep made in the order of their faces' keys (stable: in
     the order each face made them) and number them from next_id in that order: the order and
-    ids a line-by-line walk gives. Returns -1 if out of memory (nothing changed)."""
+    ids a line-by-line walk gives. W.fstart (nkeys + 1), dest, tmp: work."""
     cdef Py_ssize_t k, p, q, cnt = nn - n, v
-    cdef int* start = <int*> calloc(nkeys + 1, sizeof(int))
-    cdef int* dest = <int*> malloc(cnt * sizeof(int))
-    cdef void* tmp = malloc(cnt * sizeof(double))  # room for one field of any of the types
-    if start == NULL or dest == NULL or tmp == NULL:
-        free(start); free(dest); free(tmp)
-        return -1
+    cdef int[::1] start = W.fstart
+    cdef int* dest = &W.dest[0]
+    cdef void* tmp = &W.tmp[0]  # room for one field of any of the types
+    for k in range(nkeys + 1):
+        start[k] = 0
     for p in range(n, nn):
         start[P.key[p] + 1] += 1
     for k in range(nkeys):
@@ -849,8 +974,6 @@ cdef int reorder_new(Parts P, Py_ssize_t n, Py_ssize_t nn, long next_id,
     _permute(P.lin + n, cnt, dest, <long*> tmp)
     for q in range(cnt):
         P.pid[n + q] = next_id + q
-    free(start); free(dest); free(tmp)
-    return 0
 
 
 ctypedef fused field_t:

@@ -5,6 +5,30 @@
 from libc.math cimport exp, fabs, pow
 
 from mmpc._inline cimport eos_p, floored
+from mmpc._particles cimport ParticleArrays, ParticleWork
+
+
+cpdef enum History:
+    # the built-in history variables' update rules (mmpc.history.RULES), switched on in _update
+    PEAK_PRESSURE = 0
+    PEAK_DENSITY = 1
+    BURN_FRACTION = 2
+    PEAK_CELL_PRESSURE = 3
+    ORIGIN_X = 4
+    ORIGIN_Y = 5
+
+
+ctypedef struct Burn:
+    # burn_fraction's rate d lambda/dt = k (1 - lambda) (P / pref)^m (Particles.burn)
+    double k
+    double pref
+    double m
+
+
+# the momentum correction is skipped where the particles' momentum along an axis is below this
+# share of |cell momentum| + |particles' momentum| (their momentum is then round-off of 0, and
+# the ratio lambda would be noise)
+cdef double MOMENTUM_ZERO = 1e-12
 
 
 cdef inline Py_ssize_t _locate(double c, Py_ssize_t j, double[::1] nodes) noexcept nogil:
@@ -33,12 +57,9 @@ cdef inline double _bilin(double[:, ::1] a0, double[:, ::1] a1, Py_ssize_t k, Py
                   + s * t * (a0[k + 1, i + 1] + a1[k + 1, i + 1]))
 
 
-def move(double dt, double[::1] x, double[::1] y, double[::1] wx, double[::1] wy,
-         double[::1] sx, double[::1] sy, int[::1] pk, int[::1] pi, double[::1] vol,
-         double[::1] rho, Py_ssize_t n, double[:, ::1] ux0, double[:, ::1] uy0,
+def move(double dt, ParticleArrays P, Py_ssize_t n, double[:, ::1] ux0, double[:, ::1] uy0,
          double[:, ::1] ux1, double[:, ::1] uy1, double[::1] xn, double[::1] yn,
-         double[::1] upx, double[::1] upy, double[:, ::1] M, double[:, ::1] Px,
-         double[:, ::1] Py, double lam_lo, double lam_hi, bint correct):
+         ParticleWork W, double lam_lo, double lam_hi, bint correct):
     """Lagrangian move (§2.2) of the particles and their boxes with the time-centred node
     velocity, bilinear in the cell: the midpoint rule (the velocity at the point half a step
     along the velocity at the start; second order, so a reversing flow brings the particles
@@ -49,9 +70,15 @@ def move(double dt, double[::1] x, double[::1] y, double[::1] wx, double[::1] wy
     mean corner velocity x particle mass), skipped (lambda = 1) where |P_particles| is ~0 or
     lambda is outside [lam_lo, lam_hi]; off by default (docs/decisions.md).
     Particles keep their cell (the sweeps move them between cells).
-    upx, upy: work (capacity); M, Px, Py: cell-shaped work."""
+    Node velocities at n (ux0, uy0) and n+1 (ux1, uy1), nodes xn, yn; particles 0..n-1 of P;
+    W: work (its upx, upy per particle, M, Px, Py per cell)."""
     cdef Py_ssize_t p, k, i, kk, ii
     cdef double s, t, m, pcx, pcy, lx, ly, ub, gx, gy, vx0, vy0, xx, yy
+    W.reserve(P.cap)
+    cdef double[::1] x = P.x, y = P.y, wx = P.wx, wy = P.wy, sx = P.sx, sy = P.sy
+    cdef double[::1] vol = P.vol, rho = P.rho, upx = W.upx, upy = W.upy
+    cdef int[::1] pk = P.pk, pi = P.pi
+    cdef double[:, ::1] M = W.M, Px = W.Px, Py = W.Py
     with nogil:
         if correct:
             for p in range(n):
@@ -105,12 +132,12 @@ def move(double dt, double[::1] x, double[::1] y, double[::1] wx, double[::1] wy
                                + uy0[k + 1, i] + uy1[k + 1, i] + uy0[k + 1, i + 1]
                                + uy1[k + 1, i + 1]) * M[k, i]
                 ub = fabs(pcx) + fabs(Px[k, i])
-                if fabs(Px[k, i]) > 1e-12 * ub and ub > 0.0:
+                if fabs(Px[k, i]) > MOMENTUM_ZERO * ub and ub > 0.0:
                     lx = pcx / Px[k, i]
                     if lx < lam_lo or lx > lam_hi:
                         lx = 1.0
                 ub = fabs(pcy) + fabs(Py[k, i])
-                if fabs(Py[k, i]) > 1e-12 * ub and ub > 0.0:
+                if fabs(Py[k, i]) > MOMENTUM_ZERO * ub and ub > 0.0:
                     ly = pcy / Py[k, i]
                     if ly < lam_lo or ly > lam_hi:
                         ly = 1.0
@@ -118,16 +145,18 @@ def move(double dt, double[::1] x, double[::1] y, double[::1] wx, double[::1] wy
             y[p] += ly * upy[p] * dt
 
 
-def thermo(int[::1] mat, int[::1] pk, int[::1] pi, double[::1] rho, double[::1] e,
-           double[::1] vol, Py_ssize_t n, double[:, :, ::1] r_ratio, double[:, :, ::1] de,
+def thermo(ParticleArrays P, Py_ssize_t n, double[:, :, ::1] r_ratio, double[:, :, ::1] de,
            double[:, :, ::1] v_ratio, int[::1] floor):
     """Formulas (1)-(3): each particle follows its material's Lagrangian change in its cell:
     rho_p *= rho_m'/rho_m, e_p += e_m' - e_m, V_p *= V_m'/V_m (mass kept; energy sums match).
     Formula (2) is additive: a particle colder than its material's mean can be taken below
     e = 0 by an expansion; where floor[material] (ideal gases) it stops at 0. Returns the
-    energy that added (mass x the part not taken)."""
+    energy that added (mass x the part not taken). Particles 0..n-1 of P; the ratios and de
+    per material and cell (nmat, NY, NX)."""
     cdef Py_ssize_t p
     cdef double d, added = 0.0
+    cdef double[::1] rho = P.rho, e = P.e, vol = P.vol
+    cdef int[::1] mat = P.mat, pk = P.pk, pi = P.pi
     with nogil:
         for p in range(n):
             rho[p] *= r_ratio[mat[p], pk[p], pi[p]]
@@ -140,24 +169,26 @@ def thermo(int[::1] mat, int[::1] pk, int[::1] pi, double[::1] rho, double[::1] 
     return added
 
 
-def history(int[::1] codes, double[:, ::1] ph, Py_ssize_t n, int[::1] mat, double[::1] rho,
-            double[::1] e, int[::1] pk, int[::1] pi, double[:, ::1] eosp, double[:, ::1] pcell,
-            double dt, double k, double pref, double mexp):
-    """The Lagrangian update of the particles' history variables (codes: mmpc.history) from
-    each particle's own state after the Lagrangian stage (pcell: the cell pressure)."""
+def history(int[::1] codes, ParticleArrays P, Py_ssize_t n, double[:, ::1] eosp,
+            double[:, ::1] pcell, double dt, Burn burn):
+    """The Lagrangian update of the particles' history variables (codes: History, one per row
+    of P.h; mmpc.history) from each particle's own state after the Lagrangian stage (pcell: the
+    cell pressure; eosp: the materials' EOS parameters; burn: a dict k, pref, m)."""
     cdef Py_ssize_t v, p
+    cdef double[:, ::1] ph = P.h
+    cdef double[::1] rho = P.rho, e = P.e
+    cdef int[::1] mat = P.mat, pk = P.pk, pi = P.pi
     with nogil:
         for v in range(codes.shape[0]):
             for p in range(n):
                 _update(codes[v], &ph[v, p], rho[p], e[p], eosp[mat[p], 0], eosp[mat[p], 1],
-                        eosp[mat[p], 2], eosp[mat[p], 3], pcell[pk[p], pi[p]], dt, k, pref,
-                        mexp)
+                        eosp[mat[p], 2], eosp[mat[p], 3], pcell[pk[p], pi[p]], dt, burn)
 
 
 def history_grid(int[::1] codes, double[:, :, :, ::1] hg, double[:, :, ::1] vf,
                  double[:, :, ::1] rho_m, double[:, :, ::1] e_m, double[:, ::1] eosp,
-                 double[:, ::1] pcell, int[:, ::1] pband, int[::1] is_pmat, double dt,
-                 double k, double pref, double mexp, int k0, int k1, int i0, int i1):
+                 double[:, ::1] pcell, int[:, ::1] pband, int[::1] is_pmat, double dt, Burn burn,
+                 int k0, int k1, int i0, int i1):
     """The same update for the grid copy, where a particle material is in grid form."""
     cdef Py_ssize_t v, m, kk, i
     with nogil:
@@ -172,39 +203,38 @@ def history_grid(int[::1] codes, double[:, :, :, ::1] hg, double[:, :, ::1] vf,
                             continue
                         _update(codes[v], &hg[v, m, kk, i], rho_m[m, kk, i], e_m[m, kk, i],
                                 eosp[m, 0], eosp[m, 1], eosp[m, 2], eosp[m, 3], pcell[kk, i],
-                                dt, k, pref, mexp)
+                                dt, burn)
 
 
 cdef inline void _update(int code, double* h, double rho, double e, double gam, double rho0,
-                         double c0, double nexp, double pc, double dt, double k, double pref,
-                         double mexp) noexcept nogil:
+                         double c0, double nexp, double pc, double dt, Burn burn) noexcept nogil:
     cdef double pr
-    if code == 0:
+    if code == PEAK_PRESSURE:
         pr = eos_p(rho, e, gam, rho0, c0, nexp)
         if pr > h[0]:
             h[0] = pr
-    elif code == 1:
+    elif code == PEAK_DENSITY:
         if rho > h[0]:
             h[0] = rho
-    elif code == 2:
+    elif code == BURN_FRACTION:
         # d lambda/dt = k (1 - lambda) (P / P_ref)^m, exact for P held over the step
         pr = eos_p(rho, e, gam, rho0, c0, nexp)
-        if pr > 0.0 and k > 0.0:
-            h[0] = 1.0 - (1.0 - h[0]) * exp(-k * pow(pr / pref, mexp) * dt)
-    elif code == 3:
+        if pr > 0.0 and burn.k > 0.0:
+            h[0] = 1.0 - (1.0 - h[0]) * exp(-burn.k * pow(pr / burn.pref, burn.m) * dt)
+    elif code == PEAK_CELL_PRESSURE:
         if pc > h[0]:
             h[0] = pc
-    # codes 4, 5 (origin): labels, unchanged
+    # ORIGIN_X, ORIGIN_Y: labels, unchanged
 
 
-def ke_to_particles(double[:, ::1] dk, int[::1] pk, int[::1] pi, int[::1] mat,
-                    int[::1] is_pmat, double[::1] e, double[::1] rho, double[::1] vol,
-                    Py_ssize_t n, int[::1] floor):
+def ke_to_particles(double[:, ::1] dk, ParticleArrays P, Py_ssize_t n, int[::1] floor):
     """The remap's kinetic-energy defect (see _remap.ke_to_cells) to the particles: each gets
     its cell's share per unit mass, as the cell's materials do (so §8 keeps it); where
     floor[material] none is taken below e = 0. Returns the energy the floor added."""
     cdef Py_ssize_t p, k, i
     cdef double de, dp, added = 0.0
+    cdef double[::1] rho = P.rho, e = P.e, vol = P.vol
+    cdef int[::1] mat = P.mat, pk = P.pk, pi = P.pi
     with nogil:
         for p in range(n):
             k = pk[p]

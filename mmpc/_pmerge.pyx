@@ -5,6 +5,8 @@
 
 from libc.math cimport fabs, sqrt
 
+from mmpc._particles cimport ParticleArrays, ParticleWork, bucket_cells
+
 # pieces of one particle merge when together they are a box: the box of their moments has
 # their area to this relative tolerance (round-off of the cuts is ~1e-15; a piece that moved
 # apart by a step's shear differs by ~dt |grad u| ~ 1e-3)
@@ -13,6 +15,10 @@ cdef double BOX_TOL = 1e-6
 
 cdef struct Mom:
     double A, sx, sy, sxx, syy, x0, y0, V, vx, vy
+
+
+cdef struct Box:
+    double cx, cy, wx, wy
 
 
 cdef inline void _mom_start(Mom* M, double x0, double y0) noexcept nogil:
@@ -34,29 +40,31 @@ cdef inline void _mom_add(Mom* M, double x, double y, double wx, double wy,
     M.syy += a * (v * v + wy * wy / 12.0)
 
 
-cdef inline void _mom_box(Mom* M, double* cx, double* cy, double* wx, double* wy) noexcept nogil:
+cdef inline Box _mom_box(Mom* M) noexcept nogil:
     """The box of the moments: centred at the volume-weighted centroid (Σ V x is kept, also
     where a box's area is not its volume: a width held to the cell's), with the area-weighted
     second moments about the area's centroid."""
     cdef double u = M.sx / M.A, v = M.sy / M.A, vx, vy
+    cdef Box B
     vx = M.sxx / M.A - u * u
     vy = M.syy / M.A - v * v
     if M.V > 0.0:
         u = M.vx / M.V
         v = M.vy / M.V
-    cx[0] = M.x0 + u
-    cy[0] = M.y0 + v
-    wx[0] = sqrt(12.0 * vx) if vx > 0.0 else 0.0
-    wy[0] = sqrt(12.0 * vy) if vy > 0.0 else 0.0
+    B.cx = M.x0 + u
+    B.cy = M.y0 + v
+    B.wx = sqrt(12.0 * vx) if vx > 0.0 else 0.0
+    B.wy = sqrt(12.0 * vy) if vy > 0.0 else 0.0
+    return B
 
 
 cdef inline double _excess(Mom* M) noexcept nogil:
     """How much more area the moments' box has than the pieces, relative to theirs."""
-    cdef double cx, cy, wx, wy
+    cdef Box B
     if M.A <= 0.0:
         return 1e300
-    _mom_box(M, &cx, &cy, &wx, &wy)
-    return fabs(wx * wy - M.A) / M.A
+    B = _mom_box(M)
+    return fabs(B.wx * B.wy - M.A) / M.A
 
 
 cdef inline void _absorb(Py_ssize_t p, Py_ssize_t q, double[::1] vol, double[::1] rho,
@@ -80,14 +88,14 @@ cdef inline double _pair_cost(Py_ssize_t p, Py_ssize_t q, double[::1] x, double[
                               double[::1] wx, double[::1] wy, double[::1] vol) noexcept nogil:
     """The area the box of p and q's moments has beyond theirs (what merging them smears)."""
     cdef Mom M
-    cdef double cx, cy, bx, by
+    cdef Box B
     _mom_start(&M, x[p], y[p])
     _mom_add(&M, x[p], y[p], wx[p], wy[p], vol[p])
     _mom_add(&M, x[q], y[q], wx[q], wy[q], vol[q])
     if M.A <= 0.0:
         return (x[p] - x[q]) ** 2 + (y[p] - y[q]) ** 2
-    _mom_box(&M, &cx, &cy, &bx, &by)
-    return bx * by - M.A
+    B = _mom_box(&M)
+    return B.wx * B.wy - M.A
 
 
 cdef inline void _merge_pair(Py_ssize_t p, Py_ssize_t q, double[::1] x, double[::1] y,
@@ -96,7 +104,7 @@ cdef inline void _merge_pair(Py_ssize_t p, Py_ssize_t q, double[::1] x, double[:
                              int[::1] hmax) noexcept nogil:
     """Merge q into p: the box of their moments; the identity of the heavier (or the mother)."""
     cdef Mom M
-    cdef double cx, cy, bx, by
+    cdef Box B
     _mom_start(&M, x[p], y[p])
     _mom_add(&M, x[p], y[p], wx[p], wy[p], vol[p])
     _mom_add(&M, x[q], y[q], wx[q], wy[q], vol[q])
@@ -104,11 +112,11 @@ cdef inline void _merge_pair(Py_ssize_t p, Py_ssize_t q, double[::1] x, double[:
         pid[p] = pid[q]
         lin[p] = lin[q]
     if M.A > 0.0:
-        _mom_box(&M, &cx, &cy, &bx, &by)
-        x[p] = cx
-        y[p] = cy
-        wx[p] = bx
-        wy[p] = by
+        B = _mom_box(&M)
+        x[p] = B.cx
+        y[p] = B.cy
+        wx[p] = B.wx
+        wy[p] = B.wy
     _absorb(p, q, vol, rho, e, ph, hmax)
 
 
@@ -131,12 +139,10 @@ cdef inline Py_ssize_t _least_smear(Py_ssize_t p, Py_ssize_t b0, Py_ssize_t b1, 
     return q
 
 
-def merge(double[::1] x, double[::1] y, double[::1] wx, double[::1] wy, int[::1] pk,
-          int[::1] pi, int[::1] mat, double[::1] vol, double[::1] rho, double[::1] e,
-          long[::1] pid, long[::1] lin, Py_ssize_t n, int[::1] start, int[::1] order,
-          Py_ssize_t NX, double[::1] xn, double[::1] yn, double[:, ::1] cvol, double dist,
-          double vmin, int nmax, double[:, ::1] ph, int[::1] hmax, bint rz):
-    """Merging (§7) cell by cell (start/order: bucket by key pk * NX + pi).
+def merge(ParticleArrays P, Py_ssize_t n, ParticleWork W, double[::1] xn, double[::1] yn,
+          double[:, ::1] cvol, double dist, double vmin, int nmax, int[::1] hmax, bint rz):
+    """Merging (§7) cell by cell, of the particles 0..n-1 of P (W: scratch, the particles
+    bucketed by cell key pk * NX + pi; cvol (NY, NX) the cell volumes, xn, yn the nodes).
 
     1. Pieces of one particle (one lineage: a mother and her daughters) merge when together, or
        two of them, they form a box (BOX_TOL): what a split cut apart is joined again, and a
@@ -149,14 +155,25 @@ def merge(double[::1] x, double[::1] y, double[::1] wx, double[::1] wy, int[::1]
        thermodynamics changes the volume, the strain the box), its widths at most the cell's,
        and in r-z it stays off the axis (y >= wy / 2).
 
-    A merged-away particle gets vol = 0 (compacted by the caller). History (ph, hmax): max or
+    A merged-away particle gets vol = 0 (compacted by the caller). History (P.h, hmax): max or
     mass-weighted. Returns the number merged away."""
-    cdef Py_ssize_t c, nk = start.shape[0] - 1, a, b, p, q, k, i, merged = 0, count, s, g, surv
+    cdef Py_ssize_t NX = cvol.shape[1]
+    cdef Py_ssize_t c, nk = cvol.shape[0] * NX, a, b, p, q, k, i, merged = 0, count, s, g, surv
     cdef long root
-    cdef double best, cost, cx, cy, bx, by, target, area, fit, dxc, dyc
+    cdef double target, area, fit, dxc, dyc
     cdef int again
     cdef Mom M
+    cdef Box B
+    cdef double[::1] x = P.x, y = P.y, wx = P.wx, wy = P.wy, vol = P.vol, rho = P.rho, e = P.e
+    cdef int[::1] mat = P.mat
+    cdef long[::1] pid = P.pid, lin = P.lin
+    cdef double[:, ::1] ph = P.h
+    W.reserve(P.cap)
+    cdef int[::1] start = W.start, order = W.order
+    if W.start.shape[0] != nk + 1:
+        raise ValueError("merge: the work's cells are not the grid's")
     with nogil:
+        bucket_cells(&P.pk[0], &P.pi[0], n, NX, start, order, W.cursor)
         for c in range(nk):
             if start[c + 1] == start[c]:
                 continue
@@ -189,7 +206,7 @@ def merge(double[::1] x, double[::1] y, double[::1] wx, double[::1] wy, int[::1]
                     if g < 2:
                         continue
                     if _excess(&M) <= BOX_TOL:
-                        _mom_box(&M, &cx, &cy, &bx, &by)
+                        B = _mom_box(&M)
                         for b in range(start[c], start[c + 1]):
                             q = order[b]
                             if q == surv or vol[q] <= 0.0 or mat[q] != mat[p]:
@@ -198,10 +215,10 @@ def merge(double[::1] x, double[::1] y, double[::1] wx, double[::1] wy, int[::1]
                                 continue
                             _absorb(surv, q, vol, rho, e, ph, hmax)
                             merged += 1
-                        x[surv] = cx
-                        y[surv] = cy
-                        wx[surv] = bx
-                        wy[surv] = by
+                        x[surv] = B.cx
+                        y[surv] = B.cy
+                        wx[surv] = B.wx
+                        wy[surv] = B.wy
                         again = 1
                         continue
                     for b in range(a + 1, start[c + 1]):

@@ -139,7 +139,13 @@ class Hydro:
         self.timer = StageTimer()
         self.threads = threads()
         self.cell_halo, self.node_halo = _halo_modes(scene)
-        self.eos = scene.materials[0].eos.params()
+        g = self.state.geom
+        self.axes = _lagrange.GridAxes(g.dxc, g.dyc, g.rc, g.ry)
+        self.eos = np.array(scene.materials[0].eos.params(), float)
+        num = scene.numerics
+        self.dt_params = dict(q_quad=num.q_quad, q_lin=num.q_lin, cfl=scene.control.cfl,
+                              dvol_max=num.dvol_max, viscosity=scene.effects.viscosity)
+        self._dt_control = None
         po = scene.particles
         self.part = None
         if po.active:
@@ -153,13 +159,13 @@ class Hydro:
             self.is_pmat[self.pmats] = 1
             self.ones_x = np.ones_like(self.state.geom.xc)  # the y sweep's odiv
             self.method_code = int({"mpm": _particles.Method.MPM, "pic": _particles.Method.PIC}[po.method])
-            NY, NX = self.state.rho.shape
-            nm = len(scene.materials)
-            self.start = np.zeros(NY * NX + 1, np.int32)
-            self.cursor = np.zeros(NY * NX + 1, np.int32)
+            # the particle kernels' scratch (per thread, per cell, grown with the capacity)
+            self.pwork = _particles.ParticleWork(self.threads, nm, (NY, NX))
             self.has_p = np.zeros((NY, NX), np.int32)
-            self.psum = [np.zeros((nm, NY, NX)) for _ in range(3)]
-            self.cellw = [np.zeros((NY, NX)) for _ in range(3)]
+            self.psum = [np.zeros((nm, NY, NX)) for _ in range(3)]  # volume, mass, energy
+            self.pgone = np.zeros((nm, NY, NX), np.int32)
+            self.pratio = np.zeros((nm, NY, NX))
+            self._sweep_grids = None
             self.pfx = np.zeros((nm, NY, NX + 1))
             self.pfy = np.zeros((nm, NY + 1, NX))
             # bit m of pband: material m lives on particles in that cell this step
@@ -292,18 +298,26 @@ class Hydro:
 
     def timestep(self):
         """EOS, viscosity and the stable dt at time n (interior cells); p, q halos."""
-        s, g, num = self.state, self.state.geom, self.scene.numerics
+        s, g = self.state, self.state.geom
         with self.timer("eos_viscosity_dt"):
             if self.multi:
                 _multi.eos_mm(s.vf, s.rho_m, s.e_m, self.eosp, self.pm, s.p, s.cs,
                               G, G + g.ny, G, G + g.nx)
-            dt, _, _ = _lagrange.eos_visc_dt(
-                s.rho, s.e, s.p, s.cs, s.q, s.ux, s.uy, g.dxc, g.dyc, g.rc, g.ry, *self.eos,
-                num.q_quad, num.q_lin, self.scene.control.cfl, num.dvol_max,
-                self.scene.effects.viscosity,
+            dt, control, k, i = _lagrange.eos_visc_dt(
+                s.rho, s.e, s.p, s.cs, s.q, s.ux, s.uy, self.axes, self.eos, self.dt_params,
                 G, G + g.ny, G, G + g.nx, not self.multi)
+        self._dt_control = (_lagrange.DT_CONTROL_NAMES[control], k, i)
         self.halo_cells("p", "q")
         return dt
+
+    @property
+    def dt_control(self):
+        """What limited the last stable time step, as CloverLeaf reports it: (control, k, i),
+        control "sound", "velocity" or "divergence" (_lagrange.DtControl) in cell (k, i)
+        (ghost-layer indices; on a Lagrangian mesh its own, no ghosts); None before the first
+        step or without gas dynamics. The step's dt may be smaller still (the growth limit,
+        dt_max, an output time: choose_dt)."""
+        return self.lag.dt_control if self.lag is not None else self._dt_control
 
     def lagrange(self, dt):
         s, g = self.state, self.state.geom
@@ -314,18 +328,17 @@ class Hydro:
                               s.uy, s.vfx, s.vfy, g.dxc, g.dyc, g.rc, g.ry, s.p, s.rho, s.e,
                               self.dvm, G, G + ny, G, G + nx)
             else:
-                _lagrange.pdv_predict(dt, s.rho, s.e, s.p, s.q, s.ux, s.uy, g.dxc, g.dyc, g.rc,
-                                      g.ry, *self.eos, G, G + ny, G, G + nx)
+                _lagrange.pdv_predict(dt, s.rho, s.e, s.p, s.q, s.ux, s.uy, self.axes, self.eos,
+                                      G, G + ny, G, G + nx)
         self.halo_cells("p")
         with self.timer("accelerate"):
-            _lagrange.accelerate(dt, s.rho, s.p, s.q, s.ux, s.uy, s.ux1, s.uy1, g.dxc, g.dyc,
+            _lagrange.accelerate(dt, s.rho, s.p, s.q, s.ux, s.uy, s.ux1, s.uy1, self.axes,
                                  G, G + ny + 1, G, G + nx + 1)
         self.halo_nodes(s.ux1, s.uy1)
         if self.part is not None:
             self.move_particles(dt, s.ux1, s.uy1)
         with self.timer("face_fluxes"):
-            _lagrange.face_fluxes(dt, s.ux, s.uy, s.ux1, s.uy1, g.dxc, g.dyc, g.rc, g.ry,
-                                  s.vfx, s.vfy)
+            _lagrange.face_fluxes(dt, s.ux, s.uy, s.ux1, s.uy1, self.axes, s.vfx, s.vfy)
         if self.part is not None:
             before = (s.vf.copy(), s.rho_m.copy(), s.e_m.copy())
         with self.timer("pdv_correct"):
@@ -381,14 +394,18 @@ class Hydro:
                 X, Y = np.meshgrid(g.xc, g.yc)
                 P.hg[v] = (X if name == "origin_x" else Y)[None]
         eosp = self.eosp_all()
-        _plagrange.history(self.hist_codes, P.h, n, P.mat, P.rho, P.e, P.pk, P.pi, eosp, pc,
-                           0.0, *po.burn)
+        _plagrange.history(self.hist_codes, P.kernel_arrays(), n, eosp, pc, 0.0, self.burn())
         NY, NX = s.rho.shape
         _plagrange.history_grid(self.hist_codes, P.hg, s.vf, s.rho_m, s.e_m, eosp, pc,
-                                np.zeros((NY, NX), np.int32), self.is_pmat, 0.0, *po.burn,
+                                np.zeros((NY, NX), np.int32), self.is_pmat, 0.0, self.burn(),
                                 0, NY, 0, NX)
         P.hg[P.hg == NONE] = 0.0
         self.pc0 = pc  # the pressure field of a run without gas dynamics (it never changes)
+
+    def burn(self):
+        """burn_fraction's rate constants (Particles.burn) as the history kernels take them."""
+        k, pref, m = self.scene.particles.burn
+        return dict(k=k, pref=pref, m=m)
 
     def eosp_all(self):
         return np.array([m.eos.params() + (1.0 if isinstance(m.eos, Void) else 0.0,)
@@ -402,46 +419,46 @@ class Hydro:
         with self.timer("particles_history"):
             eosp = self.eosp
             pc = s.p if self.gas else self.pc0
-            _plagrange.history(self.hist_codes, P.h, P.n, P.mat, P.rho, P.e, P.pk, P.pi, eosp,
-                               pc, dt, *po.burn)
+            _plagrange.history(self.hist_codes, P.kernel_arrays(), P.n, eosp, pc, dt, self.burn())
             if po.coverage == "band":
                 _plagrange.history_grid(self.hist_codes, P.hg, s.vf, s.rho_m, s.e_m, eosp, pc,
-                                        self.pband, self.is_pmat, dt, *po.burn,
+                                        self.pband, self.is_pmat, dt, self.burn(),
                                         G, G + g.ny, G, G + g.nx)
 
+    def sweep_grid(self, direction):
+        """The particle sweep's grid-side arrays of a direction (_particles.SweepGrid; the y
+        sweep's are the transposed views), made once."""
+        if self._sweep_grids is None:
+            s, g, P = self.state, self.state.geom, self.part
+            T = lambda a: a.swapaxes(-1, -2)
+            x = dict(vf=s.vf, rho_m=s.rho_m, e_m=s.e_m, rho=s.rho, e=s.e, own=s.vfx, other=s.vfy,
+                     vol=g.vol, mf=s.mfx, ef=s.efx, fv=self.fx[0], fm=self.fx[1], fe=self.fx[2],
+                     pfm=self.pfx, has_p=self.has_p, pband=self.pband, pV=self.psum[0],
+                     pM=self.psum[1], pE=self.psum[2], gone=self.pgone, ratio=self.pratio,
+                     hg=P.hg, hf=self.hfx, hp=self.hp)
+            y = {k: T(a) for k, a in x.items()}
+            y.update(own=s.vfy.T, other=s.vfx.T, mf=s.mfy.T, ef=s.efy.T, fv=T(self.fy[0]),
+                     fm=T(self.fy[1]), fe=T(self.fy[2]), pfm=T(self.pfy), hf=T(self.hfy))
+            common = dict(is_pmat=self.is_pmat, hmax=self.hist_max)
+            self._sweep_grids = {
+                "x": _particles.SweepGrid(0, False, G, edges=g.xn, ocent=g.yc, owid=g.dyc,
+                                          odiv=g.rc, **x, **common),
+                "y": _particles.SweepGrid(1, not g.planar, G, edges=g.yn, ocent=g.xc,
+                                          owid=g.dxc, odiv=self.ones_x, **y, **common)}
+        return self._sweep_grids[direction]
+
     def particle_sweep(self, direction, first):
-        s, g, P = self.state, self.state.geom, self.part
-        order = self.scene.numerics.remap_order
+        g, P = self.state.geom, self.part
         nfaces = (g.ny + 2 * G + 1) * (g.nx + 2 * G + 1)
         # a sweep splits each particle at most once at each face of its cell, makes at most
         # FACE_ROOM slabs a face where the flux needs more and one particle a face per material
         # entering on particles (conflict b): room for that (the kernel checks)
         P.ensure(2 * P.n + (5 + len(self.scene.materials)) * nfaces)
-        border = np.empty(P.cap, np.int32)
-        if direction == "x":
-            args = (s.vf, s.rho_m, s.e_m, s.vfx, s.vfy, g.vol, s.mfx, s.efx, *self.fx, s.rho,
-                    s.e, self.is_pmat, P.x, P.y, P.wx, P.wy, P.sy, P.pi, P.pk)
-            edges, r0, r1, has_p, sums = g.xn, G - 1, G + g.ny + 1, self.has_p, self.psum
-            ocent, owid, odiv, radial = g.yc, g.dyc, g.rc, False
-        else:
-            T = lambda a: a.transpose(0, 2, 1)
-            args = (T(s.vf), T(s.rho_m), T(s.e_m), s.vfy.T, s.vfx.T, g.vol.T, s.mfy.T, s.efy.T,
-                    *[T(a) for a in self.fy], s.rho.T, s.e.T, self.is_pmat, P.y, P.x, P.wy,
-                    P.wx, P.sx, P.pk, P.pi)
-            edges, r0, r1 = g.yn, G - 1, G + g.nx + 1
-            has_p, sums = self.has_p.T, [T(a) for a in self.psum]
-            ocent, owid, odiv, radial = g.xc, g.dxc, self.ones_x, not g.planar
+        lines = g.ny if direction == "x" else g.nx
         with self.timer(f"particle_sweep_{direction}"):
             P.n, P.next_id = _particles.particle_sweep(
-                first, order, self.method_code, *args, P.mat, P.vol, P.rho, P.e, P.pid,
-                P.lin, P.n, P.next_id, edges, self.start, border, self.cursor, has_p, *sums,
-                self.avail_t, self.cls_t, self.onp_t, ocent,
-                self.pband if direction == "x" else self.pband.T,
-                self.pfx if direction == "x" else self.pfy.transpose(0, 2, 1), self.pmf_t, r0, r1,
-                P.h, P.hg if direction == "x" else P.hg.transpose(0, 1, 3, 2),
-                self.hfx if direction == "x" else self.hfy.transpose(0, 1, 3, 2),
-                self.hp if direction == "x" else self.hp.transpose(0, 1, 3, 2),
-                self.hist_max, G, self.prev, radial, owid, odiv,
+                self.sweep_grid(direction), P.kernel_arrays(), self.pwork, P.n, P.next_id,
+                first, self.scene.numerics.remap_order, self.method_code, G - 1, G + lines + 1,
                 self.method_code == _particles.Method.MPM or self.gas)
             self.drop_outside()
 
@@ -490,13 +507,9 @@ class Hydro:
     def merge_particles(self):
         g, P, po = self.state.geom, self.part, self.scene.particles
         with self.timer("particles_merge"):
-            order = np.empty(max(P.n, 1), np.int32)
-            NX = g.nx + 2 * G
-            _particles.bucket(P.pk, P.pi, P.n, NX, self.start, order, self.cursor)
-            merged = _pmerge.merge(P.x, P.y, P.wx, P.wy, P.pk, P.pi, P.mat, P.vol, P.rho, P.e,
-                                   P.pid, P.lin, P.n, self.start, order, NX, g.xn, g.yn, g.vol,
-                                   po.merge_distance, po.min_volume, po.nmax, P.h,
-                                   self.hist_max, not g.planar)
+            merged = _pmerge.merge(P.kernel_arrays(), P.n, self.pwork, g.xn, g.yn, g.vol,
+                                   po.merge_distance, po.min_volume, po.nmax, self.hist_max,
+                                   not g.planar)
             if merged:
                 P.keep(P.vol[:P.n] > 0)
 
@@ -512,8 +525,7 @@ class Hydro:
                 s.ux[...], s.uy[...] = node_velocity(self.scene, g, s.t + 0.5 * dt)
                 self.halo_nodes(s.ux, s.uy)
         with self.timer("face_fluxes"):
-            _lagrange.face_fluxes(dt, s.ux, s.uy, s.ux, s.uy, g.dxc, g.dyc, g.rc, g.ry,
-                                  s.vfx, s.vfy)
+            _lagrange.face_fluxes(dt, s.ux, s.uy, s.ux, s.uy, self.axes, s.vfx, s.vfy)
         if self.part is not None:
             self.move_particles(dt, s.ux, s.uy)
         dV = (s.vfx[:, 1:] - s.vfx[:, :-1]) + (s.vfy[1:, :] - s.vfy[:-1, :])
@@ -528,8 +540,8 @@ class Hydro:
                     P = self.part
                     nm = len(self.scene.materials)
                     r3 = np.ascontiguousarray(np.broadcast_to(ratio, (nm,) + ratio.shape))
-                    _plagrange.thermo(P.mat, P.pk, P.pi, P.rho, P.e, P.vol, P.n, r3,
-                                      np.zeros_like(r3), 1.0 / r3, self.ke_floor_m)
+                    _plagrange.thermo(P.kernel_arrays(), P.n, r3, np.zeros_like(r3), 1.0 / r3,
+                                      self.ke_floor_m)
             self.halo_cells("rho", *[f for f in self.mat_fields if f[0] == "rho_m"])
         if self.part is not None and self.part.nh:
             self.update_history(dt)

@@ -24,22 +24,30 @@ from __future__ import annotations
 
 from typing import Dict, NamedTuple
 
+from ._plagrange import History
+
 
 class Rule(NamedTuple):
-    code: int        # the kernel's switch (_plagrange.history)
+    code: int        # the kernel's switch (_plagrange.History)
     combine: str     # "max" or "mass"
     help: str
 
 
 RULES: Dict[str, Rule] = {
-    "peak_pressure": Rule(0, "mass", "the largest pressure of the particle's own state so far"),
-    "peak_density": Rule(1, "mass", "the largest density of the particle so far"),
-    "burn_fraction": Rule(2, "mass", "lambda with d lambda/dt = k (1 - lambda) (P / P_ref)^m "
-                                     "(Particles.burn = (k, P_ref, m)), from 0"),
-    "peak_cell_pressure": Rule(3, "mass", "the largest pressure of the cell the particle is in "
-                                         "(the grid's value along the particle's path)"),
-    "origin_x": Rule(4, "mass", "the x where the particle's material started (a label)"),
-    "origin_y": Rule(5, "mass", "the y (or r) where the particle's material started"),
+    "peak_pressure": Rule(History.PEAK_PRESSURE, "mass",
+                          "the largest pressure of the particle's own state so far"),
+    "peak_density": Rule(History.PEAK_DENSITY, "mass",
+                         "the largest density of the particle so far"),
+    "burn_fraction": Rule(History.BURN_FRACTION, "mass",
+                          "lambda with d lambda/dt = k (1 - lambda) (P / P_ref)^m "
+                          "(Particles.burn = (k, P_ref, m)), from 0"),
+    "peak_cell_pressure": Rule(History.PEAK_CELL_PRESSURE, "mass",
+                               "the largest pressure of the cell the particle is in "
+                               "(the grid's value along the particle's path)"),
+    "origin_x": Rule(History.ORIGIN_X, "mass",
+                     "the x where the particle's material started (a label)"),
+    "origin_y": Rule(History.ORIGIN_Y, "mass",
+                     "the y (or r) where the particle's material started"),
 }
 
 
@@ -67,5 +75,5 @@ def codes(entries):
     """Kernel codes and combine flags (1 = max) of the declared variables."""
     import numpy as np
     parsed = [parse(e) for e in entries]
-    return (np.array([RULES[n].code for n, _ in parsed], np.int32),
+    return (np.array([int(RULES[n].code) for n, _ in parsed], np.int32),
             np.array([c == "max" for _, c in parsed], np.int32))

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from . import _particles
 from .state import G
 
 FIELDS = {"x": np.float64, "y": np.float64, "wx": np.float64, "wy": np.float64,
@@ -31,10 +32,18 @@ class ParticleStore:
             setattr(self, name, np.zeros(cap, dt))
         self.h = np.zeros((len(self.history), cap))
         self.hg = np.zeros((len(self.history),) + tuple(grid_shape or (0, 0, 0)))
+        self._kernel = None
 
     @property
     def nh(self):
         return len(self.history)
+
+    def kernel_arrays(self):
+        """The arrays as the kernels take them (_particles.ParticleArrays), made again only
+        after ensure() reallocated them."""
+        if self._kernel is None:
+            self._kernel = _particles.ParticleArrays(self)
+        return self._kernel
 
     def ensure(self, extra: int):
         """Room for `extra` more particles (the splits of one sweep)."""
@@ -51,6 +60,7 @@ class ParticleStore:
         h[:, :self.n] = self.h[:, :self.n]
         self.h = h
         self.cap = cap
+        self._kernel = None
 
     def keep(self, mask):
         """Keep the particles where mask (length n) is true, in order."""
@@ -76,11 +86,6 @@ class ParticleStore:
         self.lin[self.n:self.n + m] = -1
         self.next_id += m
         self.n += m
-
-    def mass(self, mat=None):
-        sl = slice(0, self.n)
-        m = self.rho[sl] * self.vol[sl]
-        return float(m.sum() if mat is None else m[self.mat[sl] == mat].sum())
 
     def arrays(self):
         out = {f"p_{name}": getattr(self, name)[:self.n].copy() for name in FIELDS}
@@ -262,7 +267,7 @@ def store_back(store: ParticleStore, removed, hmax):
     for v in range(store.nh):
         hv = store.h[v, idx]
         if hmax[v]:
-            store.hg[v][m, k, i] = -1e300
+            store.hg[v][m, k, i] = _particles.NO_VALUE
             np.maximum.at(store.hg[v], (m, k, i), hv)
         else:
             H = np.zeros(store.hg[v].shape)

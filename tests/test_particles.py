@@ -109,18 +109,18 @@ def test_translation_cuts_boxes_exactly_and_merges_them_back():
 
 def merge_kernel(x, y, wx, wy, vol, lin, pid=None, vmin=1e-6, nmax=16):
     """_pmerge.merge on particles of one material in the unit cell (cell key 0)."""
-    from mmpc import _pmerge
+    from mmpc import _particles, _pmerge
+    from mmpc.particles import ParticleStore
     n = len(x)
-    f = lambda a: np.array(a, float)
-    x, y, wx, wy, vol = f(x), f(y), f(wx), f(wy), f(vol)
-    pid = np.arange(n, dtype=np.int64) if pid is None else np.array(pid, np.int64)
-    lin = np.array(lin, np.int64)
-    rho, e = np.full(n, 2.0), np.arange(n, dtype=float)
-    z = np.zeros(n, np.int32)
-    _pmerge.merge(x, y, wx, wy, z, z, z.copy(), vol, rho, e, pid, lin, n,
-                  np.array([0, n], np.int32), np.arange(n, dtype=np.int32), 1,
+    P = ParticleStore(cap=n)
+    P.add(x=x, y=y, wx=wx, wy=wy, pk=0, pi=0, mat=0, vol=vol, rho=2.0, e=np.arange(n))
+    if pid is not None:
+        P.pid[:] = pid
+    P.lin[:] = lin
+    _pmerge.merge(P.kernel_arrays(), n, _particles.ParticleWork(1, 1, (1, 1)),
                   np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones((1, 1)), 0.0, vmin, nmax,
-                  np.zeros((0, n)), np.zeros(0, np.int32), False)
+                  np.zeros(0, np.int32), False)
+    x, y, wx, wy, vol, pid, e = P.x, P.y, P.wx, P.wy, P.vol, P.pid, P.e
     keep = vol > 0
     return dict(x=x[keep], y=y[keep], wx=wx[keep], wy=wy[keep], vol=vol[keep], id=pid[keep],
                 e=e[keep])

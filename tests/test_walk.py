@@ -5,27 +5,51 @@ ids. The result must not depend on the walk or the threads: here every grid arra
 is handed over in the other memory order (same values), which makes the x sweep walk
 interleaved and the y sweep line by line, or the run takes 1 or 3 threads, and the runs must
 agree bit for bit."""
+import inspect
+
 import numpy as np
 import pytest
 
 from conftest import run_case
 from mmpc import _multi, _particles
 
+
 def other_order(a):
-    """a's values in memory with its last two axes swapped (a view with a's shape)."""
-    return np.ascontiguousarray(a.swapaxes(-1, -2)).swapaxes(-1, -2)
+    """a's values with its last two axes in the other memory order (a view with a's shape): an
+    array contiguous along its last axis becomes contiguous along the one before, and back."""
+    if a.strides[-1] <= a.strides[-2]:
+        return np.ascontiguousarray(a.swapaxes(-1, -2)).swapaxes(-1, -2)
+    return np.ascontiguousarray(a)
 
 
-def flipped(kernel, keep_positions):
+def flipped_sweep(kernel):
+    """particle_sweep with every array of its SweepGrid (all typed strided) of two or more axes
+    in the other memory order; the results go back into the caller's arrays."""
+    def call(grid, *args):
+        given = grid.arrays
+        new = {k: other_order(a) if a.ndim >= 2 else a for k, a in given.items()}
+        out = kernel(_particles.SweepGrid(grid.axis, grid.radial, grid.ng, **new), *args)
+        for k, a in given.items():
+            if new[k] is not a:
+                a[...] = new[k]
+        return out
+    return call
+
+
+def flipped(kernel, keep):
+    """kernel with every array argument of two or more axes in the other memory order but the
+    arguments named in keep (those typed C-contiguous); results back into the caller's arrays."""
+    names = list(inspect.signature(kernel).parameters)
+
     def call(*args):
         new = list(args)
         for i, a in enumerate(args):
-            if isinstance(a, np.ndarray) and a.ndim >= 2 and i not in keep_positions:
+            if isinstance(a, np.ndarray) and a.ndim >= 2 and names[i] not in keep:
                 new[i] = other_order(a)
         out = kernel(*new)
         for i, a in enumerate(args):
             if new[i] is not a:
-                a[...] = new[i]  # results back into the caller's arrays
+                a[...] = new[i]
         return out
     return call
 
@@ -40,19 +64,16 @@ def final(res):
     return arrays
 
 
-# positions of the arguments typed C-contiguous (::1) in their last axis, which keep their
-# order (particle_sweep: the per-thread work avail, cls, onp, pmf, and ph, prev; advect_mm:
-# avail, cls, prev; see mmpc/_particles.pyx, mmpc/_multi.pyx). A wrong position shows as the
-# kernel refusing a non-contiguous array, not as a pass.
-PARTICLE_KEEP = {40, 41, 42, 46, 49, 55}
-MULTI_KEEP = {15, 16, 19}
+# advect_mm's arguments typed C-contiguous (::1) in their last axis, which keep their order (see
+# mmpc/_multi.pyx). A wrong name shows as the kernel refusing a non-contiguous array, not as a
+# pass. particle_sweep's grid-side arrays are all strided (its C-contiguous work is its own).
+MULTI_KEEP = {"avail", "cls", "prev"}
 
 
 @pytest.mark.parametrize("method", ["grid", "mpm", "pic"])
 def test_the_walk_does_not_change_the_result(monkeypatch, method):
     ref = final(run_case("cross", method=method, nx=40, ny=40, t_end=2.0))
-    monkeypatch.setattr(_particles, "particle_sweep",
-                        flipped(_particles.particle_sweep, PARTICLE_KEEP))
+    monkeypatch.setattr(_particles, "particle_sweep", flipped_sweep(_particles.particle_sweep))
     monkeypatch.setattr(_multi, "advect_mm", flipped(_multi.advect_mm, MULTI_KEEP))
     got = final(run_case("cross", method=method, nx=40, ny=40, t_end=2.0))
     for a, b in zip(ref, got):
