@@ -16,6 +16,8 @@ directives = dict(
     cdivision=True,
     initializedcheck=DEBUG,
     nonecheck=False,
+    # what the compiler reports: unused variables and arguments, a variable read before set
+    **{"warn.unused": True, "warn.unused_arg": True, "warn.maybe_uninitialized": True},
 )
 KERNELS = ["lagrange", "remap", "halo", "multi", "particles", "plagrange", "pmerge", "lagmesh"]
 extensions = [
