@@ -501,6 +501,7 @@ def particle_sweep(SweepGrid grid, ParticleArrays parts, ParticleWork work, Py_s
     work.reserve(parts.cap)
     cdef Parts P = _parts(parts, grid.axis, grid.radial, first, &work.keys[0])
     cdef double[:, :, :] pV = grid.pV, pM = grid.pM, pE = grid.pE, ratio = grid.ratio
+    cdef int[:, :, :] gone = grid.gone
     cdef double[:, :, :, :] hp = grid.hp
     cdef int[:, :] has_p = grid.has_p
     cdef int[::1] hmax = grid.hmax
@@ -551,6 +552,7 @@ def particle_sweep(SweepGrid grid, ParticleArrays parts, ParticleWork work, Py_s
                     pV[m, r, j] = 0.0
                     pM[m, r, j] = 0.0
                     pE[m, r, j] = 0.0
+                    gone[m, r, j] = 0
                     for v in range(nh):
                         hp[v, m, r, j] = NONE if hmax[v] else 0.0
         for p in range(nn):
@@ -834,7 +836,6 @@ cdef void _cells(SweepGrid g, double[:, :, ::1] prev, bint first, int method, Py
                 vf_old = vf[m, r, j]
                 rho_old = rho_m[m, r, j]
                 e_old = e_m[m, r, j]
-                gone[m, r, j] = 0
                 if is_pmat[m] and (pband[r, j] >> m) & 1:
                     # on particles here: the particles' sums (§8)
                     vmm = pV[m, r, j]
@@ -862,11 +863,11 @@ cdef void _cells(SweepGrid g, double[:, :, ::1] prev, bint first, int method, Py
                         emm += pE[m, r, j]
                         thv += pV[m, r, j]
                         thm += pM[m, r, j]
-                        gone[m, r, j] = 1
+                        gone[m, r, j] = 1  # (0 from the sums above)
                     if is_pmat[m] and ng <= j < NC - ng and mmm > 0.0:
                         _grid_history(hg, hf, hp, hmax, nh, m, r, j, M0, mmm,
                                       fm[m, r, j] > 0.0, fm[m, r, j + 1] < 0.0,
-                                      gone[m, r, j])
+                                      pV[m, r, j] > 0.0)
                     remnant_bounds(bnd, prev, vf, rho_m, e_m, m, r, j)
                     settle(V0, M0, thv, thm, vpost, &vmm, &mmm, &emm, bnd, &rn, &en)
                     rho_m[m, r, j] = rn
@@ -905,11 +906,12 @@ cdef void _cells(SweepGrid g, double[:, :, ::1] prev, bint first, int method, Py
                 vf[m, r, j] = vf[m, r, j] / vsum if vsum > 0.0 else 0.0
                 # the density that keeps the material's mass in its final volume
                 vmm = vf[m, r, j] * vpost
-                if gone[m, r, j]:
-                    ratio[m, r, j] = 0.0  # deleted into the grid form
-                elif pV[m, r, j] > 0.0:
-                    rho_m[m, r, j] = pM[m, r, j] / vmm if vmm > 0.0 else 0.0
-                    ratio[m, r, j] = vmm / pV[m, r, j]
+                if pV[m, r, j] > 0.0:
+                    if gone[m, r, j]:
+                        ratio[m, r, j] = 0.0  # deleted into the grid form
+                    else:
+                        rho_m[m, r, j] = pM[m, r, j] / vmm if vmm > 0.0 else 0.0
+                        ratio[m, r, j] = vmm / pV[m, r, j]
                 elif vmm > 0.0 and vsum != vpost:
                     rho_m[m, r, j] *= vsum / vpost
             rho[r, j] = msum / vpost
