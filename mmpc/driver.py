@@ -378,7 +378,7 @@ class Hydro:
     def init_history(self):
         """History at t = 0: peaks from the initial state, burn 0, origins the positions; the
         grid copy from each material's cell state (0 where the material is absent)."""
-        s, P, po = self.state, self.part, self.scene.particles
+        s, P = self.state, self.part
         NONE = _particles.NO_VALUE
         n = P.n
         pc = cell_pressure(s, self.scene)
