@@ -396,6 +396,8 @@ def _run(scene, out, method, max_steps, restart, progress, analyse, on_step, cas
         "errors": ana.get("errors", {}), "diagnostics": ana.get("diagnostics", {}),
         "stages": hydro.timer.report(),
         "threads": hydro.threads,  # of the line-parallel sweeps (the results do not depend on it)
+        # what limited the last step (sound, velocity or divergence) and in which cell [k, i]
+        "dt_control": _dt_control(hydro),
     }
     summary.update(provenance(command))
     if failed:
@@ -455,3 +457,13 @@ def to_pyvista(hydro: Hydro):
                 cloud.point_data[k] = v
         cloud.field_data["TimeValue"] = [s.t]
     return grid, cloud
+
+
+def _dt_control(hydro):
+    c = hydro.dt_control
+    if c is None:
+        return None
+    from .state import G
+    name, k, i = c
+    off = 0 if hydro.lag is not None else G  # the moving mesh's indices have no ghosts
+    return {"control": name, "cell": [int(k) - off, int(i) - off]}  # interior [j, i]
