@@ -24,7 +24,7 @@ PARAMS = {
     "size": Param(20.0, "box side (it must hold the hot sphere r = 0.1)", lo=0.2, hi=1e4),
     "materials": Param(2, "2: hot sphere and ambient; 1: one material painted twice",
                        choices=(1, 2)),
-    "remap_order": Param(2, "1 donor cell, 2 van Leer", choices=(1, 2)),
+    "remap_order": Param(2, "1 donor cell, 2 van Leer, 3 PPM", choices=(1, 2, 3)),
     "outputs": Param(10, "snapshots after t = 0", lo=1),
     "ppc": Param(4, "particles per cell in both materials (mpm, pic)", lo=1, hi=64),
     "ambient_energy": Param(0.0, "ambient internal energy as a fraction of the blast's",

@@ -18,7 +18,7 @@ PARAMS = {
     "ny": Param(60, "cells along y", lo=1),
     "t_end": Param(7.08, "end time", lo=0.0, lo_open=True, hi=7.3),
     "cfl": Param(0.5, "Courant number", lo=0.0, hi=1.0, lo_open=True),
-    "remap_order": Param(2, "1 donor cell, 2 van Leer", choices=(1, 2)),
+    "remap_order": Param(2, "1 donor cell, 2 van Leer, 3 PPM", choices=(1, 2, 3)),
     "gas_dynamics": Param("auto", "auto (inferred), on or off", choices=("auto", "on", "off")),
     "outputs": Param(4, "snapshots after t = 0", lo=1),
     "ppc": Param(1, "particles per cell in the cross (mpm, pic)", lo=1, hi=64),

@@ -23,7 +23,7 @@ PARAMS = {
     "geometry": Param("planar", "planar (1D strip), cylindrical (planar 2D, radial) or "
                       "axisymmetric (spherical)",
                       choices=("planar", "cylindrical", "axisymmetric")),
-    "remap_order": Param(2, "1 donor cell, 2 van Leer", choices=(1, 2)),
+    "remap_order": Param(2, "1 donor cell, 2 van Leer, 3 PPM", choices=(1, 2, 3)),
     "outputs": Param(4, "snapshots after t = 0", lo=1),
 }
 GAMMA = 5.0 / 3.0

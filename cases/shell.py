@@ -19,7 +19,7 @@ PARAMS = {
     "ny": Param(110, "cells along r", lo=1),
     "t_end": Param(0.45, "end time", lo=0.0, lo_open=True),
     "cfl": Param(0.5, "Courant number", lo=0.0, hi=1.0, lo_open=True),
-    "remap_order": Param(2, "1 donor cell, 2 van Leer", choices=(1, 2)),
+    "remap_order": Param(2, "1 donor cell, 2 van Leer, 3 PPM", choices=(1, 2, 3)),
     "outputs": Param(9, "snapshots after t = 0", lo=1),
     "ppc": Param(1, "particles per cell in the gas and the shell (mpm, pic)", lo=1, hi=64),
     "max_per_cell": Param(4, "merge above this many particles per cell", lo=1),

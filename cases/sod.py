@@ -16,7 +16,7 @@ PARAMS = {
     "t_end": Param(0.2, "end time", lo=0.0, lo_open=True),
     "cfl": Param(0.5, "Courant number", lo=0.0, hi=1.0, lo_open=True),
     "direction": Param("x", "the tube's axis", choices=("x", "y")),
-    "remap_order": Param(2, "1 donor cell, 2 van Leer", choices=(1, 2)),
+    "remap_order": Param(2, "1 donor cell, 2 van Leer, 3 PPM", choices=(1, 2, 3)),
     "outputs": Param(4, "snapshots after t = 0", lo=1),
     "problem": Param("sod", "sod, or toro123 (Toro's test 2: two strong rarefactions, near "
                      "vacuum in the middle, t_end 0.15, outflow ends)", choices=("sod", "toro123")),

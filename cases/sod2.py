@@ -15,7 +15,7 @@ PARAMS = {
     "ny": Param(2, "cells along y", lo=1),
     "t_end": Param(0.2, "end time", lo=0.0, lo_open=True),
     "cfl": Param(0.5, "Courant number", lo=0.0, hi=1.0, lo_open=True),
-    "remap_order": Param(2, "1 donor cell, 2 van Leer", choices=(1, 2)),
+    "remap_order": Param(2, "1 donor cell, 2 van Leer, 3 PPM", choices=(1, 2, 3)),
     "outputs": Param(4, "snapshots after t = 0", lo=1),
 }
 LEFT, GL = (1.0, 0.0, 1.0), 1.4

@@ -139,13 +139,13 @@ cdef inline void material_flux(int order, double fvol, double sgn, double vD, do
     it: donor state, plus (order 2, where up-, donor and downwind cells all hold it) the limited
     correction; never more mass than the donor holds."""
     cdef double lim = 0.0, mD = rD * vD
-    if order == 2 and smooth:
+    if order >= 2 and smooth:
         lim = limited(rU, rD, rA, fabs(fvol) / vD, 1.0)
     fm[0] = fvol * (rD + lim)
     if fabs(fm[0]) > mD:
         fm[0] = sgn * mD
     lim = 0.0
-    if order == 2 and smooth:
+    if order >= 2 and smooth:
         lim = limited(eU, eD, eA, fabs(fm[0]) / mD, 1.0)
     fe[0] = fm[0] * (eD + lim)
 
@@ -229,3 +229,75 @@ cdef inline void settle(double V0, double M0, double through_v, double through_m
     en[0] = b[2] if r < b[2] else (b[3] if r > b[3] else r)
     vm[0] = mm[0] / rn[0]
     em[0] = mm[0] * en[0]
+
+
+# ---- PPM (Colella & Woodward 1984; docs/method.md, "PPM remap") --------------------------------
+# Cell averages a_j on cells of widths w_j (the sweep's coordinate: volume for density, mass for
+# specific energy and velocity). Non-uniform formulas of CW84 eqs. (1.6)-(1.8), the parabola's
+# monotonicity constraint (1.10), and its average over the part of the donor that crosses a face.
+
+cdef inline double ppm_slope(double am, double a, double ap, double wm, double w,
+                             double wp) noexcept nogil:
+    """The monotonised mean slope delta_m a_j (CW84 eqs. 1.7, 1.8): 0 at an extremum, else the
+    slope at most twice either one-sided difference."""
+    cdef double dl = a - am, dr = ap - a, d, lim
+    if dl * dr <= 0.0:
+        return 0.0
+    d = w / (wm + w + wp) * ((2.0 * wm + w) / (wp + w) * dr + (w + 2.0 * wp) / (wm + w) * dl)
+    lim = 2.0 * fabs(dl)
+    if 2.0 * fabs(dr) < lim:
+        lim = 2.0 * fabs(dr)
+    if fabs(d) < lim:
+        lim = fabs(d)
+    return lim if d > 0.0 else -lim
+
+
+cdef inline double ppm_edge(double a0, double a1, double a2, double a3, double w0, double w1,
+                            double w2, double w3, double s1, double s2) noexcept nogil:
+    """The value at the edge between cells 1 and 2 (CW84 eq. 1.6) from the averages a0..a3,
+    widths w0..w3 and the monotonised slopes s1, s2 of cells 1 and 2; held between a1 and a2
+    (it is there in exact arithmetic when s1, s2 are monotonised)."""
+    cdef double v, lo, hi
+    v = (a1 + w1 / (w1 + w2) * (a2 - a1) + 1.0 / (w0 + w1 + w2 + w3) * (
+        2.0 * w2 * w1 / (w1 + w2) * ((w0 + w1) / (2.0 * w1 + w2) - (w3 + w2) / (2.0 * w2 + w1))
+        * (a2 - a1) - w1 * (w0 + w1) / (2.0 * w1 + w2) * s2
+        + w2 * (w2 + w3) / (w1 + 2.0 * w2) * s1))
+    lo = a1 if a1 < a2 else a2
+    hi = a2 if a1 < a2 else a1
+    if v < lo:
+        return lo
+    if v > hi:
+        return hi
+    return v
+
+
+cdef inline double ppm_face(double* a, double* w, double x, bint right) noexcept nogil:
+    """Mean of the donor's (a[2]) monotonised parabola over the fraction x of its width next to
+    its right edge (right) or left edge, from the five averages a[0..4] and widths w[0..4]."""
+    cdef double s1, s2, s3, aL, aR, da, a6, q
+    s1 = ppm_slope(a[0], a[1], a[2], w[0], w[1], w[2])
+    s2 = ppm_slope(a[1], a[2], a[3], w[1], w[2], w[3])
+    s3 = ppm_slope(a[2], a[3], a[4], w[2], w[3], w[4])
+    aL = ppm_edge(a[0], a[1], a[2], a[3], w[0], w[1], w[2], w[3], s1, s2)
+    aR = ppm_edge(a[1], a[2], a[3], a[4], w[1], w[2], w[3], w[4], s2, s3)
+    # monotonicity (CW84 eq. 1.10): flat at an extremum, else no new extremum inside the cell
+    if (aR - a[2]) * (a[2] - aL) <= 0.0:
+        return a[2]
+    da = aR - aL
+    q = da * (a[2] - 0.5 * (aL + aR))
+    if q > da * da / 6.0:
+        aL = 3.0 * a[2] - 2.0 * aR
+    elif q < -da * da / 6.0:
+        aR = 3.0 * a[2] - 2.0 * aL
+    da = aR - aL
+    a6 = 6.0 * a[2] - 3.0 * (aL + aR)
+    if x > 1.0:
+        x = 1.0
+    if right:
+        return aR - 0.5 * x * (da - (1.0 - 2.0 * x / 3.0) * a6)
+    return aL + 0.5 * x * (da + (1.0 - 2.0 * x / 3.0) * a6)
+
+
+cdef inline bint positive5(double* w) noexcept nogil:
+    """All five widths of a PPM stencil positive (else the caller falls back to order 2)."""
+    return w[0] > 0.0 and w[1] > 0.0 and w[2] > 0.0 and w[3] > 0.0 and w[4] > 0.0

@@ -11,7 +11,8 @@ from libc.math cimport sqrt, fabs
 from cython.parallel cimport prange
 
 from mmpc._inline cimport (clamp, conc_class, conc_fill, cut, eos_c2, eos_p, floored,
-                            material_flux, remnant_bounds, settle, swept_volume, walk)
+                            material_flux, positive5, ppm_face, remnant_bounds, settle,
+                            swept_volume, walk)
 
 cdef double VF_SOUND = 1e-4   # fractions below this do not limit the time step (they carry
 #                              less than 1e-4 of the cell pressure)
@@ -179,6 +180,35 @@ def advect_mm(bint first, int order, double[:, :, :] vf, double[:, :, :] rho_m,
                       cut(r0, r1, blk + 1, nb), prev)
 
 
+cdef inline bint ppm_material(double fvol, double sgn, double vD, double[:, :, :] vf,
+                             double[:, :, :] rho_m, double[:, :, :] e_m, Py_ssize_t m,
+                             Py_ssize_t r, Py_ssize_t D, Py_ssize_t NC, double* pv,
+                             double* fm, double* fe) noexcept nogil:
+    """Order 3: material m's mass and energy flux for its volume flux fvol out of donor D (which
+    holds the volume vD of it) from PPM on the five cells D-2..D+2 of line r, when every one
+    holds the material (else False: the caller takes order 2). The parabola of rho_m in the
+    cells' volume coordinate (widths pv, the pre-sweep volumes), of e_m in the mass coordinate
+    (widths rho_m pv), each averaged over the crossing fraction of the donor's material
+    (|fvol| / vD, |fm| / mD); never more mass than the donor holds."""
+    cdef double ra[5], ea[5], wm[5]
+    cdef double mD = rho_m[m, r, D] * vD
+    cdef Py_ssize_t q, c
+    for q in range(5):
+        c = clamp(D - 2 + q, NC)
+        if vf[m, r, c] <= 0.0:
+            return False
+        ra[q] = rho_m[m, r, c]
+        ea[q] = e_m[m, r, c]
+        wm[q] = ra[q] * pv[q]
+    if not (positive5(pv) and positive5(wm)) or vD <= 0.0:
+        return False
+    fm[0] = fvol * ppm_face(ra, pv, fabs(fvol) / vD, sgn > 0.0)
+    if fabs(fm[0]) > mD:
+        fm[0] = sgn * mD
+    fe[0] = fm[0] * ppm_face(ea, wm, fabs(fm[0]) / mD, sgn > 0.0)
+    return True
+
+
 cdef void _mm_lines(bint first, int order, double[:, :, :] vf, double[:, :, :] rho_m,
                     double[:, :, :] e_m, double[:, :] own, double[:, :] other, double[:, :] vol,
                     double[:, :] mf, double[:, :] ef, double[:, :, :] fv, double[:, :, :] fm,
@@ -190,6 +220,7 @@ cdef void _mm_lines(bint first, int order, double[:, :, :] vf, double[:, :, :] r
     cdef double f, sgn, rem, tot, take, pvD, pv, vpost, vm, mm, em, vsum, msum, esum, lim, sig
     cdef double mD, M0, V0, rn, en
     cdef double bnd[4]
+    cdef double pv5[5]
     # lines are independent: walk them in memory order (the y sweep's transposed arrays are
     # contiguous across lines, so there the faces and cells go line-interleaved)
     cdef bint along = vf.strides[2] <= vf.strides[1]
@@ -204,6 +235,9 @@ cdef void _mm_lines(bint first, int order, double[:, :, :] vf, double[:, :, :] r
             else:
                 D = clamp(j, NC); A = clamp(j - 1, NC); U = clamp(j + 1, NC); sgn = -1.0
             pvD = swept_volume(first, vol, own, other, r, D)
+            if order == 3:
+                for c in range(5):
+                    pv5[c] = swept_volume(first, vol, own, other, r, clamp(D - 2 + c, NC))
             for m in range(nm):
                 av[m] = vf[m, r, D] * pvD
                 cl[m] = conc_class(vf[m, r, D], vf[m, r, A], vf[m, r, U])
@@ -216,10 +250,12 @@ cdef void _mm_lines(bint first, int order, double[:, :, :] vf, double[:, :, :] r
                     fm[m, r, j] = 0.0
                     fe[m, r, j] = 0.0
                     continue
-                material_flux(order, fv[m, r, j], sgn, av[m], rho_m[m, r, U],
-                              rho_m[m, r, D], rho_m[m, r, A], e_m[m, r, U], e_m[m, r, D],
-                              e_m[m, r, A], vf[m, r, U] > 0.0 and vf[m, r, A] > 0.0,
-                              &fm[m, r, j], &fe[m, r, j])
+                if order != 3 or not ppm_material(fv[m, r, j], sgn, av[m], vf, rho_m, e_m, m,
+                                                  r, D, NC, pv5, &fm[m, r, j], &fe[m, r, j]):
+                    material_flux(order, fv[m, r, j], sgn, av[m], rho_m[m, r, U],
+                                  rho_m[m, r, D], rho_m[m, r, A], e_m[m, r, U], e_m[m, r, D],
+                                  e_m[m, r, A], vf[m, r, U] > 0.0 and vf[m, r, A] > 0.0,
+                                  &fm[m, r, j], &fe[m, r, j])
                 mf[r, j] += fm[m, r, j]
                 ef[r, j] += fe[m, r, j]
     for r in range(rb0, rb1):

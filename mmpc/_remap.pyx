@@ -7,12 +7,15 @@
 # own direction in the second (CloverLeaf advec_cell).
 #
 # order == 1: donor cell; order == 2: donor cell plus the van Leer-type limited correction of
-# CloverLeaf (the paper's §2.1a), with Courant number sigma of volume (density) or mass (energy).
+# CloverLeaf (the paper's §2.1a), with Courant number sigma of volume (density) or mass (energy);
+# order == 3: PPM (Colella & Woodward 1984; docs/method.md, "PPM remap"): the donor's monotonised
+# parabola in the sweep's volume (density) or mass (energy, velocity) coordinate, averaged over
+# the part that crosses the face; where a stencil width is not positive, order 2.
 # Stencil indices outside the arrays are clamped (they only ever touch ghost values).
 
 from libc.math cimport fabs
 
-from mmpc._inline cimport clamp, floored, limited
+from mmpc._inline cimport clamp, floored, limited, positive5, ppm_face
 
 def advect_cells_x(bint first, int order, double[:, ::1] rho, double[:, ::1] e,
                    double[:, ::1] vfx, double[:, ::1] vfy, double[:, ::1] mfx,
@@ -23,8 +26,9 @@ def advect_cells_x(bint first, int order, double[:, ::1] rho, double[:, ::1] e,
     rho, e: cells, updated in place (Lagrangian -> remapped in x).
     vfx, vfy: face volume fluxes of the step.  mfx, efx: x-face mass and energy fluxes (out).
     """
-    cdef Py_ssize_t k, i, NX = rho.shape[1], don, up, dn, dif
+    cdef Py_ssize_t k, i, NX = rho.shape[1], don, up, dn, dif, q, c
     cdef double f, pv, sig, lim, wr, m_pre, m_post, v_post, dvy
+    cdef double ra[5], ea[5], wv[5], wm[5]
     with nogil:
         for k in range(k0, k1):
             for i in range(NX + 1):
@@ -37,6 +41,19 @@ def advect_cells_x(bint first, int order, double[:, ::1] rho, double[:, ::1] e,
                     mfx[k, i] = f * rho[k, don]
                     efx[k, i] = mfx[k, i] * e[k, don]
                     continue
+                if order == 3:
+                    for q in range(5):
+                        c = clamp(don - 2 + q, NX)
+                        ra[q] = rho[k, c]
+                        ea[q] = e[k, c]
+                        wv[q] = dxc[c] * dyc[k] * rc[k] + vfx[k, c + 1] - vfx[k, c]
+                        if first:
+                            wv[q] = wv[q] + vfy[k + 1, c] - vfy[k, c]
+                        wm[q] = ra[q] * wv[q]
+                    if positive5(wv) and positive5(wm):
+                        mfx[k, i] = f * ppm_face(ra, wv, fabs(f) / wv[2], f > 0.0)
+                        efx[k, i] = mfx[k, i] * ppm_face(ea, wm, fabs(mfx[k, i]) / wm[2], f > 0.0)
+                        continue
                 pv = dxc[don] * dyc[k] * rc[k] + vfx[k, don + 1] - vfx[k, don]
                 if first:
                     pv = pv + vfy[k + 1, don] - vfy[k, don]
@@ -63,8 +80,9 @@ def advect_cells_y(bint first, int order, double[:, ::1] rho, double[:, ::1] e,
                    double[:, ::1] efy, double[::1] dxc, double[::1] dyc, double[::1] rc,
                    int i0, int i1):
     """y sweep of cell mass and energy on columns [i0, i1), all rows (see advect_cells_x)."""
-    cdef Py_ssize_t k, i, NY = rho.shape[0], don, up, dn, dif
+    cdef Py_ssize_t k, i, NY = rho.shape[0], don, up, dn, dif, q, c
     cdef double f, pv, sig, lim, wr, m_pre, m_post, v_post, dvx
+    cdef double ra[5], ea[5], wv[5], wm[5]
     with nogil:
         for k in range(NY + 1):
             for i in range(i0, i1):
@@ -77,6 +95,19 @@ def advect_cells_y(bint first, int order, double[:, ::1] rho, double[:, ::1] e,
                     mfy[k, i] = f * rho[don, i]
                     efy[k, i] = mfy[k, i] * e[don, i]
                     continue
+                if order == 3:
+                    for q in range(5):
+                        c = clamp(don - 2 + q, NY)
+                        ra[q] = rho[c, i]
+                        ea[q] = e[c, i]
+                        wv[q] = dxc[i] * dyc[c] * rc[c] + vfy[c + 1, i] - vfy[c, i]
+                        if first:
+                            wv[q] = wv[q] + vfx[c, i + 1] - vfx[c, i]
+                        wm[q] = ra[q] * wv[q]
+                    if positive5(wv) and positive5(wm):
+                        mfy[k, i] = f * ppm_face(ra, wv, fabs(f) / wv[2], f > 0.0)
+                        efy[k, i] = mfy[k, i] * ppm_face(ea, wm, fabs(mfy[k, i]) / wm[2], f > 0.0)
+                        continue
                 pv = dxc[i] * dyc[don] * rc[don] + vfy[don + 1, i] - vfy[don, i]
                 if first:
                     pv = pv + vfx[don, i + 1] - vfx[don, i]
@@ -175,8 +206,10 @@ def advect_mom_x(bint first, int order, double[:, ::1] rho, double[:, ::1] ux,
     dk[k, i] (given the same limited upwind velocities as the momentum flux, so the sum of
     kinetic and internal energy is conserved); ke_to_cells hands it to the cells.
     """
-    cdef Py_ssize_t k, i, NX = rho.shape[1], NN = NX + 1, don, up, dn
+    cdef Py_ssize_t k, i, NX = rho.shape[1], NN = NX + 1, don, up, dn, q, c
     cdef double pv0, pv1, pv2, pv3, sig, w, wdif, lim, ax, ay, kpre, nx_, ny_, ox, oy
+    cdef double wq[5], xa[5], ya[5]
+    cdef bint done
     with nogil:
         for k in range(k0, k1):
             # dual-face mass flux at cell centre j (between nodes j and j+1)
@@ -206,7 +239,19 @@ def advect_mom_x(bint first, int order, double[:, ::1] rho, double[:, ::1] ux,
                     wdif = dxc[clamp(i - 1, NX)]
                 ax = ux[k, don]
                 ay = uy[k, don]
-                if order == 2 and mpre[don] > 0.0:
+                done = False
+                if order == 3:
+                    for q in range(5):
+                        c = clamp(don - 2 + q, NN)
+                        wq[q] = mpre[c]
+                        xa[q] = ux[k, c]
+                        ya[q] = uy[k, c]
+                    if positive5(wq):
+                        sig = fabs(nflux[i]) / mpre[don]
+                        ax = ppm_face(xa, wq, sig, nflux[i] >= 0.0)
+                        ay = ppm_face(ya, wq, sig, nflux[i] >= 0.0)
+                        done = True
+                if not done and order >= 2 and mpre[don] > 0.0:
                     sig = fabs(nflux[i]) / mpre[don]
                     if sig > 1.0: sig = 1.0
                     w = dxc[i]
@@ -253,8 +298,10 @@ def advect_mom_y(bint first, int order, double[:, ::1] rho, double[:, ::1] ux,
     Work arrays are 2D, node-shaped (NY+1, NX+1), so that the loops run along rows.
     nflux[k, i]: dual-face flux at the centre of cell row k, between node rows k and k+1.
     """
-    cdef Py_ssize_t k, i, NY = rho.shape[0], NN = NY + 1, don, up, dn
+    cdef Py_ssize_t k, i, NY = rho.shape[0], NN = NY + 1, don, up, dn, q, c
     cdef double pv0, pv1, pv2, pv3, sig, w, wdif, lim, ax, ay, kpre, nx_, ny_, ox, oy
+    cdef double wq[5], xa[5], ya[5]
+    cdef bint done
     with nogil:
         for k in range(NY):
             for i in range(i0, i1):
@@ -287,7 +334,19 @@ def advect_mom_y(bint first, int order, double[:, ::1] rho, double[:, ::1] ux,
                     wdif = dyc[clamp(k - 1, NY)]
                 ax = ux[don, i]
                 ay = uy[don, i]
-                if order == 2 and mpre[don, i] > 0.0:
+                done = False
+                if order == 3:
+                    for q in range(5):
+                        c = clamp(don - 2 + q, NN)
+                        wq[q] = mpre[c, i]
+                        xa[q] = ux[c, i]
+                        ya[q] = uy[c, i]
+                    if positive5(wq):
+                        sig = fabs(nflux[k, i]) / mpre[don, i]
+                        ax = ppm_face(xa, wq, sig, nflux[k, i] >= 0.0)
+                        ay = ppm_face(ya, wq, sig, nflux[k, i] >= 0.0)
+                        done = True
+                if not done and order >= 2 and mpre[don, i] > 0.0:
                     sig = fabs(nflux[k, i]) / mpre[don, i]
                     if sig > 1.0: sig = 1.0
                     w = dyc[k]

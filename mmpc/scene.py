@@ -351,7 +351,8 @@ class Control:
 
 @dataclass(frozen=True)
 class Numerics:
-    """Scheme choices. remap_order 1 = donor cell, 2 = van Leer-limited (default).
+    """Scheme choices. remap_order 1 = donor cell, 2 = van Leer-limited (default), 3 = PPM
+    (Colella & Woodward 1984; docs/method.md, "PPM remap").
     Viscosity q = rho (q_quad J^2 + q_lin c |J|) in compression. dvol_max: largest relative
     volume change per step; dt_growth: largest ratio of consecutive steps; subsample: points per
     cell side for volume fractions of curved region boundaries."""
@@ -366,7 +367,7 @@ class Numerics:
     hourglass: float = 0.1  # viscous hourglass damping of pure Lagrangian runs (remap off)
 
     def __post_init__(self):
-        _choice("remap_order", self.remap_order, (1, 2))
+        _choice("remap_order", self.remap_order, (1, 2, 3))
         _num("q_quad", self.q_quad, lo=0.0)
         _num("q_lin", self.q_lin, lo=0.0)
         _num("dvol_max", self.dvol_max, lo=0.0, hi=1.0, lo_open=True)

@@ -1,0 +1,94 @@
+"""The hard cases of test_hard_cases.py with the PPM remap (remap_order = 3, issue 19): the same
+cases, methods, invariants after every step (Watch) and assertions as there. With particles,
+PPM is the momentum remap's and the grid materials' of the grid sweeps; a particle sweep's grid
+materials take the limited (order 2) correction (docs/decisions.md, "PPM remap")."""
+import numpy as np
+import pytest
+
+from conftest import run_case
+from test_hard_cases import PIC_EMPTY, Watch, hard
+
+PPM = 3
+# with particles, PPM reaches only the momentum remap and the grid sweeps: the particle
+# versions run with -m slow (the default suite has the grid-only ones, a few seconds)
+SLOW = pytest.mark.slow
+
+
+@pytest.mark.parametrize("geometry", ["planar", "cylindrical", "axisymmetric"])
+def test_noh_ppm(geometry):
+    hard("noh", None, geometry=geometry, nx=40, ny=2 if geometry == "planar" else 40,
+         remap_order=PPM)
+
+
+@pytest.mark.parametrize("method,coverage", [
+    ("grid", None), pytest.param("mpm", "all", marks=SLOW), pytest.param("mpm", "band", marks=SLOW)])
+def test_sedov_near_zero_ambient_ppm(method, coverage):
+    r, w = hard("blast", method, coverage, nx=40, ny=40, size=4.0, t_end=20.0, ppc=1,
+                ambient_energy=1e-12, remap_order=PPM)
+    assert abs(r.summary["errors"]["shock_radius_rel_error"]) < 0.1
+
+
+def test_toro_123_near_vacuum_ppm():
+    r, w = hard("sod", None, problem="toro123", t_end=0.15, nx=200, remap_order=PPM)
+    assert w.rho_min > 0
+
+
+@pytest.mark.parametrize("method,coverage", [
+    ("grid", None), pytest.param("mpm", "all", marks=SLOW), pytest.param("mpm", "band", marks=SLOW)])
+def test_shell_past_peak_compression_ppm(method, coverage):
+    r, w = hard("shell", method, coverage, nx=44, ny=44, t_end=0.55, remap_order=PPM)
+    assert r.summary["diagnostics"]["t_max_mean_gas_density"] < 0.55
+
+
+@pytest.mark.slow
+def test_shell_grid_full_resolution_small_step_ppm():
+    r, w = hard("shell", "grid", None, cfl=0.45, remap_order=PPM)
+    ref = run_case("shell", method="grid", remap_order=PPM)
+    ref = ref.summary["diagnostics"]["max_mean_gas_density"]
+    # the peak as at cfl 0.5 within 1 % (test_hard_cases.py: the step size moves it by < 0.1 %)
+    assert abs(r.summary["diagnostics"]["max_mean_gas_density"] / ref - 1) < 0.01
+
+
+@pytest.mark.slow
+def test_shell_grid_220_near_massless_node_ppm():
+    # as test_hard_cases.py: a healthy step at this cell size is ~4e-4, velocities stay ~1
+    steps, w = [], Watch()
+
+    def each(h):
+        w(h)
+        steps.append(h.state.dt_prev)
+        assert len(steps) < 2000, f"stalled at t = {h.state.t} with dt = {h.state.dt_prev:.1e}"
+    r = run_case("shell", method="grid", nx=220, ny=220, t_end=0.1, outputs=2, on_step=each,
+                 remap_order=PPM)
+    assert min(steps[5:]) > 1e-4
+    assert max(np.abs(r.state.ux).max(), np.abs(r.state.uy).max()) < 10.0
+
+
+@pytest.mark.parametrize("method,coverage", [
+    ("grid", None), ("mpm", "all"), ("mpm", "band"),
+    pytest.param("pic", "all", marks=pytest.mark.xfail(strict=True, reason=PIC_EMPTY))])
+def test_density_ratio_1e4_contact_ppm(method, coverage):
+    r, w = hard("square", method, coverage, ratio=1e4, nx=40, ny=40, t_end=3.0,
+                remap_order=PPM)
+    e = r.summary["errors"]
+    assert e["velocity_deviation"] < 1e-9 and e["pressure_deviation"] < 1e-9
+
+
+LONG = [
+    ("noh", None, None, dict(geometry="planar", nx=400, ny=2)),
+    ("noh", None, None, dict(geometry="cylindrical", nx=120, ny=120)),
+    ("noh", None, None, dict(geometry="axisymmetric", nx=120, ny=120)),
+    ("blast", "grid", None, dict(nx=120, ny=120, size=4.0, t_end=40.0, ambient_energy=1e-12)),
+    ("blast", "mpm", "all", dict(nx=120, ny=120, size=4.0, t_end=40.0, ambient_energy=1e-12)),
+    ("sod", None, None, dict(problem="toro123", nx=1000)),
+    ("shell", "grid", None, dict(t_end=0.6)),
+    ("square", "mpm", "all", dict(ratio=1e4, nx=120, ny=120)),
+]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case,method,coverage,params", LONG,
+                         ids=[f"{c}-{m or 'grid'}-{v or ''}-{'-'.join(map(str, p.values()))}"
+                              for c, m, v, p in LONG])
+def test_long_ppm(case, method, coverage, params):
+    hard(case, method, coverage, remap_order=PPM, **params)
