@@ -153,6 +153,9 @@ def advect_mm(bint first, int order, double[:, :, :] vf, double[:, :, :] rho_m,
     more of a material than the donor holds; materials of one class share pro rata. Within the
     first group a material that is not also on the far side goes first (the trailing edge of a
     body: the body's material leaves before the one that follows it).
+    Each material's mass and energy flux: its donor state plus, for order 2, the limited
+    correction (material_flux); order 3, PPM where the five cells around the donor hold it
+    (ppm_material), else as order 2.
     Out: fv, fm, fe (nmat, lines, cells+1) material volume, mass, energy fluxes; mf, ef their
     sums; vf, rho_m, e_m, rho, e updated in place. avail, cls (blocks, nmat): work, one row per
     block of lines; the lines are cut into that many blocks, run on as many threads (the

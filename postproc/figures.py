@@ -3,9 +3,11 @@ index (Markdown) with mmpc's numbers beside the paper's.
 
 Figures: density rasters of the cross with and without particles (paper Fig. 8); rho(x) of the
 steady shock, methods against the exact solution (Fig. 9); rho against radius for all cells of
-the blast, a panel per method (Fig. 11); the shell's mean gas density against time, methods
-compared (the 16.03 / 16.49 / ~25 figure); the blast's peak pressure on particles against the
-exact Sedov p_s(r0) (history, issue 10); particle counts against time.
+the blast, a panel per method (Fig. 11), and its 45-degree section (Fig. 12) -- the paper's grid
+baseline PPM (remap_order 3) beside MPM, PIC and mmpc's default van Leer grid remap; the shell's
+mean gas density against time, methods compared (the 16.03 / 16.49 / ~25 figure); the blast's
+peak pressure on particles against the exact Sedov p_s(r0) (history, issue 10); particle counts
+against time.
 `quick` runs everything at low resolution (for tests)."""
 from __future__ import annotations
 
@@ -17,6 +19,9 @@ import numpy as np
 os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
 
 METHODS = ("grid", "mpm", "pic")
+# the paper's grid baseline (EGAK's grid method, PPM, Colella & Woodward 1984): a grid run with
+# remap_order 3; "grid" is mmpc's default remap (van Leer). label -> (method, remap_order)
+COMPARED = {"ppm": ("grid", 3), "mpm": ("mpm", 2), "pic": ("pic", 2), "grid": ("grid", 2)}
 
 
 def _run(name, method, out=None, coverage=None, **params):
@@ -28,6 +33,11 @@ def _run(name, method, out=None, coverage=None, **params):
     res = run(sc, out, analyse=getattr(mod, "analyse", None), monitor=mon, case=name,
               on_step=lambda h: counts.append((h.state.t, h.part.n if h.part else 0)))
     return res, counts, mon
+
+
+def _label(label):
+    return {"ppm": "PPM (grid)", "grid": "grid (van Leer)", "mpm": "MPM",
+            "pic": "PIC"}[label]
 
 
 def _plt():
@@ -70,15 +80,16 @@ def shock1d(out: Path, quick: bool):
     fig, ax = plt.subplots(figsize=(7, 4))
     rows, counts = [], {}
     xs = None
-    for method, style in zip(METHODS, ("-", "--", ":")):
-        res, cnt, _ = _run("shock1d", method, nx=n, outputs=1)
-        counts[f"shock1d {method}"] = cnt
+    for label, style in zip(COMPARED, ("-", "--", ":", "-.")):
+        method, order = COMPARED[label]
+        res, cnt, _ = _run("shock1d", method, nx=n, outputs=1, remap_order=order)
+        counts[f"shock1d {label}"] = cnt
         s = res.state
         g = s.geom
         xs = g.xc[g.interior[1]]
-        ax.plot(xs, s.rho[g.interior].mean(axis=0), style, label=method)
+        ax.plot(xs, s.rho[g.interior].mean(axis=0), style, label=_label(label))
         e = res.summary["errors"]
-        rows.append(f"{method}: shock at {e['shock_position']:.2f} (exact 40), L1 "
+        rows.append(f"{_label(label)}: shock at {e['shock_position']:.2f} (exact 40), L1 "
                     f"{e['L1_density']:.3f}, oscillation {e['post_shock_oscillation']:.3f}")
     ax.plot(xs, np.where(xs < 40.0, 2.0, 1.0), "k-", lw=0.8, label="exact")
     ax.set_xlabel("x")
@@ -87,7 +98,7 @@ def shock1d(out: Path, quick: bool):
     ax.legend()
     save_figure(fig, out / "shock1d.png")
     return [("Seed problem 2: rho(x) at t = 10, methods against the exact shock (paper Fig. 9: "
-             "MPM close to PPM, PIC noisier)", ["shock1d.png"], rows)], counts
+             "MPM about the same as PPM, better than PIC)", ["shock1d.png"], rows)], counts
 
 
 def blast(out: Path, quick: bool):
@@ -95,13 +106,14 @@ def blast(out: Path, quick: bool):
     from mmpc.cases import load_case
     mod = load_case("blast")
     n, size = (60, 6.0) if quick else (200, 20.0)
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6), sharey=True)
+    fig, axes = plt.subplots(1, len(COMPARED), figsize=(4 * len(COMPARED), 3.6), sharey=True)
     rows, counts, sections = [], {}, {}
-    for ax, method in zip(axes, METHODS):
-        res, cnt, _ = _run("blast", method, nx=n, ny=n, size=size, outputs=1)
-        sections[method] = res.state
+    for ax, label in zip(axes, COMPARED):
+        method, order = COMPARED[label]
+        res, cnt, _ = _run("blast", method, nx=n, ny=n, size=size, outputs=1, remap_order=order)
+        sections[label] = res.state
         t_end = res.state.t
-        counts[f"blast {method}"] = cnt
+        counts[f"blast {label}"] = cnt
         r, _, rho = mod.radial_cells(res.state)
         sed = mod.exact(res.hydro.scene)
         R = sed.shock_radius(res.state.t)
@@ -109,10 +121,10 @@ def blast(out: Path, quick: bool):
         ax.plot(r[sel], rho[sel], ".", ms=1.5)
         rr = np.linspace(1e-3, 1.5 * R, 400)
         ax.plot(rr, sed.profile(rr, res.state.t)[0], "k-", lw=0.8)
-        ax.set_title(method)
+        ax.set_title(_label(label))
         ax.set_xlabel("r")
         e = res.summary["errors"]
-        rows.append(f"{method}: shock radius {e['shock_radius']:.3f} (exact "
+        rows.append(f"{_label(label)}: shock radius {e['shock_radius']:.3f} (exact "
                     f"{e['shock_radius_exact']:.3f}), half-max spread over angle "
                     f"{100 * e['shock_radius_half_max_spread']:.1f} %, particles max "
                     f"{res.summary['particles']['max']}")
@@ -120,12 +132,12 @@ def blast(out: Path, quick: bool):
     save_figure(fig, out / "blast_rho_r.png")
     # the section (paper Fig. 12): cells within 2 degrees of the 45-degree ray
     fig, ax = plt.subplots(figsize=(7, 4))
-    for method, style in zip(METHODS, ("-", "--", ":")):
-        st = sections[method]
+    for label, style in zip(COMPARED, ("-", "--", ":", "-.")):
+        st = sections[label]
         r, th, rho = mod.radial_cells(st)
         sel = np.abs(th - np.pi / 4) < np.radians(2.0)
         o = np.argsort(r[sel])
-        ax.plot(r[sel][o], rho[sel][o], style, label=method)
+        ax.plot(r[sel][o], rho[sel][o], style, label=_label(label))
     rr = np.linspace(1e-3, 1.5 * R, 400)
     ax.plot(rr, sed.profile(rr, t_end)[0], "k-", lw=0.8, label="exact")
     ax.set_xlim(0, 1.5 * R)
@@ -134,7 +146,7 @@ def blast(out: Path, quick: bool):
     ax.legend()
     save_figure(fig, out / "blast_section.png")
     return [("Seed problem 3: rho against radius for all cells at t = 100, a panel per method, "
-             "exact Sedov in black (paper Fig. 11: MPM close to PPM in symmetry, PIC worse)",
+             "exact Sedov in black (paper Fig. 11: MPM's accuracy close to PPM's, PIC worse)",
              ["blast_rho_r.png"], rows),
             ("Seed problem 3: rho along the 45-degree section (paper Fig. 12)",
              ["blast_section.png"], [])], counts

@@ -12,20 +12,24 @@ from pathlib import Path
 import numpy as np
 
 # method label -> (method, coverage, remap_order)
+# (grid-ppm: the paper's grid baseline, PPM after Colella & Woodward 1984, docs/method.md)
 METHODS = {"grid-donor": ("grid", None, 1), "grid-2nd": ("grid", None, 2),
+           "grid-ppm": ("grid", None, 3),
            "pic": ("pic", "all", 2), "mpm-all": ("mpm", "all", 2), "mpm-band": ("mpm", "band", 2),
            # a pure Lagrangian run (no remap; the mesh moves with the flow)
            "lagrangian": ("grid", None, 2)}
 
 # problem -> (error key, target error, methods, resolutions (quick, full), fixed params, ppcs)
 PROBLEMS = {
-    "cross": ("L1_density", (0.05, 0.01), ["grid-donor", "grid-2nd", "pic", "mpm-all", "mpm-band"],
+    "cross": ("L1_density", (0.05, 0.01), ["grid-donor", "grid-2nd", "grid-ppm", "pic", "mpm-all",
+                                           "mpm-band"],
               ([15, 30, 60, 120], [30, 60, 120, 240]), {}, [1, 4, 9]),
-    "sod": ("L1_density", 0.003, ["grid-donor", "grid-2nd", "lagrangian"],
+    "sod": ("L1_density", 0.003, ["grid-donor", "grid-2nd", "grid-ppm", "lagrangian"],
             ([50, 100, 200, 400], [100, 200, 400, 800]), {}, [None]),
-    "shock1d": ("L1_density", 0.5, ["grid-donor", "grid-2nd", "pic", "mpm-all"],
+    "shock1d": ("L1_density", 0.5, ["grid-donor", "grid-2nd", "grid-ppm", "pic", "mpm-all"],
                 ([25, 50, 100, 200], [50, 100, 200, 400]), {}, [4]),
-    "blast": ("shock_radius_rel_error", 0.01, ["grid-2nd", "pic", "mpm-all", "mpm-band"],
+    "blast": ("shock_radius_rel_error", 0.01,
+              ["grid-2nd", "grid-ppm", "pic", "mpm-all", "mpm-band"],
               ([20, 40, 80, 160], [50, 100, 200, 400]), {"size": 5.0, "t_end": 20.0}, [1]),
 }
 # the rotating disc (one revolution) at three Courant numbers: "vortex@cfl" runs case vortex

@@ -181,3 +181,27 @@ def test_remap_order_3_from_the_command_line():
     mod = cases.load_case("sod")
     sc = cases.build(mod, cases.resolve_params(mod, cases.parse_sets(["remap_order=3"])))
     assert sc.numerics.remap_order == 3
+
+
+def test_sod_ppm_x_and_y_agree_to_round_off():
+    # the y sweep is the x sweep transposed (sums may group differently): round-off only
+    rx = run_case("sod", nx=200, ny=2, direction="x", remap_order=3, outputs=1)
+    ry = run_case("sod", nx=2, ny=200, direction="y", remap_order=3, outputs=1)
+    ax = rx.state.rho[rx.state.geom.interior]
+    ay = ry.state.rho[ry.state.geom.interior].T
+    assert np.max(np.abs(ax - ay)) < 1e-12
+    assert rx.summary["steps"] == ry.summary["steps"]
+
+
+def test_ppm_threads_do_not_change_the_result(monkeypatch):
+    # the multi-material sweep runs its lines in blocks on threads; PPM reads only its own
+    # line: bit for bit with 1 and 3 threads (3 blocks on 2 cores: uneven cuts)
+    runs = []
+    for nt in ("1", "3"):
+        monkeypatch.setenv("MMPC_THREADS", nt)
+        r = run_case("shell", method="grid", nx=40, ny=40, t_end=0.1, outputs=1,
+                     remap_order=3)
+        runs.append([r.state.rho, r.state.e, r.state.ux, r.state.uy, r.state.vf,
+                     r.state.rho_m, r.state.e_m])
+    for a, b in zip(*runs):
+        assert np.array_equal(a, b)

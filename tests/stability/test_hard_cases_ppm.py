@@ -9,8 +9,8 @@ from conftest import run_case
 from test_hard_cases import PIC_EMPTY, Watch, hard
 
 PPM = 3
-# with particles, PPM reaches only the momentum remap and the grid sweeps: the particle
-# versions run with -m slow (the default suite has the grid-only ones, a few seconds)
+# with particles the particle sweeps advect the cells (PPM reaches the momentum remap only):
+# those versions run with -m slow; the default suite has the grid-only ones (a few seconds)
 SLOW = pytest.mark.slow
 
 
@@ -21,7 +21,8 @@ def test_noh_ppm(geometry):
 
 
 @pytest.mark.parametrize("method,coverage", [
-    ("grid", None), pytest.param("mpm", "all", marks=SLOW), pytest.param("mpm", "band", marks=SLOW)])
+    ("grid", None), pytest.param("mpm", "all", marks=SLOW),
+    pytest.param("mpm", "band", marks=SLOW)])
 def test_sedov_near_zero_ambient_ppm(method, coverage):
     r, w = hard("blast", method, coverage, nx=40, ny=40, size=4.0, t_end=20.0, ppc=1,
                 ambient_energy=1e-12, remap_order=PPM)
@@ -34,7 +35,8 @@ def test_toro_123_near_vacuum_ppm():
 
 
 @pytest.mark.parametrize("method,coverage", [
-    ("grid", None), pytest.param("mpm", "all", marks=SLOW), pytest.param("mpm", "band", marks=SLOW)])
+    ("grid", None), pytest.param("mpm", "all", marks=SLOW),
+    pytest.param("mpm", "band", marks=SLOW)])
 def test_shell_past_peak_compression_ppm(method, coverage):
     r, w = hard("shell", method, coverage, nx=44, ny=44, t_end=0.55, remap_order=PPM)
     assert r.summary["diagnostics"]["t_max_mean_gas_density"] < 0.55
