@@ -193,7 +193,9 @@ cdef inline bint ppm_material(double fvol, double sgn, double vD, double[:, :, :
     cells' volume coordinate (widths pv, the pre-sweep volumes), of e_m in the mass coordinate
     (widths rho_m pv), each averaged over the crossing fraction of the donor's material
     (|fvol| / vD, |fm| / mD); never more mass than the donor holds."""
-    cdef double ra[5], ea[5], wm[5]
+    cdef double ra[5]
+    cdef double ea[5]
+    cdef double wm[5]
     cdef double mD = rho_m[m, r, D] * vD
     cdef Py_ssize_t q, c
     for q in range(5):

@@ -28,7 +28,10 @@ def advect_cells_x(bint first, int order, double[:, ::1] rho, double[:, ::1] e,
     """
     cdef Py_ssize_t k, i, NX = rho.shape[1], don, up, dn, dif, q, c
     cdef double f, pv, sig, lim, wr, m_pre, m_post, v_post, dvy
-    cdef double ra[5], ea[5], wv[5], wm[5]
+    cdef double ra[5]
+    cdef double ea[5]
+    cdef double wv[5]
+    cdef double wm[5]
     with nogil:
         for k in range(k0, k1):
             for i in range(NX + 1):
@@ -82,7 +85,10 @@ def advect_cells_y(bint first, int order, double[:, ::1] rho, double[:, ::1] e,
     """y sweep of cell mass and energy on columns [i0, i1), all rows (see advect_cells_x)."""
     cdef Py_ssize_t k, i, NY = rho.shape[0], don, up, dn, dif, q, c
     cdef double f, pv, sig, lim, wr, m_pre, m_post, v_post, dvx
-    cdef double ra[5], ea[5], wv[5], wm[5]
+    cdef double ra[5]
+    cdef double ea[5]
+    cdef double wv[5]
+    cdef double wm[5]
     with nogil:
         for k in range(NY + 1):
             for i in range(i0, i1):
@@ -208,7 +214,9 @@ def advect_mom_x(bint first, int order, double[:, ::1] rho, double[:, ::1] ux,
     """
     cdef Py_ssize_t k, i, NX = rho.shape[1], NN = NX + 1, don, up, dn, q, c
     cdef double pv0, pv1, pv2, pv3, sig, w, wdif, lim, ax, ay, kpre, nx_, ny_, ox, oy
-    cdef double wq[5], xa[5], ya[5]
+    cdef double wq[5]
+    cdef double xa[5]
+    cdef double ya[5]
     cdef bint done
     with nogil:
         for k in range(k0, k1):
@@ -300,7 +308,9 @@ def advect_mom_y(bint first, int order, double[:, ::1] rho, double[:, ::1] ux,
     """
     cdef Py_ssize_t k, i, NY = rho.shape[0], NN = NY + 1, don, up, dn, q, c
     cdef double pv0, pv1, pv2, pv3, sig, w, wdif, lim, ax, ay, kpre, nx_, ny_, ox, oy
-    cdef double wq[5], xa[5], ya[5]
+    cdef double wq[5]
+    cdef double xa[5]
+    cdef double ya[5]
     cdef bint done
     with nogil:
         for k in range(NY):
