@@ -94,3 +94,61 @@ LONG = [
                               for c, m, v, p in LONG])
 def test_long_ppm(case, method, coverage, params):
     hard(case, method, coverage, remap_order=PPM, **params)
+
+
+def _ppm_scene(name, method, coverage=None, **params):
+    """A case's scene with remap_order 3 set on its Numerics (for cases that do not declare
+    remap_order themselves)."""
+    import dataclasses
+    from mmpc import cases
+    mod = cases.load_case(name)
+    sc = cases.build(mod, cases.resolve_params(mod, params), method, coverage)
+    return mod, dataclasses.replace(sc, numerics=dataclasses.replace(sc.numerics,
+                                                                    remap_order=PPM))
+
+
+@SLOW
+@pytest.mark.parametrize("coverage", ["all", "band"])
+def test_particle_storm_ppm(coverage):
+    # the frozen rotation of test_hard_cases.py: counts bounded by the cap, no vanishing
+    # particle, the suite's invariants every step (pure advection on particles: the particle
+    # sweeps advect the cells and there is no momentum remap, so order 3 runs the order-2
+    # arithmetic; -m slow)
+    from mmpc import run
+    mod, sc = _ppm_scene("vortex", "mpm", coverage, t_end=0.5)
+    w = Watch()
+    vmin = [np.inf]
+
+    def hook(h):
+        w(h)
+        P = h.part
+        if P.n:
+            cv = h.state.geom.vol[P.pk[:P.n], P.pi[:P.n]]
+            vmin[0] = min(vmin[0], float((P.vol[:P.n] / cv).min()))
+    run(sc, on_step=hook)
+    assert w.pmax <= 4 * 4 * 40 * 40
+    assert vmin[0] > 1e-14
+
+
+def test_momentum_guard_opposed_corners_ppm():
+    # test_hard_cases.py's cell whose corner velocities cancel at its particles, with PPM
+    from mmpc import (Boundaries, Control, Everywhere, Grid, IdealGas, Material, Numerics,
+                      Particles, Rect, Region, Scene)
+    from mmpc.checks import particle_invariants
+    from mmpc.driver import Hydro
+
+    def shear(x, y):
+        return np.where((np.round(x * 4) + np.round(y * 4)) % 2 == 0, 1.0, -1.0) * 0.01, 0 * x
+
+    sc = Scene(grid=Grid(0, 1, 0, 1, 4, 4),
+               materials=[Material("a", IdealGas(1.4)), Material("b", IdealGas(1.4))],
+               regions=[Region(Everywhere(), "a", 1.0, 1.0, velocity=shear),
+                        Region(Rect(0.25, 0.75, 0.25, 0.75), "b", 2.0, 1.0, velocity=shear)],
+               control=Control(t_end=1.0), boundaries=Boundaries(),
+               numerics=Numerics(remap_order=PPM),
+               particles=Particles(method="mpm", materials=("b",), ppc=1))
+    h = Hydro(sc)
+    for _ in range(5):
+        h.step(h.choose_dt(1.0))
+        particle_invariants(h)
+    assert np.all(np.isfinite(h.part.x[:h.part.n]))
