@@ -182,8 +182,7 @@ cdef inline void remnant_bounds(double* b, double[:, :, ::1] prev, double[:, :, 
     cells without the material in the other sweep, took the raw quotient of two cancelled
     energy sums: e = 6e12 in the grid-only shell at cfl 0.45, NaN two steps later."""
     cdef double thr = 1e-9
-    cdef int k
-    for k in range(2):
+    while True:  # with the remnant threshold, then (if no neighbour passed it) without
         b[0] = 1e300
         b[1] = -1e300
         b[2] = 1e300
@@ -192,7 +191,7 @@ cdef inline void remnant_bounds(double* b, double[:, :, ::1] prev, double[:, :, 
         widen(b, vf[m, r, j], rho_m[m, r, j], e_m[m, r, j], thr)
         if j + 1 < vf.shape[2]:
             widen(b, vf[m, r, j + 1], rho_m[m, r, j + 1], e_m[m, r, j + 1], thr)
-        if b[1] >= b[0]:
+        if b[1] >= b[0] or thr == 0.0:
             return
         thr = 0.0
 
@@ -252,9 +251,9 @@ cdef inline double ppm_slope(double am, double a, double ap, double wm, double w
     return lim if d > 0.0 else -lim
 
 
-cdef inline double ppm_edge(double a0, double a1, double a2, double a3, double w0, double w1,
+cdef inline double ppm_edge(double a1, double a2, double w0, double w1,
                             double w2, double w3, double s1, double s2) noexcept nogil:
-    """The value at the edge between cells 1 and 2 (CW84 eq. 1.6) from the averages a0..a3,
+    """The value at the edge between cells 1 and 2 (CW84 eq. 1.6) from the averages a1, a2,
     widths w0..w3 and the monotonised slopes s1, s2 of cells 1 and 2; held between a1 and a2
     (it is there in exact arithmetic when s1, s2 are monotonised)."""
     cdef double v, lo, hi
@@ -278,8 +277,8 @@ cdef inline double ppm_face(double* a, double* w, double x, bint right) noexcept
     s1 = ppm_slope(a[0], a[1], a[2], w[0], w[1], w[2])
     s2 = ppm_slope(a[1], a[2], a[3], w[1], w[2], w[3])
     s3 = ppm_slope(a[2], a[3], a[4], w[2], w[3], w[4])
-    aL = ppm_edge(a[0], a[1], a[2], a[3], w[0], w[1], w[2], w[3], s1, s2)
-    aR = ppm_edge(a[1], a[2], a[3], a[4], w[1], w[2], w[3], w[4], s2, s3)
+    aL = ppm_edge(a[1], a[2], w[0], w[1], w[2], w[3], s1, s2)
+    aR = ppm_edge(a[2], a[3], w[1], w[2], w[3], w[4], s2, s3)
     # monotonicity (CW84 eq. 1.10): flat at an extremum, else no new extremum inside the cell
     if (aR - a[2]) * (a[2] - aL) <= 0.0:
         return a[2]

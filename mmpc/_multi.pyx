@@ -220,10 +220,10 @@ cdef void _mm_lines(bint first, int order, double[:, :, :] vf, double[:, :, :] r
                     double[:, :, :] fe, double[:, :] rho, double[:, :] e, double* av, int* cl,
                     Py_ssize_t rb0, Py_ssize_t rb1, double[:, :, ::1] prev) noexcept nogil:
     """advect_mm on the lines [rb0, rb1) (one block), av, cl its work."""
-    cdef Py_ssize_t nm = vf.shape[0], NC = vf.shape[2], r, j, m, D, A, U, c, a, b
+    cdef Py_ssize_t nm = vf.shape[0], NC = vf.shape[2], r = 0, j = 0, m, D, A, U, c, a, b
     cdef Py_ssize_t outer, inner
-    cdef double f, sgn, rem, tot, take, pvD, pv, vpost, vm, mm, em, vsum, msum, esum, lim, sig
-    cdef double mD, M0, V0, rn, en
+    cdef double f, sgn, pvD, pv, vpost, vm, mm, em, vsum, msum, esum
+    cdef double M0, V0, rn = 0.0, en = 0.0  # set by walk() / settle() before they are read
     cdef double bnd[4]
     cdef double pv5[5]
     # lines are independent: walk them in memory order (the y sweep's transposed arrays are

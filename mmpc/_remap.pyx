@@ -213,7 +213,7 @@ def advect_mom_x(bint first, int order, double[:, ::1] rho, double[:, ::1] ux,
     kinetic and internal energy is conserved); ke_to_cells hands it to the cells.
     """
     cdef Py_ssize_t k, i, NX = rho.shape[1], NN = NX + 1, don, up, dn, q, c
-    cdef double pv0, pv1, pv2, pv3, sig, w, wdif, lim, ax, ay, kpre, nx_, ny_, ox, oy
+    cdef double pv0, pv1, pv2, pv3, sig, w, wdif, ax, ay, kpre, nx_, ny_, ox, oy
     cdef double wq[5]
     cdef double xa[5]
     cdef double ya[5]
@@ -307,7 +307,7 @@ def advect_mom_y(bint first, int order, double[:, ::1] rho, double[:, ::1] ux,
     nflux[k, i]: dual-face flux at the centre of cell row k, between node rows k and k+1.
     """
     cdef Py_ssize_t k, i, NY = rho.shape[0], NN = NY + 1, don, up, dn, q, c
-    cdef double pv0, pv1, pv2, pv3, sig, w, wdif, lim, ax, ay, kpre, nx_, ny_, ox, oy
+    cdef double pv0, pv1, pv2, pv3, sig, w, wdif, ax, ay, kpre, nx_, ny_, ox, oy
     cdef double wq[5]
     cdef double xa[5]
     cdef double ya[5]
