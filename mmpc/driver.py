@@ -26,6 +26,7 @@ class StageTimer:
     def __init__(self):
         self.calls = {}
         self.seconds = {}
+        self.on = True
 
     @contextmanager
     def __call__(self, name):
@@ -33,8 +34,18 @@ class StageTimer:
         try:
             yield
         finally:
-            self.seconds[name] = self.seconds.get(name, 0.0) + time.perf_counter() - t0
-            self.calls[name] = self.calls.get(name, 0) + 1
+            if self.on:
+                self.seconds[name] = self.seconds.get(name, 0.0) + time.perf_counter() - t0
+                self.calls[name] = self.calls.get(name, 0) + 1
+
+    @contextmanager
+    def paused(self):
+        """Nothing recorded inside (the set-up's calls of stage bodies)."""
+        self.on = False
+        try:
+            yield
+        finally:
+            self.on = True
 
     def report(self):
         return [{"name": n, "calls": self.calls[n], "seconds": round(self.seconds[n], 6)}
@@ -212,8 +223,9 @@ class Hydro:
         self.ke_floor_added = 0.0
         self.ke_floor_m = np.array([scene.numerics.ke_floor and type(m.eos).__name__ == "IdealGas"
                                     for m in scene.materials], np.int32)
-        self.halo_cells("rho", "e", *self.mat_fields)
-        self.halo_nodes(self.state.ux, self.state.uy)
+        with self.timer.paused():  # set-up, not a stage of the steps
+            self.halo_cells("rho", "e", *self.mat_fields)
+            self.halo_nodes(self.state.ux, self.state.uy)
         self.lag = None
         if not scene.effects.remap:
             from .lagrangian import LagrangeMesh
@@ -222,10 +234,11 @@ class Hydro:
 
     @staticmethod
     def stage_names(scene: Scene):
-        """The stages one step runs, in order (`mmpc run CASE --explain`)."""
-        if not scene.effects.remap:
-            return ["lagrange_eos_viscosity_dt", "lagrange_predict", "lagrange_forces",
-                    "lagrange_move", "lagrange_energy"]
+        """The stages a run's steps run, in order (`mmpc run CASE --explain`); the names
+        summary.json's `stages` times (tests/test_plan.py compares them for every case and
+        method). The first stage chooses dt."""
+        if not scene.effects.remap:  # the moving mesh's step (mmpc/lagrangian.py)
+            return ["lagrange_eos_viscosity_dt", "lagrange_step"]
         gas, _ = resolve_effects(scene)
         parts = scene.particles.active
         if not gas:
@@ -234,7 +247,8 @@ class Hydro:
             hist = ["particles_history"] if parts and scene.particles.history else []
             vels = {r.velocity if not callable(r.velocity) else None for r in scene.regions}
             comp = ["advect_compression"] if len(vels) > 1 or None in vels else []
-            return (["face_fluxes"] + (["particles_move"] if parts else []) + hist + comp
+            return (["advection_dt", "face_fluxes"] + (["particles_move"] if parts else [])
+                    + hist + comp
                     + [f"{adv}_x", f"{adv}_y"] + (["particles_merge"] if parts else [])
                     + (["particles_band"] if parts and scene.particles.coverage == "band" else [])
                     + ["boundaries"])
