@@ -126,46 +126,61 @@ class LagrangeMesh:
             self.Fy[sl] += fy
 
     def step(self, dt):
-        rz = self.rz
-        X0, Y0, V0 = self.X, self.Y, self.V.copy()
-        ux0, uy0 = self.ux.copy(), self.uy.copy()
-        # predictor: half a step with u^n, p at n + 1/2
-        Xh = X0 + 0.5 * dt * ux0
-        Yh = Y0 + 0.5 * dt * uy0
+        """The four stages in order (the plan runs them one by one, mmpc/stages/lagrange.py)."""
+        self.predict(dt)
+        self.forces(dt)
+        self.move(dt)
+        self.energy(dt)
+
+    def predict(self, dt):
+        """Half a step with u^n: the predicted mesh and p at n + 1/2."""
+        self.X0, self.Y0, self.V0 = self.X, self.Y, self.V.copy()
+        self.ux0, self.uy0 = self.ux.copy(), self.uy.copy()
+        self.Xh = self.X0 + 0.5 * dt * self.ux0
+        self.Yh = self.Y0 + 0.5 * dt * self.uy0
         Ah = np.empty_like(self.A)
         Vh = np.empty_like(self.V)
-        _lagmesh.geometry(Xh, Yh, Ah, Vh, rz)
-        eh = self.e - (self.p + self.q) * (Vh - V0) / self.mass
-        ph = self._pressure(self.mass / Vh, eh)
-        # forces at the predicted mesh; node masses at time n (area-weighted in r-z)
-        # hourglass viscosity on the velocities at n (kappa rho c sqrt(A) per cell)
-        hw = np.ascontiguousarray(self.scene.numerics.hourglass * self.rho * self.cs
-                                  * np.sqrt(np.abs(self.A)))
-        _lagmesh.corner_forces(Xh, Yh, ph, self.q, self.Fx, self.Fy, hw, ux0, uy0)
-        self._external(Xh, Yh)
+        _lagmesh.geometry(self.Xh, self.Yh, Ah, Vh, self.rz)
+        eh = self.e - (self.p + self.q) * (Vh - self.V0) / self.mass
+        self.ph = self._pressure(self.mass / Vh, eh)
+
+    def forces(self, dt):
+        """Corner forces at the predicted mesh (hourglass viscosity on the velocities at n,
+        kappa rho c sqrt(A) per cell), pressure sides, node masses at time n (area-weighted in
+        r-z); the nodes accelerate."""
+        self.hw = np.ascontiguousarray(self.scene.numerics.hourglass * self.rho * self.cs
+                                       * np.sqrt(np.abs(self.A)))
+        _lagmesh.corner_forces(self.Xh, self.Yh, self.ph, self.q, self.Fx, self.Fy, self.hw,
+                               self.ux0, self.uy0)
+        self._external(self.Xh, self.Yh)
         _lagmesh.node_mass(self.rho, self.A, self.M)
-        mpl = self.rho * self.A  # planar cell masses at n (area-weighted momentum)
-        self.ux = ux0 + dt * self.Fx / self.M
-        self.uy = uy0 + dt * self.Fy / self.M
+        self.mpl = self.rho * self.A  # planar cell masses at n (area-weighted momentum)
+        self.ux = self.ux0 + dt * self.Fx / self.M
+        self.uy = self.uy0 + dt * self.Fy / self.M
         self.ux[self.fix_x] = 0.0
         self.uy[self.fix_y] = 0.0
-        # move the mesh with the time-centred velocity
-        self.X = X0 + 0.5 * dt * (ux0 + self.ux)
-        self.Y = Y0 + 0.5 * dt * (uy0 + self.uy)
-        _lagmesh.geometry(self.X, self.Y, self.A, self.V, rz)
+
+    def move(self, dt):
+        """The mesh moves with the time-centred velocity."""
+        self.X = self.X0 + 0.5 * dt * (self.ux0 + self.ux)
+        self.Y = self.Y0 + 0.5 * dt * (self.uy0 + self.uy)
+        _lagmesh.geometry(self.X, self.Y, self.A, self.V, self.rz)
         if (self.V <= 0.0).any():
             k, i = np.argwhere(self.V <= 0.0)[0]
             raise FloatingPointError(f"remap off: cell ({k}, {i}) turned inside out (the mesh "
                                      "tangled); a pure Lagrangian run cannot continue")
-        if rz:
-            self.e = self.e - (ph + self.q) * (self.V - V0) / self.mass
-            # the hourglass work as heat, per planar mass (the forces are area-weighted)
+
+    def energy(self, dt):
+        """Planar: the work of the corner forces (hourglass included); r-z: (p + q) dV and the
+        hourglass work as heat, per planar mass (the forces are area-weighted)."""
+        if self.rz:
+            self.e = self.e - (self.ph + self.q) * (self.V - self.V0) / self.mass
             z = np.zeros_like(self.e)
-            _lagmesh.compatible_energy(dt, Xh, Yh, z, z, ux0, uy0, self.ux, self.uy, mpl,
-                                       self.e, hw)
+            _lagmesh.compatible_energy(dt, self.Xh, self.Yh, z, z, self.ux0, self.uy0, self.ux,
+                                       self.uy, self.mpl, self.e, self.hw)
         else:
-            _lagmesh.compatible_energy(dt, Xh, Yh, ph, self.q, ux0, uy0, self.ux, self.uy,
-                                       self.mass, self.e, hw)
+            _lagmesh.compatible_energy(dt, self.Xh, self.Yh, self.ph, self.q, self.ux0,
+                                       self.uy0, self.ux, self.uy, self.mass, self.e, self.hw)
         self.rho = self.mass / self.V
 
     # ------------------------------------------------------------------ the state

@@ -16,7 +16,7 @@ import numpy as np
 from . import io
 from .io import folder
 from .driver import SIDES, Hydro
-from .scene import Scene
+from .scene import Scene, SceneError
 from .state import State
 from .state import cell_pressure as state_cell_pressure
 
@@ -161,38 +161,51 @@ def _stop_on_signals():
 
 def _save_checkpoint(out, hydro, n_out, wall, writer, totals0, n_initial, scene, case, method,
                      script=None):
-    """Every array the next step reads and the run's scalars, atomically: a crash while
-    writing leaves the previous checkpoint whole."""
+    """The run's checkpoint (Hydro.checkpoint: state | store | mesh) and the run's metadata,
+    atomically: a crash while writing leaves the previous checkpoint whole."""
     s, part = hydro.state, hydro.part
     mass0, energy0, mat0 = totals0
-    arrays = {k: v for k, v in s.arrays().items()}
-    arrays.update(_t=np.float64(s.t), _dt_prev=np.float64(s.dt_prev),
-                  _mass_out=hydro.mass_out, _ie_out=hydro.ie_out,
-                  _ke_floor=np.float64(hydro.ke_floor_added))
-    if part is not None:
-        arrays.update(part.arrays())
-        arrays["_pband"] = hydro.pband  # which cells hold which materials on particles
-    if hydro.lag is not None:
-        arrays.update(hydro.lag.arrays())  # the moved mesh and the cell masses
     pcount = {"initial": n_initial, "final": part.n if part else 0,
-              "max": hydro.n_max if part else 0}
+              "max": s.books.n_max if part else 0}
     meta = {"step": s.step, "n_out": n_out, "mass0": mass0, "energy0": energy0,
-            "materials0": mat0, "mass_out_m": hydro.mass_out_m.tolist(),
-            "particles": pcount, "next_id": part.next_id if part else 0,
-            "wall_s": wall, "entries": writer.entries, "case": case or scene.name,
-            "method": method, "params": dict(scene.params),
+            "materials0": mat0, "particles": pcount, "wall_s": wall, "entries": writer.entries,
+            "case": case or scene.name, "method": method, "params": dict(scene.params),
             "coverage": scene.particles.coverage if part is not None else None}
     if script is not None:  # a restart rebuilds the case from this script, if unchanged
         from .cases import script_hash
         meta.update(script=str(Path(script).resolve()), script_sha256=script_hash(script))
-    io.save_checkpoint(out / CHECKPOINT, arrays, meta)
+    io.save_checkpoint(out / CHECKPOINT, hydro.checkpoint(), meta)
+
+
+def _restore(scene, out, threads):
+    """The run a folder's checkpoint holds (older schemas kept their books in the metadata)."""
+    for tmp in out.glob(".*.tmp*"):  # half-written files of a killed run (io.atomic_path)
+        tmp.unlink()
+    arrays, meta = folder.read_checkpoint(out)
+    if "_schema" not in arrays:  # schema 1
+        arrays = dict(arrays, _step=meta["step"], _mass_out_m=np.array(meta["mass_out_m"]),
+                      _n_max=meta["particles"]["max"], _next_id=meta.get("next_id", 0))
+        arrays.setdefault("_ke_floor", 0.0)
+    return Hydro.from_checkpoint(scene, arrays, threads=threads), meta
+
+
+def env_threads() -> int:
+    """MMPC_THREADS (`mmpc run --threads N` sets it), else 1."""
+    import os
+    from .driver import MAX_THREADS
+    n = os.environ.get("MMPC_THREADS", "").strip()
+    if not n:
+        return 1
+    if not n.isdigit() or not 1 <= int(n) <= MAX_THREADS:
+        raise SceneError(f"MMPC_THREADS: got {n!r}, allowed an integer in [1, {MAX_THREADS}]")
+    return int(n)
 
 
 def run(scene: Scene, out=None, *, method: str = "grid", max_steps: Optional[int] = None,
         restart: bool = False, progress: bool = False, analyse: Optional[Callable] = None,
         on_step: Optional[Callable] = None, case: Optional[str] = None,
         monitor=None, on_output: Optional[Callable] = None, overwrite: bool = False,
-        script=None, command=None) -> Result:
+        script=None, command=None, threads: Optional[int] = None) -> Result:
     """Run `scene` to its t_end (or for max_steps steps) and return the final state and summary.
 
     out: run folder for run.pvd, snapshots, checkpoint and summary.json (None: write nothing);
@@ -208,10 +221,13 @@ def run(scene: Scene, out=None, *, method: str = "grid", max_steps: Optional[int
     fields(), particles()): an in-memory series.
     script, command: the case script and the command line, recorded for restarts and the
     summary.
+    threads: of the line-parallel sweeps (the results do not depend on it); None: the
+    environment's MMPC_THREADS, else 1.
     """
+    threads = env_threads() if threads is None else threads
     if out is None:
         return _run(scene, None, method, max_steps, restart, progress, analyse, on_step, case,
-                    monitor, on_output, script, command)
+                    monitor, on_output, script, command, threads)
     out = Path(out)
     if not restart:
         folder.run_folder(out, overwrite=True)  # creatable and writable: one line if not
@@ -219,7 +235,7 @@ def run(scene: Scene, out=None, *, method: str = "grid", max_steps: Optional[int
         if overwrite and not restart:
             folder.clear_run_files(out)
         return _run(scene, out, method, max_steps, restart, progress, analyse, on_step, case,
-                    monitor, on_output, script, command)
+                    monitor, on_output, script, command, threads)
 
 
 @dataclass
@@ -254,41 +270,23 @@ def particles_of(hydro: Hydro) -> dict:
 
 
 def _run(scene, out, method, max_steps, restart, progress, analyse, on_step, case, monitor,
-         on_output, script, command) -> Result:
-    hydro = Hydro(scene)
-    s = hydro.state
+         on_output, script, command, threads) -> Result:
     outputs = scene.control.output_times()
     out = Path(out) if out is not None else None
     n_out = 0
     writer = None
     if restart:
-        for tmp in out.glob(".*.tmp*"):  # half-written files of a killed run (io.atomic_path)
-            tmp.unlink()
-        arrays, meta = folder.read_checkpoint(out)
-        for k, v in arrays.items():
-            if k.startswith("_") or k.startswith("p_"):
-                continue
-            getattr(s, k)[...] = v
-        s.t, s.step, s.dt_prev = float(arrays["_t"]), int(meta["step"]), float(arrays["_dt_prev"])
-        hydro.mass_out[:] = arrays["_mass_out"]
-        hydro.ie_out[:] = arrays["_ie_out"]
-        hydro.ke_floor_added = float(arrays.get("_ke_floor", 0.0))
+        hydro, meta = _restore(scene, out, threads)
+        s = hydro.state
         # outputs already passed (the same as the saved count unless t_end changed)
         n_out = sum(1 for o in outputs if o <= s.t)
         mass0, energy0, mat0 = meta["mass0"], meta["energy0"], meta["materials0"]
-        hydro.mass_out_m[...] = np.array(meta["mass_out_m"])
         n_initial = meta["particles"]["initial"]
-        if hydro.part is not None:
-            hydro.part.load({k: v for k, v in arrays.items() if k.startswith("p_")},
-                            meta["next_id"])
-            hydro.n_max = meta["particles"]["max"]
-            if "_pband" in arrays:
-                hydro.pband[...] = arrays["_pband"]
-        if hydro.lag is not None:
-            hydro.lag.load(arrays, s)
         wall_before = meta["wall_s"]
         writer = Output(out, meta["entries"])
     else:
+        hydro = Hydro(scene, threads=threads)
+        s = hydro.state
         mass0, energy0, mat0 = _totals(hydro)
         wall_before = 0.0
         n_initial = hydro.part.n if hydro.part is not None else 0

@@ -1,4 +1,4 @@
-"""The arrays of a run: grid geometry, nodes, cells (per material), work arrays.
+"""The arrays of a run: grid geometry, nodes, cells (per material), the run's books.
 
 Layout (see _lagrange.pyx): C-ordered [k, i] arrays with G ghost layers. Cells (NY, NX), nodes
 (NY+1, NX+1), x-faces (NY, NX+1), y-faces (NY+1, NX). Per material m: vf[m], rho_m[m], e_m[m]
@@ -6,6 +6,8 @@ Layout (see _lagrange.pyx): C-ordered [k, i] arrays with G ghost layers. Cells (
 cell arrays rho, e, so a single-material run pays nothing for the per-material layout.
 """
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -127,10 +129,31 @@ def node_velocity(scene: Scene, geom: Geometry, t: float = 0.0):
     return ux, uy
 
 
-class State:
-    """Everything that changes in a run, plus its work arrays."""
+CHECKPOINT_SCHEMA = 2  # the layout of State.checkpoint (1: books and step in the metadata)
 
-    def __init__(self, scene: Scene):
+
+@dataclass
+class RunBooks:
+    """What the run has booked so far: mass (per material and in all) and internal energy out
+    through each side (positive = out), the energy the kinetic-energy return's floor added, the
+    largest particle count."""
+    mass_out: np.ndarray
+    ie_out: np.ndarray
+    mass_out_m: np.ndarray
+    ke_floor_added: float = 0.0
+    n_max: int = 0
+
+    @classmethod
+    def zero(cls, nmat):
+        return cls(np.zeros(4), np.zeros(4), np.zeros((nmat, 4)))
+
+
+class State:
+    """Everything that persists from one step to the next: the fields, the books, the
+    particle band bits, t, step and dt_prev (State.checkpoint holds them all). p, cs, q are the
+    EOS stage's output at time n (every step makes them again)."""
+
+    def __init__(self, scene: Scene, paint: bool = True):
         self.geom = g = Geometry(scene.grid)
         # node coordinates (X, Y) of a pure Lagrangian run's moved mesh (remap off), else None
         self.mesh_xy = None
@@ -140,25 +163,58 @@ class State:
         self.nmat = nm
         # cells, time n (Lagrangian and remap stages update rho, e in place)
         self.rho, self.e, self.p, self.cs, self.q = (z(NY, NX) for _ in range(5))
-        # nodes: u at n and the work copy u1 (swapped at the end of a step)
-        self.ux, self.uy, self.ux1, self.uy1 = (z(NY + 1, NX + 1) for _ in range(4))
-        # faces
-        self.vfx, self.mfx, self.efx = (z(NY, NX + 1) for _ in range(3))
-        self.vfy, self.mfy, self.efy = (z(NY + 1, NX) for _ in range(3))
-        # momentum-advection work
-        self.w1 = [z(NX + 1) for _ in range(6)]
-        self.w2 = [z(NY + 1, NX + 1) for _ in range(6)]
-        self.dk = z(NY + 1, NX + 1)  # kinetic energy the momentum remap lost, per node mass
+        self.ux, self.uy = z(NY + 1, NX + 1), z(NY + 1, NX + 1)  # nodes, time n
         if nm == 1:
             self.vf = np.ones((1, NY, NX))
             self.rho_m = self.rho[None]
             self.e_m = self.e[None]
         else:
             self.vf, self.rho_m, self.e_m = (z(nm, NY, NX) for _ in range(3))
+        self.books = RunBooks.zero(nm)
+        if scene.particles.active:
+            # bit m: material m lives on particles in that cell (ghosts: 0, never particles)
+            self.pband = np.zeros((NY, NX), np.int32)
         self.t = 0.0
         self.step = 0
         self.dt_prev = 0.0
-        self.paint(scene)
+        if paint:
+            self.paint(scene)
+
+    FIELDS = ("rho", "e", "ux", "uy", "vf", "rho_m", "e_m")
+
+    def arrays(self):
+        """The fields (ghosts included) a checkpoint must hold to continue bit for bit."""
+        return {k: getattr(self, k) for k in self.FIELDS}
+
+    def checkpoint(self):
+        """Everything that persists between steps, as named arrays (schema CHECKPOINT_SCHEMA)."""
+        b = self.books
+        out = dict(self.arrays(), _schema=np.int64(CHECKPOINT_SCHEMA), _t=np.float64(self.t),
+                   _step=np.int64(self.step), _dt_prev=np.float64(self.dt_prev),
+                   _mass_out=b.mass_out, _ie_out=b.ie_out, _mass_out_m=b.mass_out_m,
+                   _ke_floor=np.float64(b.ke_floor_added), _n_max=np.int64(b.n_max))
+        if hasattr(self, "pband"):
+            out["_pband"] = self.pband
+        if hasattr(self, "p0"):
+            out["_p0"] = self.p0
+        return out
+
+    @classmethod
+    def from_checkpoint(cls, scene: Scene, arrays):
+        """The state a checkpoint holds (nothing painted)."""
+        s = cls(scene, paint=False)
+        for k in cls.FIELDS:
+            getattr(s, k)[...] = arrays[k]
+        s.t, s.step = float(arrays["_t"]), int(arrays["_step"])
+        s.dt_prev = float(arrays["_dt_prev"])
+        s.books = RunBooks(np.array(arrays["_mass_out"], float), np.array(arrays["_ie_out"], float),
+                           np.array(arrays["_mass_out_m"], float),
+                           float(arrays["_ke_floor"]), int(arrays["_n_max"]))
+        if hasattr(s, "pband"):
+            s.pband[...] = arrays["_pband"]
+        if "_p0" in arrays:
+            s.p0 = np.array(arrays["_p0"])
+        return s
 
     def paint(self, scene: Scene):
         """Paint the regions in order into volume fractions, masses and energies."""
@@ -238,11 +294,6 @@ class State:
         corners = (u2[ks:ke, is_:ie] + u2[ks + 1:ke + 1, is_:ie]
                    + u2[ks:ke, is_ + 1:ie + 1] + u2[ks + 1:ke + 1, is_ + 1:ie + 1])
         return m * corners / 8.0
-
-    def arrays(self):
-        """The arrays a checkpoint must hold to continue bit for bit."""
-        return dict(rho=self.rho, e=self.e, ux=self.ux, uy=self.uy, vf=self.vf,
-                    rho_m=self.rho_m, e_m=self.e_m)
 
 
 def cell_pressure(state: "State", scene: Scene) -> np.ndarray:

@@ -1,0 +1,105 @@
+"""The particle stages (docs/method.md, §2.2-2.4 of the paper): the Lagrangian move, formulas
+(1)-(3) for each particle's thermodynamics, the particle sweeps of the remap and the merge.
+Bodies take (hydro, dt, first)."""
+from __future__ import annotations
+
+import numpy as np
+
+from .. import _particles, _plagrange, _pmerge
+from ..state import G
+
+
+def move(h, dt, first):
+    """The move with the step's new node velocity (that of time n without gas dynamics)."""
+    s, g, P, po = h.state, h.state.geom, h.part, h.scene.particles
+    ux1, uy1 = (h.ws.ux1, h.ws.uy1) if h.setup.gas else (s.ux, s.uy)
+    _plagrange.move(dt, P.kernel_arrays(), P.n, s.ux, s.uy, ux1, uy1, g.xn, g.yn, h.ws.pwork,
+                    po.lam_range[0], po.lam_range[1], po.momentum_correction)
+
+
+def thermo(h, dt, first):
+    """Formulas (1)-(3) from each material's Lagrangian change in each cell."""
+    s, g, P, ws = h.state, h.state.geom, h.part, h.ws
+    vf0, rho0, e0 = ws.vf0, ws.rho0, ws.e0
+    dV = (ws.vfx[:, 1:] - ws.vfx[:, :-1]) + (ws.vfy[1:, :] - ws.vfy[:-1, :])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r_ratio = np.where(rho0 > 0, s.rho_m / np.where(rho0 > 0, rho0, 1.0), 1.0)
+        v_ratio = np.where(vf0 > 0, s.vf * (g.vol + dV) / (vf0 * g.vol), 1.0)
+    de = s.e_m - e0
+    s.books.ke_floor_added += _plagrange.thermo(P.kernel_arrays(), P.n, r_ratio, de, v_ratio,
+                                                h.setup.ke_floor_m)
+
+
+def sweep_grids(state, ws, setup, part):
+    """The particle sweep's grid-side arrays per direction (_particles.SweepGrid; the y
+    sweep's are the transposed views)."""
+    s, g = state, state.geom
+    T = lambda a: a.swapaxes(-1, -2)
+    x = dict(vf=s.vf, rho_m=s.rho_m, e_m=s.e_m, rho=s.rho, e=s.e, own=ws.vfx, other=ws.vfy,
+             vol=g.vol, mf=ws.mfx, ef=ws.efx, fv=ws.fx[0], fm=ws.fx[1], fe=ws.fx[2],
+             pfm=ws.pfx, has_p=ws.has_p, pband=s.pband, pV=ws.psum[0], pM=ws.psum[1],
+             pE=ws.psum[2], gone=ws.pgone, ratio=ws.pratio, hg=part.hg, hf=ws.hfx, hp=ws.hp)
+    y = {k: T(a) for k, a in x.items()}
+    y.update(own=ws.vfy.T, other=ws.vfx.T, mf=ws.mfy.T, ef=ws.efy.T, fv=T(ws.fy[0]),
+             fm=T(ws.fy[1]), fe=T(ws.fy[2]), pfm=T(ws.pfy), hf=T(ws.hfy))
+    common = dict(is_pmat=setup.is_pmat, hmax=setup.hist_max)
+    ones_x = np.ones_like(g.xc)  # the y sweep's odiv
+    return {"x": _particles.SweepGrid(0, False, G, edges=g.xn, ocent=g.yc, owid=g.dyc,
+                                      odiv=g.rc, **x, **common),
+            "y": _particles.SweepGrid(1, not g.planar, G, edges=g.yn, ocent=g.xc, owid=g.dxc,
+                                      odiv=ones_x, **y, **common)}
+
+
+def _sweep(h, direction, first):
+    g, P, c = h.state.geom, h.part, h.setup
+    nfaces = (g.ny + 2 * G + 1) * (g.nx + 2 * G + 1)
+    # a sweep splits each particle at most once at each face of its cell, makes at most
+    # FACE_ROOM slabs a face where the flux needs more and one particle a face per material
+    # entering on particles (conflict b): room for that (the kernel checks)
+    P.ensure(2 * P.n + (5 + c.nmat) * nfaces)
+    lines = g.ny if direction == "x" else g.nx
+    P.n, P.next_id = _particles.particle_sweep(
+        h.sweep_grids[direction], P.kernel_arrays(), h.ws.pwork, P.n, P.next_id, first,
+        c.order, c.method_code, G - 1, G + lines + 1,
+        c.method_code == _particles.Method.MPM or c.gas)
+    drop_outside(h)
+
+
+def sweep_x(h, dt, first):
+    _sweep(h, "x", first)
+
+
+def sweep_y(h, dt, first):
+    _sweep(h, "y", first)
+
+
+def drop_outside(h):
+    """Particles that left through an open side: booked per material and side, removed."""
+    g, P = h.state.geom, h.part
+    n = P.n
+    pk, pi = P.pk[:n], P.pi[:n]
+    out = [pi < G, pi >= G + g.nx, pk < G, pk >= G + g.ny]
+    gone = out[0] | out[1] | out[2] | out[3]
+    # in a ghost cell (booked by the face fluxes, pfx / pfy) or deleted into the grid form
+    # (conflict a): their volume is 0 now
+    dead = gone | (P.vol[:n] <= 0)
+    if dead.any():
+        P.keep(~dead)
+
+
+def merge_now(h):
+    g, P, po = h.state.geom, h.part, h.scene.particles
+    merged = _pmerge.merge(P.kernel_arrays(), P.n, h.ws.pwork, g.xn, g.yn, g.vol,
+                           po.merge_distance, po.min_volume, po.nmax, h.setup.hist_max,
+                           not g.planar)
+    if merged:
+        P.keep(P.vol[:P.n] > 0)
+
+
+def merge(h, dt, first):
+    h.merge_particles()  # Hydro.merge_particles: merge_now (a test may stub it)
+
+
+def count(h, dt, first):
+    """The largest particle count so far (after the step's last particle stage)."""
+    h.state.books.n_max = max(h.state.books.n_max, h.part.n)

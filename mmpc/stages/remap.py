@@ -1,0 +1,108 @@
+"""The remap (docs/method.md): per direction the cell advection (one material, or the
+multi-material interface transport), the books of what left through the open sides, the
+momentum advection and the return of the kinetic energy it lost. Bodies take (hydro, dt,
+first): first is the step's first sweep. The y sweep is the x kernels on transposed views."""
+from __future__ import annotations
+
+from .. import _multi, _plagrange, _remap
+from ..state import G
+
+
+def _T(a):
+    return a.transpose(0, 2, 1)
+
+
+def advect_cells_x(h, dt, first):
+    s, g, ws = h.state, h.state.geom, h.ws
+    _remap.advect_cells_x(first, h.setup.order, s.rho, s.e, ws.vfx, ws.vfy, ws.mfx, ws.efx,
+                          g.dxc, g.dyc, g.rc, G - 1, G + g.ny + 1)
+
+
+def advect_cells_y(h, dt, first):
+    s, g, ws = h.state, h.state.geom, h.ws
+    _remap.advect_cells_y(first, h.setup.order, s.rho, s.e, ws.vfx, ws.vfy, ws.mfy, ws.efy,
+                          g.dxc, g.dyc, g.rc, G - 1, G + g.nx + 1)
+
+
+def advect_materials_x(h, dt, first):
+    s, g, ws = h.state, h.state.geom, h.ws
+    _multi.advect_mm(first, h.setup.order, s.vf, s.rho_m, s.e_m, ws.vfx, ws.vfy, g.vol,
+                     ws.mfx, ws.efx, *ws.fx, s.rho, s.e, ws.avail_t, ws.cls_t,
+                     G - 1, G + g.ny + 1, ws.prev)
+
+
+def advect_materials_y(h, dt, first):
+    s, g, ws = h.state, h.state.geom, h.ws
+    _multi.advect_mm(first, h.setup.order, _T(s.vf), _T(s.rho_m), _T(s.e_m), ws.vfy.T,
+                     ws.vfx.T, g.vol.T, ws.mfy.T, ws.efy.T, *[_T(a) for a in ws.fy],
+                     s.rho.T, s.e.T, ws.avail_t, ws.cls_t, G - 1, G + g.nx + 1, ws.prev)
+
+
+def book_x(h, dt, first):
+    _book(h, "x")
+
+
+def book_y(h, dt, first):
+    _book(h, "y")
+
+
+def _book(h, direction):
+    """Mass (per material) and internal energy through the open sides in this sweep."""
+    s, g, ws, b = h.state, h.state.geom, h.ws, h.state.books
+    k, i = g.interior
+    parts = h.scene.particles.active
+    if direction == "x":
+        sides = ((0, -1.0, (slice(None), k, G)), (1, 1.0, (slice(None), k, G + g.nx)))
+        fm = ws.fx[1] if h.setup.multi else ws.mfx[None]
+        if parts:
+            fm = fm + ws.pfx
+        fe = ws.efx[None]
+    else:
+        sides = ((2, -1.0, (slice(None), G, i)), (3, 1.0, (slice(None), G + g.ny, i)))
+        fm = ws.fy[1] if h.setup.multi else ws.mfy[None]
+        if parts:
+            fm = fm + ws.pfy
+        fe = ws.efy[None]
+    for side, sign, idx in sides:
+        if side not in h.setup.open_sides:
+            continue
+        per_mat = sign * fm[idx].sum(axis=1)
+        b.mass_out_m[:, side] += per_mat
+        b.mass_out[side] += per_mat.sum()
+        b.ie_out[side] += sign * fe[idx].sum()
+
+
+def cell_halos(h, dt, first):
+    h.halos.cells("rho", "e", *h.halos.materials())
+
+
+def advect_mom_x(h, dt, first):
+    s, g, ws, c = h.state, h.state.geom, h.ws, h.setup
+    _remap.advect_mom_x(first, c.order, s.rho, ws.ux1, ws.uy1, ws.vfx, ws.vfy, ws.mfx,
+                        g.dxc, g.dyc, g.rc, *ws.mom_x, ws.dk, c.ke_fix, *c.nodes)
+
+
+def advect_mom_y(h, dt, first):
+    s, g, ws, c = h.state, h.state.geom, h.ws, h.setup
+    _remap.advect_mom_y(first, c.order, s.rho, ws.ux1, ws.uy1, ws.vfx, ws.vfy, ws.mfy,
+                        g.dxc, g.dyc, g.rc, *ws.mom_y, ws.dk, c.ke_fix, *c.nodes)
+
+
+def ke_to_cells(h, dt, first):
+    """The kinetic energy the momentum remap lost, back to the cells' (materials', particles')
+    internal energy; e halos."""
+    s, g, ws, c, b = h.state, h.state.geom, h.ws, h.setup, h.state.books
+    floor = c.ke_floor_m
+    if c.multi:
+        b.ke_floor_added += _multi.ke_to_materials(ws.dk, s.vf, s.rho_m, s.e_m, s.e, s.rho,
+                                                   g.vol, floor, *c.cells)
+        if h.scene.particles.active:
+            P = h.part
+            b.ke_floor_added += _plagrange.ke_to_particles(ws.dk, P.kernel_arrays(), P.n, floor)
+    else:
+        b.ke_floor_added += _remap.ke_to_cells(ws.dk, s.e, s.rho, g.vol, floor[0], *c.cells)
+    h.halos.cells("e", *h.halos.materials("e_m"))
+
+
+def node_halos(h, dt, first):
+    h.halos.nodes(h.ws.ux1, h.ws.uy1)
