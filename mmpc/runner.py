@@ -1,4 +1,5 @@
-"""mmpc.run: the time loop, snapshots at output times, checkpoints, summary.json."""
+"""mmpc.run: the controller of a run: start (or restore a checkpoint), advance to the next
+output time, write the snapshot and a checkpoint, and at the end the summary."""
 from __future__ import annotations
 
 import math
@@ -7,138 +8,20 @@ import sys
 import threading
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Optional
 
 import numpy as np
 
 from . import io
+from .driver import Hydro
 from .io import folder
-from .driver import SIDES, Hydro
+from .results import (Output, Result, Snapshot, cell_pressure, fields_of,  # noqa: F401
+                      particles_of, provenance, summary, totals)
 from .scene import Scene, SceneError
-from .state import State
-from .state import cell_pressure as state_cell_pressure
 
 CHECKPOINT = "checkpoint.npz"
-
-
-@dataclass
-class Result:
-    """A finished run: the final state, the summary (summary.json's contents) and the step
-    object; fields(), particles() and to_pyvista() give its arrays without ghost cells."""
-    state: State
-    summary: dict
-    hydro: Hydro = field(repr=False)
-
-    def fields(self) -> dict:
-        """Interior arrays by name (copies): cell arrays (ny, nx) as in the grid snapshots,
-        `velocity` at the nodes (ny+1, nx+1, 3)."""
-        return fields_of(self.hydro)
-
-    def particles(self) -> dict:
-        """The particles' arrays by name (x, y and those of particles_NNNN.vtp); empty
-        arrays for a run without particles."""
-        return particles_of(self.hydro)
-
-    def to_pyvista(self):
-        """(grid, particles): a pyvista RectilinearGrid (StructuredGrid for a moving mesh)
-        with the cell and point arrays, and a PolyData of the particles (None without)."""
-        return to_pyvista(self.hydro)
-
-
-def particle_arrays(part, state: State):
-    """Point arrays of the particle cloud (docs/method.md, "Particles as boxes"); cell_i,
-    cell_j: the 0-based interior indices of the cell holding each particle (a split part on a
-    face cannot be placed by its position)."""
-    from .state import G
-    n = part.n
-    arrays = {
-        "material": part.mat[:n], "volume": part.vol[:n], "density": part.rho[:n],
-        "specific_internal_energy": part.e[:n], "mass": part.rho[:n] * part.vol[:n],
-        "id": part.pid[:n], "lineage": part.lin[:n],
-        "cell_i": part.pi[:n] - G, "cell_j": part.pk[:n] - G,
-        "box_width_x": part.wx[:n], "box_width_y": part.wy[:n]}
-    for v, hname in enumerate(part.history):  # Lagrangian history (mmpc.history)
-        arrays[hname] = part.h[v, :n]
-    return arrays
-
-
-def snapshot_fields(state: State, scene: Scene):
-    """Cell and point arrays of the contract (interior only)."""
-    g = state.geom
-    I = g.interior
-    cells = {
-        "density": state.rho[I],
-        "pressure": cell_pressure(state, scene),
-        "specific_internal_energy": state.e[I],
-    }
-    for m, mat in enumerate(scene.materials):
-        cells[f"vf_{mat.name}"] = state.vf[m][I]
-        cells[f"density_{mat.name}"] = state.rho_m[m][I]
-    N = g.interior_nodes
-    vel = np.zeros(state.ux[N].shape + (3,))
-    vel[..., 0] = state.ux[N]
-    vel[..., 1] = state.uy[N]
-    return cells, {"velocity": vel}
-
-
-def cell_pressure(state: State, scene: Scene):
-    """Sum over materials of vf * P(rho_m, e_m) on the interior cells."""
-    return state_cell_pressure(state, scene)[state.geom.interior]
-
-
-def material_totals(state: State):
-    """Per material (mass, energy): internal energy plus the material's mass share of each
-    cell's kinetic energy; with one material the totals of the grid."""
-    g = state.geom
-    I = g.interior
-    ke_cell = state.kinetic_energy_cells()
-    m_cell = (state.rho * g.vol)[I]
-    out = []
-    for m in range(state.nmat):
-        if state.nmat == 1:
-            mass, ie = state.mass(), state.internal_energy()
-            share = 1.0
-        else:
-            mass, ie = state.material_mass(m), state.material_internal_energy(m)
-            mm = (state.vf[m] * state.rho_m[m])[I] * g.vol[I]
-            share = np.where(m_cell > 0, mm / np.where(m_cell > 0, m_cell, 1.0), 0.0)
-        out.append((mass, ie + float(np.sum(share * ke_cell))))
-    return out
-
-
-class Output:
-    """The VTK series of one run folder."""
-
-    def __init__(self, out: Path, entries=None):
-        self.out = out
-        self.entries = list(entries or [])
-
-    def write(self, state, scene, part=None, mesh=None):
-        g = state.geom
-        j = len(self.entries)
-        name = f"grid_{j:04d}.vts" if mesh is not None else f"grid_{j:04d}.vtr"
-        cells, points = snapshot_fields(state, scene)
-        names = [m.name for m in scene.materials]
-        pname = ""
-        if part is not None:
-            pname = f"particles_{j:04d}.vtp"
-            io.write_points(self.out / pname, part.x[:part.n], part.y[:part.n],
-                            particle_arrays(part, state), time=state.t, names=names)
-        if mesh is not None:  # a pure Lagrangian run: the moved mesh
-            io.write_structured(self.out / name, mesh.X, mesh.Y, cells, points, time=state.t,
-                                names=names)
-        else:
-            io.write_grid(self.out / name, g.xn[g.interior_nodes[1]], g.yn[g.interior_nodes[0]],
-                          cells, points, time=state.t, names=names)
-        self.entries.append((state.t, name, pname))
-        io.write_pvd(self.out / "run.pvd", self.entries)
-
-
-def _totals(hydro: Hydro):
-    s = hydro.state
-    return s.mass(), s.internal_energy() + s.kinetic_energy(), material_totals(s)
 
 
 @contextmanager
@@ -239,229 +122,124 @@ def run(scene: Scene, out=None, *, method: str = "grid", max_steps: Optional[int
 
 
 @dataclass
-class Snapshot:
-    """The state at an output time (on_output's argument): valid during the call only."""
-    t: float
-    hydro: Hydro = field(repr=False)
-
-    def fields(self):
-        return fields_of(self.hydro)
-
-    def particles(self):
-        return particles_of(self.hydro)
-
-
-def fields_of(hydro: Hydro) -> dict:
-    """Interior arrays by name, copies: the snapshot's cell arrays (ny, nx) and the node
-    velocity (ny+1, nx+1, 3)."""
-    cells, points = snapshot_fields(hydro.state, hydro.scene)
-    return {k: np.array(v) for k, v in {**cells, **points}.items()}
+class _Start:
+    """What the controller continues from: the step object, the outputs written so far, the
+    initial totals and particle count, the wall time before this process."""
+    hydro: Hydro
+    writer: Optional[Output]
+    n_out: int
+    totals0: tuple
+    n_initial: int
+    wall_before: float
 
 
-def particles_of(hydro: Hydro) -> dict:
-    """The particles' point arrays (x, y and those of particles_NNNN.vtp), copies; empty
-    arrays without particles."""
-    part = hydro.part
-    if part is None:
-        return {"x": np.zeros(0), "y": np.zeros(0)}
-    out = {"x": part.x[:part.n].copy(), "y": part.y[:part.n].copy()}
-    out.update({k: np.array(v) for k, v in particle_arrays(part, hydro.state).items()})
-    return out
+def _start(scene, out, restart, threads, on_output) -> _Start:
+    outputs = scene.control.output_times()
+    if restart:
+        hydro, meta = _restore(scene, out, threads)
+        # outputs already passed (the same as the saved count unless t_end changed)
+        n_out = sum(1 for o in outputs if o <= hydro.state.t)
+        return _Start(hydro, Output(out, meta["entries"]), n_out,
+                      (meta["mass0"], meta["energy0"], meta["materials0"]),
+                      meta["particles"]["initial"], meta["wall_s"])
+    hydro = Hydro(scene, threads=threads)
+    writer = None
+    if out is not None:
+        writer = Output(out)
+        writer.write(hydro.state, scene, hydro.part, hydro.lag)
+    if on_output is not None:
+        on_output(Snapshot(hydro.state.t, hydro))
+    return _Start(hydro, writer, 0, totals(hydro), hydro.part.n if hydro.part is not None else 0,
+                  0.0)
+
+
+def _advance(hydro, target, budget, stop, after_step):
+    """Steps until t lands on target (True), or the step budget (a one-element list) runs out
+    or a signal arrives first (False)."""
+    s = hydro.state
+    while True:
+        dt = hydro.choose_dt(target)
+        if not (dt > 0 and math.isfinite(dt)):
+            raise FloatingPointError(f"time step {dt!r} at t = {s.t}, step {s.step}")
+        t_before = s.t
+        hydro.step(dt)
+        if t_before + dt >= target or dt == target - t_before:
+            s.t = target  # land exactly on the output time
+        budget[0] -= 1
+        if not (math.isfinite(float(np.sum(s.rho))) and math.isfinite(float(np.sum(s.e)))):
+            # cheap guard (two sums a step): never report a run of NaN as complete
+            raise FloatingPointError(f"density or energy not finite at t = {s.t:.6g}, "
+                                     f"step {s.step} (run with --check to find the first "
+                                     f"bad cell)")
+        after_step(hydro, dt, t_before)
+        if s.t == target:
+            return True
+        if budget[0] <= 0 or stop["signal"] is not None:
+            return False
+
+
+def _progress_bar(progress, scene, hydro):
+    """A tqdm bar on a terminal, else None; returns (bar, update)."""
+    if not (progress and sys.stderr.isatty()):
+        return None, lambda hydro, dt, t_before: None
+    from tqdm import tqdm
+    bar = tqdm(total=scene.control.t_end, initial=hydro.state.t, unit="t", file=sys.stderr,
+               bar_format="{l_bar}{bar}| t={n:.4g}/{total:.4g} [{elapsed}<{remaining}]{postfix}")
+
+    def update(hydro, dt, t_before):
+        s = hydro.state
+        bar.update(s.t - t_before)
+        npart = f" particles={hydro.part.n}" if hydro.part is not None else ""
+        bar.set_postfix_str(f"step={s.step} dt={dt:.3g}{npart}", refresh=False)
+    return bar, update
 
 
 def _run(scene, out, method, max_steps, restart, progress, analyse, on_step, case, monitor,
          on_output, script, command, threads) -> Result:
     outputs = scene.control.output_times()
     out = Path(out) if out is not None else None
-    n_out = 0
-    writer = None
-    if restart:
-        hydro, meta = _restore(scene, out, threads)
-        s = hydro.state
-        # outputs already passed (the same as the saved count unless t_end changed)
-        n_out = sum(1 for o in outputs if o <= s.t)
-        mass0, energy0, mat0 = meta["mass0"], meta["energy0"], meta["materials0"]
-        n_initial = meta["particles"]["initial"]
-        wall_before = meta["wall_s"]
-        writer = Output(out, meta["entries"])
-    else:
-        hydro = Hydro(scene, threads=threads)
-        s = hydro.state
-        mass0, energy0, mat0 = _totals(hydro)
-        wall_before = 0.0
-        n_initial = hydro.part.n if hydro.part is not None else 0
-        if out is not None:
-            writer = Output(out)
-            writer.write(s, scene, hydro.part, hydro.lag)
-        if on_output is not None:
-            on_output(Snapshot(s.t, hydro))
-
+    st = _start(scene, out, restart, threads, on_output)
+    hydro, writer, n_out = st.hydro, st.writer, st.n_out
     if monitor is not None:
         monitor(hydro)
-    bar = None
-    if progress and sys.stderr.isatty():
-        from tqdm import tqdm
-        bar = tqdm(total=scene.control.t_end, initial=s.t, unit="t", file=sys.stderr,
-                   bar_format="{l_bar}{bar}| t={n:.4g}/{total:.4g} [{elapsed}<{remaining}]{postfix}")
-    limit = max_steps if max_steps is not None else scene.control.max_steps
-    steps_here = 0
+    bar, show = _progress_bar(progress, scene, hydro)
+
+    def after_step(hydro, dt, t_before):
+        if on_step is not None:
+            on_step(hydro)
+        if monitor is not None:
+            monitor(hydro)
+        show(hydro, dt, t_before)
+
+    budget = [max_steps if max_steps is not None else scene.control.max_steps]
     t0 = time.perf_counter()
-    interrupted = False
-    stopped_by = None
+    interrupted, stopped_by = False, None
     with _stop_on_signals() as stop:
         while n_out < len(outputs):
-            target = outputs[n_out]
-            dt = hydro.choose_dt(target)
-            if not (dt > 0 and math.isfinite(dt)):
-                raise FloatingPointError(f"time step {dt!r} at t = {s.t}, step {s.step}")
-            t_before = s.t
-            hydro.step(dt)
-            if t_before + dt >= target or dt == target - t_before:
-                s.t = target  # land exactly on the output time
-            steps_here += 1
-            if not (math.isfinite(float(np.sum(s.rho))) and math.isfinite(float(np.sum(s.e)))):
-                # cheap guard (two sums a step): never report a run of NaN as complete
-                raise FloatingPointError(f"density or energy not finite at t = {s.t:.6g}, "
-                                         f"step {s.step} (run with --check to find the first "
-                                         f"bad cell)")
-            if on_step is not None:
-                on_step(hydro)
-            if monitor is not None:
-                monitor(hydro)
-            if bar is not None:
-                bar.update(s.t - t_before)
-                npart = f" particles={hydro.part.n}" if hydro.part is not None else ""
-                bar.set_postfix_str(f"step={s.step} dt={dt:.3g}{npart}", refresh=False)
-            if s.t == target:
+            if _advance(hydro, outputs[n_out], budget, stop, after_step):
                 n_out += 1
                 if on_output is not None:
-                    on_output(Snapshot(s.t, hydro))
+                    on_output(Snapshot(hydro.state.t, hydro))
                 if writer is not None:
-                    writer.write(s, scene, hydro.part, hydro.lag)
+                    writer.write(hydro.state, scene, hydro.part, hydro.lag)
                     # with every snapshot a checkpoint: a run killed later restarts from here
                     if n_out < len(outputs):
-                        _save_checkpoint(out, hydro, n_out, time.perf_counter() - t0 + wall_before,
-                                         writer, (mass0, energy0, mat0), n_initial, scene, case,
-                                         method, script)
-            if steps_here >= limit and n_out < len(outputs):
+                        _save_checkpoint(out, hydro, n_out,
+                                         time.perf_counter() - t0 + st.wall_before, writer,
+                                         st.totals0, st.n_initial, scene, case, method, script)
+            if n_out < len(outputs) and (budget[0] <= 0 or stop["signal"] is not None):
                 interrupted = True
+                if budget[0] > 0:
+                    stopped_by = signal.Signals(stop["signal"]).name
                 break
-            if stop["signal"] is not None and n_out < len(outputs):
-                interrupted = True
-                stopped_by = signal.Signals(stop["signal"]).name
-                break
-    wall = time.perf_counter() - t0 + wall_before
+    wall = time.perf_counter() - t0 + st.wall_before
     if bar is not None:
         bar.close()
-
-    mass, energy, mat = _totals(hydro)
-    part = hydro.part
-    pcount = {"initial": n_initial, "final": part.n if part else 0,
-              "max": hydro.n_max if part else 0}
-    out_m = hydro.mass_out_m
-    ana, failed = {}, None
-    if analyse is not None and not interrupted:
-        try:
-            ana = analyse(s, scene)
-        except Exception as e:  # the summary is kept, the failure recorded in it
-            failed = f"{type(e).__name__}: {e}"
-    if monitor is not None:
-        ana.setdefault("diagnostics", {}).update(monitor.diagnostics())
-    g = s.geom
-    rho = s.rho[g.interior]
-    summary = {
-        "case": case or scene.name, "method": scene.particles.method if part else method, "geometry": scene.grid.geometry,
-        "nx": scene.grid.nx, "ny": scene.grid.ny, "t_end": scene.control.t_end, "t": s.t,
-        "steps": s.step, "wall_s": round(wall, 4), "complete": not interrupted,
-        "params": dict(scene.params),
-        "effects": {"gas_dynamics": hydro.gas, "why": hydro.gas_reason,
-                    "viscosity": scene.effects.viscosity},
-        "materials": [{
-            "name": m.name,
-            "particles": (scene.particles.coverage
-                          if part is not None and m.name in scene.particles.materials
-                          else "none"),
-            "mass0": mat0[j][0], "mass": mat[j][0],
-            "energy0": mat0[j][1], "energy": mat[j][1],
-            "mass_out": dict(zip(SIDES, out_m[j].tolist())),
-        } for j, m in enumerate(scene.materials)],
-        "internal_energy_out": dict(zip(SIDES, hydro.ie_out.tolist())),
-        "total_energy0": energy0, "total_energy": energy,
-        # energy the kinetic-energy return's floor added (Numerics.ke_floor; cold gas only)
-        "energy_floor_added": hydro.ke_floor_added,
-        "particles": pcount,
-        "density_min": float(rho.min()), "density_max": float(rho.max()),
-        "errors": ana.get("errors", {}), "diagnostics": ana.get("diagnostics", {}),
-        "stages": hydro.timer.report(),
-        "threads": hydro.threads,  # of the line-parallel sweeps (the results do not depend on it)
-        # what limited the last step (sound, velocity or divergence) and in which cell [k, i]
-        "dt_control": _dt_control(hydro),
-    }
-    summary.update(provenance(command))
-    if failed:
-        summary["analyse_failed"] = failed
-    if stopped_by:
-        summary["stopped_by"] = stopped_by
+    summ = summary(hydro, scene, method=method, case=case, wall=wall, interrupted=interrupted,
+                   totals0=st.totals0, n_initial=st.n_initial, analyse=analyse, monitor=monitor,
+                   command=command, stopped_by=stopped_by)
     if out is not None:
-        _save_checkpoint(out, hydro, n_out, wall, writer, (mass0, energy0, mat0), n_initial,
-                         scene, case, method, script)
-        io.write_json(out / "summary.json", summary)
-    return Result(s, summary, hydro)
-
-
-def provenance(command=None) -> dict:
-    """What made the run: mmpc's version, the git commit of a checkout (when known), and the
-    command line (None from Python)."""
-    import subprocess
-    from . import __version__
-    commit = None
-    root = Path(__file__).resolve().parent.parent
-    if (root / ".git").exists():
-        try:
-            r = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"],
-                               capture_output=True, text=True, timeout=5)
-            commit = r.stdout.strip() or None
-        except (OSError, subprocess.SubprocessError):
-            pass
-    return {"mmpc_version": __version__, "git_commit": commit,
-            "command": list(command) if command is not None else None}
-
-
-def to_pyvista(hydro: Hydro):
-    """The run's state as pyvista objects (Result.to_pyvista)."""
-    import pyvista as pv
-    s = hydro.state
-    g = s.geom
-    cells, points = snapshot_fields(s, hydro.scene)
-    if hydro.lag is not None:
-        X, Y = hydro.lag.X, hydro.lag.Y  # (ny+1, nx+1); transposed, pyvista's points run x fastest
-        grid = pv.StructuredGrid(X.T, Y.T, np.zeros_like(X.T))
-    else:
-        grid = pv.RectilinearGrid(g.xn[g.interior_nodes[1]], g.yn[g.interior_nodes[0]],
-                                  np.zeros(1))
-    for k, v in cells.items():  # x fastest, as in the snapshots
-        grid.cell_data[k] = np.asarray(v).ravel()
-    for k, v in points.items():
-        v = np.asarray(v)
-        grid.point_data[k] = v.reshape(-1, v.shape[-1]) if v.ndim == 3 else v.ravel()
-    grid.field_data["TimeValue"] = [s.t]
-    cloud = None
-    if hydro.part is not None:
-        p = particles_of(hydro)
-        xyz = np.column_stack([p["x"], p["y"], np.zeros(len(p["x"]))])
-        cloud = pv.PolyData(xyz)
-        for k, v in p.items():
-            if k not in ("x", "y"):
-                cloud.point_data[k] = v
-        cloud.field_data["TimeValue"] = [s.t]
-    return grid, cloud
-
-
-def _dt_control(hydro):
-    c = hydro.dt_control
-    if c is None:
-        return None
-    from .state import G
-    name, k, i = c
-    off = 0 if hydro.lag is not None else G  # the moving mesh's indices have no ghosts
-    return {"control": name, "cell": [int(k) - off, int(i) - off]}  # interior [j, i]
+        _save_checkpoint(out, hydro, n_out, wall, writer, st.totals0, st.n_initial, scene, case,
+                         method, script)
+        io.write_json(out / "summary.json", summ)
+    return Result(hydro.state, summ, hydro)

@@ -1,0 +1,281 @@
+"""What a run gives back and writes: the Result and Snapshot objects, the snapshot arrays
+(interior only), the VTK series of a run folder, the totals and summary.json's contents."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import io
+from .driver import Hydro
+from .scene import Scene
+from .stages.boundaries import SIDES
+from .state import State
+from .state import cell_pressure as state_cell_pressure
+
+
+@dataclass
+class Result:
+    """A finished run: the final state, the summary (summary.json's contents) and the step
+    object; fields(), particles() and to_pyvista() give its arrays without ghost cells."""
+    state: State
+    summary: dict
+    hydro: Hydro = field(repr=False)
+
+    def fields(self) -> dict:
+        """Interior arrays by name (copies): cell arrays (ny, nx) as in the grid snapshots,
+        `velocity` at the nodes (ny+1, nx+1, 3)."""
+        return fields_of(self.hydro)
+
+    def particles(self) -> dict:
+        """The particles' arrays by name (x, y and those of particles_NNNN.vtp); empty
+        arrays for a run without particles."""
+        return particles_of(self.hydro)
+
+    def to_pyvista(self):
+        """(grid, particles): a pyvista RectilinearGrid (StructuredGrid for a moving mesh)
+        with the cell and point arrays, and a PolyData of the particles (None without)."""
+        return to_pyvista(self.hydro)
+
+
+def particle_arrays(part, state: State):
+    """Point arrays of the particle cloud (docs/method.md, "Particles as boxes"); cell_i,
+    cell_j: the 0-based interior indices of the cell holding each particle (a split part on a
+    face cannot be placed by its position)."""
+    from .state import G
+    n = part.n
+    arrays = {
+        "material": part.mat[:n], "volume": part.vol[:n], "density": part.rho[:n],
+        "specific_internal_energy": part.e[:n], "mass": part.rho[:n] * part.vol[:n],
+        "id": part.pid[:n], "lineage": part.lin[:n],
+        "cell_i": part.pi[:n] - G, "cell_j": part.pk[:n] - G,
+        "box_width_x": part.wx[:n], "box_width_y": part.wy[:n]}
+    for v, hname in enumerate(part.history):  # Lagrangian history (mmpc.history)
+        arrays[hname] = part.h[v, :n]
+    return arrays
+
+
+def snapshot_fields(state: State, scene: Scene):
+    """Cell and point arrays of the contract (interior only)."""
+    g = state.geom
+    I = g.interior
+    cells = {
+        "density": state.rho[I],
+        "pressure": cell_pressure(state, scene),
+        "specific_internal_energy": state.e[I],
+    }
+    for m, mat in enumerate(scene.materials):
+        cells[f"vf_{mat.name}"] = state.vf[m][I]
+        cells[f"density_{mat.name}"] = state.rho_m[m][I]
+    N = g.interior_nodes
+    vel = np.zeros(state.ux[N].shape + (3,))
+    vel[..., 0] = state.ux[N]
+    vel[..., 1] = state.uy[N]
+    return cells, {"velocity": vel}
+
+
+def cell_pressure(state: State, scene: Scene):
+    """Sum over materials of vf * P(rho_m, e_m) on the interior cells."""
+    return state_cell_pressure(state, scene)[state.geom.interior]
+
+
+def material_totals(state: State):
+    """Per material (mass, energy): internal energy plus the material's mass share of each
+    cell's kinetic energy; with one material the totals of the grid."""
+    g = state.geom
+    I = g.interior
+    ke_cell = state.kinetic_energy_cells()
+    m_cell = (state.rho * g.vol)[I]
+    out = []
+    for m in range(state.nmat):
+        if state.nmat == 1:
+            mass, ie = state.mass(), state.internal_energy()
+            share = 1.0
+        else:
+            mass, ie = state.material_mass(m), state.material_internal_energy(m)
+            mm = (state.vf[m] * state.rho_m[m])[I] * g.vol[I]
+            share = np.where(m_cell > 0, mm / np.where(m_cell > 0, m_cell, 1.0), 0.0)
+        out.append((mass, ie + float(np.sum(share * ke_cell))))
+    return out
+
+
+class Output:
+    """The VTK series of one run folder."""
+
+    def __init__(self, out: Path, entries=None):
+        self.out = out
+        self.entries = list(entries or [])
+
+    def write(self, state, scene, part=None, mesh=None):
+        g = state.geom
+        j = len(self.entries)
+        name = f"grid_{j:04d}.vts" if mesh is not None else f"grid_{j:04d}.vtr"
+        cells, points = snapshot_fields(state, scene)
+        names = [m.name for m in scene.materials]
+        pname = ""
+        if part is not None:
+            pname = f"particles_{j:04d}.vtp"
+            io.write_points(self.out / pname, part.x[:part.n], part.y[:part.n],
+                            particle_arrays(part, state), time=state.t, names=names)
+        if mesh is not None:  # a pure Lagrangian run: the moved mesh
+            io.write_structured(self.out / name, mesh.X, mesh.Y, cells, points, time=state.t,
+                                names=names)
+        else:
+            io.write_grid(self.out / name, g.xn[g.interior_nodes[1]], g.yn[g.interior_nodes[0]],
+                          cells, points, time=state.t, names=names)
+        self.entries.append((state.t, name, pname))
+        io.write_pvd(self.out / "run.pvd", self.entries)
+
+
+
+@dataclass
+class Snapshot:
+    """The state at an output time (on_output's argument): valid during the call only."""
+    t: float
+    hydro: Hydro = field(repr=False)
+
+    def fields(self):
+        return fields_of(self.hydro)
+
+    def particles(self):
+        return particles_of(self.hydro)
+
+
+def fields_of(hydro: Hydro) -> dict:
+    """Interior arrays by name, copies: the snapshot's cell arrays (ny, nx) and the node
+    velocity (ny+1, nx+1, 3)."""
+    cells, points = snapshot_fields(hydro.state, hydro.scene)
+    return {k: np.array(v) for k, v in {**cells, **points}.items()}
+
+
+def particles_of(hydro: Hydro) -> dict:
+    """The particles' point arrays (x, y and those of particles_NNNN.vtp), copies; empty
+    arrays without particles."""
+    part = hydro.part
+    if part is None:
+        return {"x": np.zeros(0), "y": np.zeros(0)}
+    out = {"x": part.x[:part.n].copy(), "y": part.y[:part.n].copy()}
+    out.update({k: np.array(v) for k, v in particle_arrays(part, hydro.state).items()})
+    return out
+
+
+
+def totals(hydro: Hydro):
+    """(mass, total energy, per material (mass, energy)) of the grid."""
+    s = hydro.state
+    return s.mass(), s.internal_energy() + s.kinetic_energy(), material_totals(s)
+
+
+def summary(hydro: Hydro, scene: Scene, *, method, case, wall, interrupted, totals0, n_initial,
+            analyse=None, monitor=None, command=None, stopped_by=None) -> dict:
+    """summary.json's contents (docs: the contract); analyse's failure is recorded, not raised."""
+    s = hydro.state
+    mass0, energy0, mat0 = totals0
+    mass, energy, mat = totals(hydro)
+    part = hydro.part
+    pcount = {"initial": n_initial, "final": part.n if part else 0,
+              "max": hydro.n_max if part else 0}
+    out_m = hydro.mass_out_m
+    ana, failed = {}, None
+    if analyse is not None and not interrupted:
+        try:
+            ana = analyse(s, scene)
+        except Exception as e:  # the summary is kept, the failure recorded in it
+            failed = f"{type(e).__name__}: {e}"
+    if monitor is not None:
+        ana.setdefault("diagnostics", {}).update(monitor.diagnostics())
+    g = s.geom
+    rho = s.rho[g.interior]
+    summary = {
+        "case": case or scene.name, "method": scene.particles.method if part else method, "geometry": scene.grid.geometry,
+        "nx": scene.grid.nx, "ny": scene.grid.ny, "t_end": scene.control.t_end, "t": s.t,
+        "steps": s.step, "wall_s": round(wall, 4), "complete": not interrupted,
+        "params": dict(scene.params),
+        "effects": {"gas_dynamics": hydro.gas, "why": hydro.gas_reason,
+                    "viscosity": scene.effects.viscosity},
+        "materials": [{
+            "name": m.name,
+            "particles": (scene.particles.coverage
+                          if part is not None and m.name in scene.particles.materials
+                          else "none"),
+            "mass0": mat0[j][0], "mass": mat[j][0],
+            "energy0": mat0[j][1], "energy": mat[j][1],
+            "mass_out": dict(zip(SIDES, out_m[j].tolist())),
+        } for j, m in enumerate(scene.materials)],
+        "internal_energy_out": dict(zip(SIDES, hydro.ie_out.tolist())),
+        "total_energy0": energy0, "total_energy": energy,
+        # energy the kinetic-energy return's floor added (Numerics.ke_floor; cold gas only)
+        "energy_floor_added": hydro.ke_floor_added,
+        "particles": pcount,
+        "density_min": float(rho.min()), "density_max": float(rho.max()),
+        "errors": ana.get("errors", {}), "diagnostics": ana.get("diagnostics", {}),
+        "stages": hydro.timer.report(),
+        "threads": hydro.threads,  # of the line-parallel sweeps (the results do not depend on it)
+        # what limited the last step (sound, velocity or divergence) and in which cell [k, i]
+        "dt_control": _dt_control(hydro),
+    }
+    summary.update(provenance(command))
+    if failed:
+        summary["analyse_failed"] = failed
+    if stopped_by:
+        summary["stopped_by"] = stopped_by
+    return summary
+
+
+def provenance(command=None) -> dict:
+    """What made the run: mmpc's version, the git commit of a checkout (when known), and the
+    command line (None from Python)."""
+    import subprocess
+    from . import __version__
+    commit = None
+    root = Path(__file__).resolve().parent.parent
+    if (root / ".git").exists():
+        try:
+            r = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"],
+                               capture_output=True, text=True, timeout=5)
+            commit = r.stdout.strip() or None
+        except (OSError, subprocess.SubprocessError):
+            pass
+    return {"mmpc_version": __version__, "git_commit": commit,
+            "command": list(command) if command is not None else None}
+
+
+def to_pyvista(hydro: Hydro):
+    """The run's state as pyvista objects (Result.to_pyvista)."""
+    import pyvista as pv
+    s = hydro.state
+    g = s.geom
+    cells, points = snapshot_fields(s, hydro.scene)
+    if hydro.lag is not None:
+        X, Y = hydro.lag.X, hydro.lag.Y  # (ny+1, nx+1); transposed, pyvista's points run x fastest
+        grid = pv.StructuredGrid(X.T, Y.T, np.zeros_like(X.T))
+    else:
+        grid = pv.RectilinearGrid(g.xn[g.interior_nodes[1]], g.yn[g.interior_nodes[0]],
+                                  np.zeros(1))
+    for k, v in cells.items():  # x fastest, as in the snapshots
+        grid.cell_data[k] = np.asarray(v).ravel()
+    for k, v in points.items():
+        v = np.asarray(v)
+        grid.point_data[k] = v.reshape(-1, v.shape[-1]) if v.ndim == 3 else v.ravel()
+    grid.field_data["TimeValue"] = [s.t]
+    cloud = None
+    if hydro.part is not None:
+        p = particles_of(hydro)
+        xyz = np.column_stack([p["x"], p["y"], np.zeros(len(p["x"]))])
+        cloud = pv.PolyData(xyz)
+        for k, v in p.items():
+            if k not in ("x", "y"):
+                cloud.point_data[k] = v
+        cloud.field_data["TimeValue"] = [s.t]
+    return grid, cloud
+
+
+def _dt_control(hydro):
+    c = hydro.dt_control
+    if c is None:
+        return None
+    from .state import G
+    name, k, i = c
+    off = 0 if hydro.lag is not None else G  # the moving mesh's indices have no ghosts
+    return {"control": name, "cell": [int(k) - off, int(i) - off]}  # interior [j, i]
