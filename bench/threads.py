@@ -1,5 +1,5 @@
 """Line-parallel sweeps: wall time of whole runs and of the sweep stages at 1 and 2 threads
-(MMPC_THREADS), alternated in one process, best of --repeat each (this machine is shared).
+(mmpc.run's threads), alternated in one process, best of --repeat each (this machine is shared).
 The results are the same bit for bit at any thread count (tests/test_walk.py).
 
     .venv/bin/python bench/threads.py [--repeat 3] [--threads 2]
@@ -7,7 +7,6 @@ The results are the same bit for bit at any thread count (tests/test_walk.py).
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
@@ -23,9 +22,8 @@ SWEEPS = ("advect_materials_x", "advect_materials_y", "particle_sweep_x", "parti
 
 
 def once(name, method, params, threads):
-    os.environ["MMPC_THREADS"] = str(threads)
     mod = cases.load_case(name)
-    r = run(cases.build(mod, cases.resolve_params(mod, params), method))
+    r = run(cases.build(mod, cases.resolve_params(mod, params), method), threads=threads)
     st = {s["name"]: s["seconds"] for s in r.summary["stages"]}
     return sum(st.values()), st
 

@@ -46,7 +46,7 @@ def cmd_run(args):
     from .io import folder
     from .budget import check_budget
     from .checks import particle_invariants
-    from .runner import run
+    from .runner import env_threads, run
     sets = cases.parse_sets(args.set)
     if args.restart:
         for flag, given in (("CASE", args.case), ("--method", args.method),
@@ -71,6 +71,9 @@ def cmd_run(args):
         from .driver import Hydro, resolve_effects
         gas, why = resolve_effects(scene)
         print(f"# gas dynamics {'on' if gas else 'off'} ({why})")
+        if scene.effects.remap:
+            print("# the plan's stages in order (mmpc/stages); the sweeps run x then y on even "
+                  "steps, y then x on odd ones; boundaries: the halo refreshes the stages make")
         for name in Hydro.stage_names(scene):
             print(name)
         return 0
@@ -80,7 +83,8 @@ def cmd_run(args):
                   restart=bool(args.restart), progress=not args.quiet, analyse=case.analyse(),
                   case=case.name, monitor=case.monitor(), overwrite=args.overwrite,
                   on_step=particle_invariants if args.check else None,
-                  script=case.path, command=["mmpc"] + list(sys.argv[1:]))
+                  script=case.path, command=["mmpc"] + list(sys.argv[1:]),
+                  threads=args.threads if args.threads is not None else env_threads())
     except OSError as e:  # disk full, a folder removed under the run: say what is intact
         raise RunFailed(_write_failure(e, Path(out))) from None
     case_name = case.name
@@ -196,7 +200,6 @@ def main(argv=None):
         from .driver import MAX_THREADS
         if not 1 <= args.threads <= MAX_THREADS:
             return _fail(f"--threads: got {args.threads}, allowed [1, {MAX_THREADS}]")
-        os.environ["MMPC_THREADS"] = str(args.threads)
     try:
         return args.fn(args)
     except SceneError as e:
