@@ -73,9 +73,6 @@ def cmd_run(args):
         print(f"# gas dynamics {'on' if gas else 'off'} ({why})")
         for name in Hydro.stage_names(scene):
             print(name)
-        if scene.effects.remap:
-            print("# the plan's stages in order (mmpc/stages); the sweeps run x then y on even "
-                  "steps, y then x on odd ones; boundaries: the halo refreshes the stages make")
         return 0
     check_budget(scene, out)
     try:

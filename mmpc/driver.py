@@ -104,6 +104,8 @@ class Hydro:
         self.gas, self.gas_reason = resolve_effects(scene)
         self.plan = stages.plan(scene, self.gas)
         fresh = state is None
+        if not fresh and scene.particles.active and store is None:
+            raise SceneError("Hydro: a given state with particles needs its particle store")
         self.state = s = State(scene) if fresh else state
         self.timer = StageTimer()
         self.halos = Halos(scene, s, self.timer)
