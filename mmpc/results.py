@@ -188,7 +188,8 @@ def summary(hydro: Hydro, scene: Scene, *, method, case, wall, interrupted, tota
     g = s.geom
     rho = s.rho[g.interior]
     summary = {
-        "case": case or scene.name, "method": scene.particles.method if part else method, "geometry": scene.grid.geometry,
+        "case": case or scene.name, "method": scene.particles.method if part else method,
+        "geometry": scene.grid.geometry,
         "nx": scene.grid.nx, "ny": scene.grid.ny, "t_end": scene.control.t_end, "t": s.t,
         "steps": s.step, "wall_s": round(wall, 4), "complete": not interrupted,
         "params": dict(scene.params),

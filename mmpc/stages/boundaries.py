@@ -68,7 +68,8 @@ class Halos:
         nm = len(scene.materials)
         multi = nm > 1 or scene.particles.active
         # the per-material fields (with one material and no particles they are views of rho, e)
-        self.mat_fields = [(f, m) for m in range(nm) for f in ("vf", "rho_m", "e_m")] if multi else []
+        self.mat_fields = ([(f, m) for m in range(nm) for f in ("vf", "rho_m", "e_m")]
+                           if multi else [])
 
     def cells(self, *fields):
         s = self.state

@@ -57,10 +57,9 @@ def _sweep(h, direction, first):
     # FACE_ROOM slabs a face where the flux needs more and one particle a face per material
     # entering on particles (conflict b): room for that (the kernel checks)
     P.ensure(2 * P.n + (5 + c.nmat) * nfaces)
-    lines = g.ny if direction == "x" else g.nx
     P.n, P.next_id = _particles.particle_sweep(
         h.sweep_grids[direction], P.kernel_arrays(), h.ws.pwork, P.n, P.next_id, first,
-        c.order, c.method_code, G - 1, G + lines + 1,
+        c.order, c.method_code, *c.lines[direction],
         c.method_code == _particles.Method.MPM or c.gas)
     drop_outside(h)
 

@@ -15,27 +15,27 @@ def _T(a):
 def advect_cells_x(h, dt, first):
     s, g, ws = h.state, h.state.geom, h.ws
     _remap.advect_cells_x(first, h.setup.order, s.rho, s.e, ws.vfx, ws.vfy, ws.mfx, ws.efx,
-                          g.dxc, g.dyc, g.rc, G - 1, G + g.ny + 1)
+                          g.dxc, g.dyc, g.rc, *h.setup.lines["x"])
 
 
 def advect_cells_y(h, dt, first):
     s, g, ws = h.state, h.state.geom, h.ws
     _remap.advect_cells_y(first, h.setup.order, s.rho, s.e, ws.vfx, ws.vfy, ws.mfy, ws.efy,
-                          g.dxc, g.dyc, g.rc, G - 1, G + g.nx + 1)
+                          g.dxc, g.dyc, g.rc, *h.setup.lines["y"])
 
 
 def advect_materials_x(h, dt, first):
     s, g, ws = h.state, h.state.geom, h.ws
     _multi.advect_mm(first, h.setup.order, s.vf, s.rho_m, s.e_m, ws.vfx, ws.vfy, g.vol,
                      ws.mfx, ws.efx, *ws.fx, s.rho, s.e, ws.avail_t, ws.cls_t,
-                     G - 1, G + g.ny + 1, ws.prev)
+                     *h.setup.lines["x"], ws.prev)
 
 
 def advect_materials_y(h, dt, first):
     s, g, ws = h.state, h.state.geom, h.ws
     _multi.advect_mm(first, h.setup.order, _T(s.vf), _T(s.rho_m), _T(s.e_m), ws.vfy.T,
                      ws.vfx.T, g.vol.T, ws.mfy.T, ws.efy.T, *[_T(a) for a in ws.fy],
-                     s.rho.T, s.e.T, ws.avail_t, ws.cls_t, G - 1, G + g.nx + 1, ws.prev)
+                     s.rho.T, s.e.T, ws.avail_t, ws.cls_t, *h.setup.lines["y"], ws.prev)
 
 
 def book_x(h, dt, first):

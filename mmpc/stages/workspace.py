@@ -42,6 +42,8 @@ class Setup:
         ny, nx = geom.ny, geom.nx
         self.cells = (G, G + ny, G, G + nx)
         self.nodes = (G, G + ny + 1, G, G + nx + 1)
+        # the lines a sweep advects (rows for x, columns for y), one ghost line each side
+        self.lines = {"x": (G - 1, G + ny + 1), "y": (G - 1, G + nx + 1)}
         if po.active:
             self.pmats = [scene.material_index(n) for n in po.materials]
             self.is_pmat = np.zeros(self.nmat, np.int32)
