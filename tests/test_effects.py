@@ -64,8 +64,9 @@ def test_translated_square_grid_error_and_bounds():
 
 def test_seed_cases_have_different_stage_sets_pinned():
     sets = {c: explain(c)[1] for c in ("cross", "shock1d", "blast", "shell")}
-    assert sets["cross"] == ["face_fluxes", "particles_move", "particle_sweep_x",
-                             "particle_sweep_y", "particles_merge", "boundaries"]
+    assert sets["cross"] == ["advection_dt", "face_fluxes", "particles_move",
+                             "particle_sweep_x", "particle_sweep_y", "particles_merge",
+                             "boundaries"]
     for c in ("shock1d", "blast", "shell"):
         s = sets[c]
         assert s[:4] == ["eos_viscosity_dt", "pdv_predict", "accelerate", "particles_move"]
