@@ -9,6 +9,9 @@ from Cython.Build import cythonize
 from setuptools import Extension, setup
 
 DEBUG = os.environ.get("MMPC_DEBUG", "0") == "1"
+if os.environ.get("MMPC_STRICT", "0") == "1":  # ./run (and so CI): a Cython warning fails the build
+    import Cython.Compiler.Options
+    Cython.Compiler.Options.warning_errors = True
 directives = dict(
     language_level=3,
     boundscheck=DEBUG,

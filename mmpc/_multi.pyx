@@ -305,7 +305,7 @@ cdef void _mm_lines(bint first, int order, double[:, :, :] vf, double[:, :, :] r
 
 
 def ke_to_materials(double[:, ::1] dk, double[:, :, ::1] vf, double[:, :, ::1] rho_m,
-                    double[:, :, ::1] e_m, double[:, ::1] e, double[:, ::1] rho,
+                    double[:, :, ::1] e_m, double[:, ::1] e,
                     double[:, ::1] vol, int[::1] floor, int k0, int k1, int i0, int i1):
     """The remap's kinetic-energy defect (per unit node mass, see _remap.ke_to_cells) to the
     cells: the same specific energy to every material present, so the cell gets it

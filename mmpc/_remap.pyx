@@ -197,7 +197,7 @@ cdef inline double bounded(double u, double old, double Fl, double fl, double Fr
 
 
 def advect_mom_x(bint first, int order, double[:, ::1] rho, double[:, ::1] ux,
-                 double[:, ::1] uy, double[:, ::1] vfx, double[:, ::1] vfy,
+                 double[:, ::1] uy, double[:, ::1] vfy,
                  double[:, ::1] mfx, double[::1] dxc, double[::1] dyc, double[::1] rc,
                  double[::1] nflux, double[::1] mpre, double[::1] mpost,
                  double[::1] fux, double[::1] fuy, double[::1] fke, double[:, ::1] dk,
@@ -296,7 +296,7 @@ def advect_mom_x(bint first, int order, double[:, ::1] rho, double[:, ::1] ux,
 
 
 def advect_mom_y(bint first, int order, double[:, ::1] rho, double[:, ::1] ux,
-                 double[:, ::1] uy, double[:, ::1] vfx, double[:, ::1] vfy,
+                 double[:, ::1] uy, double[:, ::1] vfx,
                  double[:, ::1] mfy, double[::1] dxc, double[::1] dyc, double[::1] rc,
                  double[:, ::1] nflux, double[:, ::1] mpre, double[:, ::1] mpost,
                  double[:, ::1] fux, double[:, ::1] fuy, double[:, ::1] fke, double[:, ::1] dk,

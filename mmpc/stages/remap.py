@@ -78,13 +78,13 @@ def cell_halos(h, dt, first):
 
 def advect_mom_x(h, dt, first):
     s, g, ws, c = h.state, h.state.geom, h.ws, h.setup
-    _remap.advect_mom_x(first, c.order, s.rho, ws.ux1, ws.uy1, ws.vfx, ws.vfy, ws.mfx,
+    _remap.advect_mom_x(first, c.order, s.rho, ws.ux1, ws.uy1, ws.vfy, ws.mfx,
                         g.dxc, g.dyc, g.rc, *ws.mom_x, ws.dk, c.ke_fix, *c.nodes)
 
 
 def advect_mom_y(h, dt, first):
     s, g, ws, c = h.state, h.state.geom, h.ws, h.setup
-    _remap.advect_mom_y(first, c.order, s.rho, ws.ux1, ws.uy1, ws.vfx, ws.vfy, ws.mfy,
+    _remap.advect_mom_y(first, c.order, s.rho, ws.ux1, ws.uy1, ws.vfx, ws.mfy,
                         g.dxc, g.dyc, g.rc, *ws.mom_y, ws.dk, c.ke_fix, *c.nodes)
 
 
@@ -94,8 +94,8 @@ def ke_to_cells(h, dt, first):
     s, g, ws, c, b = h.state, h.state.geom, h.ws, h.setup, h.state.books
     floor = c.ke_floor_m
     if c.multi:
-        b.ke_floor_added += _multi.ke_to_materials(ws.dk, s.vf, s.rho_m, s.e_m, s.e, s.rho,
-                                                   g.vol, floor, *c.cells)
+        b.ke_floor_added += _multi.ke_to_materials(ws.dk, s.vf, s.rho_m, s.e_m, s.e, g.vol,
+                                                   floor, *c.cells)
         if h.scene.particles.active:
             P = h.part
             b.ke_floor_added += _plagrange.ke_to_particles(ws.dk, P.kernel_arrays(), P.n, floor)
