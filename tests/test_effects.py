@@ -1,18 +1,7 @@
 """Scenes switch effects on; the engine runs only the stages they need (issue 9's first slice)."""
-import subprocess
-import sys
-
 import numpy as np
 
-from conftest import ROOT, run_case
-
-
-def explain(*args):
-    r = subprocess.run([sys.executable, "-m", "mmpc.cli", "run", *args, "--explain"],
-                       capture_output=True, text=True, cwd=ROOT, timeout=60)
-    assert r.returncode == 0, r.stderr
-    lines = r.stdout.splitlines()
-    return lines[0], lines[1:]
+from helpers import cli, explain, shared_run
 
 
 def test_pure_advection_is_inferred_and_skips_gas_dynamics():
@@ -31,11 +20,11 @@ def test_shock_problems_keep_gas_dynamics():
 
 
 def test_skipping_is_exact_to_round_off():
-    off = run_case("translate")
-    on = run_case("translate", gas_dynamics="on")
+    off = shared_run("translate")
+    on = shared_run("translate", gas_dynamics="on")
     for m in ("grid", "mpm"):  # with particles too: skipping the stages changes nothing
-        a = run_case("cross", method=m).state.rho
-        b = run_case("cross", method=m, gas_dynamics="on").state.rho
+        a = shared_run("cross", method=m).state.rho
+        b = shared_run("cross", method=m, gas_dynamics="on").state.rho
         assert np.max(np.abs(a - b)) <= 1e-12 * 10, m
     assert off.summary["effects"]["gas_dynamics"] is False
     assert on.summary["effects"]["gas_dynamics"] is True
@@ -50,7 +39,7 @@ def test_skipping_is_exact_to_round_off():
 
 
 def test_translated_square_grid_error_and_bounds():
-    r = run_case("translate")
+    r = shared_run("translate")
     e = r.summary["errors"]
     print(e)
     # uniform advection by a conservative, limited remap: no new extrema (bounds 1 and 10, to
@@ -82,8 +71,5 @@ def test_seed_cases_have_different_stage_sets_pinned():
 
 
 def test_inconsistent_scenes_are_refused():
-    import subprocess
-    import sys
-    r = subprocess.run([sys.executable, "-m", "mmpc.cli", "run", "shock1d", "--particles",
-                        "band", "--explain"], capture_output=True, text=True, cwd=ROOT)
-    assert r.returncode == 2 and "band coverage needs an interface" in r.stderr
+    code, _, err = cli("run", "shock1d", "--particles", "band", "--explain")
+    assert code == 2 and "band coverage needs an interface" in err

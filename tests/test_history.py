@@ -2,19 +2,16 @@
 merging combines (mass-weighted or max), the grid copy under band coverage, output, and the
 blast's peak pressure against the exact Sedov post-shock pressure."""
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
-from conftest import ROOT, run_case
+from helpers import cli, line, parts, refused_in_one_line, run_case, shared_run
 from mmpc import (Boundaries, Control, Everywhere, Grid, IdealGas, Material, Particles, Region,
                   Scene)
 from mmpc.checks import invariants
 from mmpc.driver import Hydro
 from mmpc.state import G
-from test_particles import line, parts
 
 ROUND = 1e-12  # sums of a few products: round-off only
 
@@ -118,8 +115,8 @@ def test_conservation_untouched_by_history():
     # the particle conservation test's figures with every history variable on: bit-identical
     # state, since history never feeds back into the flow
     all_h = "peak_pressure,peak_density,burn_fraction,peak_cell_pressure,origin_x,origin_y"
-    a = run_case("shock1d", method="mpm", on_step=invariants, nx=60)
-    b = run_case("shock1d", method="mpm", on_step=invariants, nx=60, history=all_h)
+    a = shared_run("shock1d", method="mpm", nx=60)  # (checked after every step)
+    b = shared_run("shock1d", method="mpm", nx=60, history=all_h)
     assert np.array_equal(a.state.rho, b.state.rho)
     assert np.array_equal(a.state.e, b.state.e)
     Pa, Pb = a.hydro.part, b.hydro.part
@@ -149,29 +146,23 @@ def test_no_history_no_stage():
     (["blast", "--set", "burn_m=11"], "burn_m"),
 ])
 def test_bad_history_is_one_line_status_2(args, word, tmp_path):
-    p = subprocess.run([sys.executable, "-m", "mmpc.cli", "run", *args, "--out",
-                        str(tmp_path / "o")], capture_output=True, text=True, cwd=ROOT)
-    assert p.returncode == 2
-    err = p.stderr.strip().splitlines()
-    assert len(err) == 1 and word in err[0]
+    refused_in_one_line(["run", *args, "--out", str(tmp_path / "o")], word)
+    assert not (tmp_path / "o").exists()  # refused before anything ran
 
 
 def test_history_in_snapshots_and_rendered(tmp_path):
     import pyvista as pv
     out = tmp_path / "b"
-    p = subprocess.run([sys.executable, "-m", "mmpc.cli", "run", "blast", "--set", "nx=20",
-                        "--set", "ny=20", "--set", "size=2", "--set", "t_end=10",
-                        "--set", "outputs=1", "--set", "history=peak_pressure,burn_fraction",
-                        "--quiet", "--out", str(out)], capture_output=True, text=True, cwd=ROOT)
-    assert p.returncode == 0, p.stderr
+    code, _, err = cli("run", "blast", "--set", "nx=20", "--set", "ny=20", "--set", "size=2",
+                       "--set", "t_end=10", "--set", "outputs=1", "--set",
+                       "history=peak_pressure,burn_fraction", "--quiet", "--out", str(out))
+    assert code == 0, err
     pts = pv.read(out / "particles_0001.vtp")
     assert pts["peak_pressure"].shape == (pts.n_points,)
     assert np.all(pts["peak_pressure"] >= 0) and pts["peak_pressure"].max() > 0
     assert "burn_fraction" in pts.point_data
-    p = subprocess.run([sys.executable, "-m", "mmpc.cli", "render", str(out), "--field",
-                        "peak_pressure", "--particles"], capture_output=True, text=True,
-                       cwd=ROOT)
-    assert p.returncode == 0, p.stderr
+    code, _, err = cli("render", str(out), "--field", "peak_pressure", "--particles")
+    assert code == 0, err
     png = out / "peak_pressure.png"
     assert png.stat().st_size > 5000
 

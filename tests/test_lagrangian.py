@@ -1,13 +1,10 @@
 """A pure Lagrangian run (Effects(remap=False), `--set remap=false`): the mesh moves with the
 flow, no remap stage runs (issue 9). Against exact solutions, conservation, boundaries,
 refusals, output and restart."""
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 
-from conftest import ROOT, run_case
+from helpers import cli, refused_in_one_line, run_case
 from mmpc import (Boundaries, Boundary, Control, Effects, Everywhere, Grid, IdealGas, Material,
                   Rect, Region, Scene, SceneError, run)
 from mmpc.driver import Hydro
@@ -42,9 +39,8 @@ def test_no_remap_stage_and_explain():
     r = run(sc)
     ran = {st["name"] for st in r.summary["stages"]}
     assert not any("advect" in n or "sweep" in n or n.startswith("pdv") for n in ran)
-    p = subprocess.run([sys.executable, "-m", "mmpc.cli", "run", "sod", "--set", "remap=false",
-                        "--explain"], capture_output=True, text=True, cwd=ROOT)
-    assert p.returncode == 0 and "lagrange_forces" in p.stdout and "advect" not in p.stdout
+    code, out, _ = cli("run", "sod", "--set", "remap=false", "--explain")
+    assert code == 0 and "lagrange_forces" in out and "advect" not in out
 
 
 def test_two_materials_keep_a_sharp_contact():
@@ -113,11 +109,8 @@ def test_rz_axial_flow_matches_planar():
     (["sod", "--set", "remap=maybe"], "remap"),
 ])
 def test_refusals_are_one_line_status_2(args, word, tmp_path):
-    p = subprocess.run([sys.executable, "-m", "mmpc.cli", "run", *args, "--out",
-                        str(tmp_path / "o")], capture_output=True, text=True, cwd=ROOT)
-    assert p.returncode == 2, p.stderr
-    err = p.stderr.strip().splitlines()
-    assert len(err) == 1 and word in err[0]
+    refused_in_one_line(["run", *args, "--out", str(tmp_path / "o")], word)
+    assert not (tmp_path / "o").exists()  # refused before anything ran
 
 
 def test_snapshots_are_moving_meshes_and_restart_is_exact(tmp_path):

@@ -2,25 +2,14 @@
 import numpy as np
 import pytest
 
-from conftest import run_case
-from mmpc.checks import invariants
+from helpers import booked_mass_error, shared_run
 
 MASS_TOL = 1e-12  # conservative flux form: round-off only
 
 
 def checked(name, method=None, **params):
-    return run_case(name, on_step=invariants, method=method, **params)
-
-
-def booked_mass_error(summary):
-    """Per material: |mass - (mass0 - what left through open sides)| / mass0."""
-    out = []
-    for m in summary["materials"]:
-        if m["mass0"] == 0:
-            continue
-        booked = m["mass0"] - sum(m["mass_out"].values())
-        out.append(abs(m["mass"] - booked) / m["mass0"])
-    return max(out)
+    """The session's run of the case, checked with the invariants after every step."""
+    return shared_run(name, method=method, **params)
 
 
 def test_two_material_sod_against_exact():

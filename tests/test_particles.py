@@ -3,43 +3,16 @@ advection, conservation cell by cell, and the comparison with classical PIC."""
 import numpy as np
 import pytest
 
-from conftest import run_case
-from mmpc import (Boundaries, Boundary, Control, Everywhere, Grid, IdealGas, Material, Particles,
-                  Rect, Region, Scene)
+from helpers import line, parts, run_case, shared_run
 from mmpc.checks import invariants
-from mmpc.driver import Hydro
 from mmpc.state import G
 
 ROUND = 1e-12  # volumes and masses move by sums of a few terms: round-off only
 
 
-def line(heavy=(1.0, 2.0), n=3, ppc=1, u=1.0, **part):
-    """n unit cells in a row; heavy (on particles) over `heavy` (an interval or a list of them),
-    light grid material elsewhere."""
-    inflow = Boundary("inflow", material="light", rho=1.0, velocity=(u, 0.0))
-    spans = heavy if isinstance(heavy, list) else [heavy]
-    sc = Scene(grid=Grid(0.0, float(n), 0.0, 1.0, n, 1),
-               materials=[Material("light", IdealGas(1.4)), Material("heavy", IdealGas(1.4))],
-               regions=[Region(Everywhere(), "light", 1.0, velocity=(u, 0.0))]
-               + [Region(Rect(a, b, -1, 2), "heavy", 10.0, velocity=(u, 0.0)) for a, b in spans],
-               control=Control(t_end=10.0),
-               boundaries=Boundaries(left=inflow, right="outflow", bottom="wall", top="wall"),
-               particles=Particles(method=part.pop("method", "mpm"), materials=("heavy",),
-                                   ppc=ppc, lattice=(ppc, 1), **part))
-    return Hydro(sc)
-
-
 def heavy_volumes(h):
     s = h.state
     return (s.vf[1, G, G:G + s.geom.nx] * s.geom.vol[G, G:G + s.geom.nx])
-
-
-def parts(h):
-    P = h.part
-    n = P.n
-    o = np.argsort(P.x[:n])
-    return [dict(x=P.x[j], wx=P.wx[j], cell=P.pi[j] - G, vol=P.vol[j], id=P.pid[j],
-                 lin=P.lin[j]) for j in o]
 
 
 def moment(h):
@@ -177,19 +150,19 @@ def test_a_box_wholly_beyond_goes_whole_and_the_grid_material_fills_the_rest():
 
 @pytest.mark.parametrize("ppc", [1, 2, 4])
 def test_1d_advection_on_particles_is_exact(ppc):
-    r = run_case("slab", method="mpm", ppc=ppc, on_step=invariants)
+    r = shared_run("slab", method="mpm", ppc=ppc)  # (checked after every step)
     e = r.summary["errors"]
     # the §4 rules move exactly the face's volume flux of the slab: exact field to round-off
     assert e["max_vf_error"] <= ROUND, e
 
 
 def test_1d_pic_is_not_exact():
-    e = run_case("slab", method="pic", ppc=2).summary["errors"]
+    e = shared_run("slab", method="pic", ppc=2).summary["errors"]
     assert e["max_vf_error"] > 0.05  # whole particles jump: volume per cell is lumpy
 
 
 def test_conservation_cell_by_cell_and_particle_energy():
-    r = run_case("cross", method="mpm", on_step=invariants)
+    r = shared_run("cross", method="mpm")  # (checked after every step)
     s, P = r.state, r.hydro.part
     g = s.geom
     n = P.n
@@ -210,9 +183,9 @@ def test_conservation_cell_by_cell_and_particle_energy():
 
 
 def test_cross_mpm_is_monotone_and_beats_grid_pic_overshoots():
-    grid = run_case("cross", method="grid").summary["errors"]
-    mpm = run_case("cross", method="mpm").summary["errors"]
-    pic = run_case("cross", method="pic").summary["errors"]
+    grid = shared_run("cross", method="grid").summary["errors"]
+    mpm = shared_run("cross", method="mpm").summary["errors"]
+    pic = shared_run("cross", method="pic").summary["errors"]
     ratio = mpm["L1_density"] / grid["L1_density"]
     print(f"cross L1(rho): grid {grid['L1_density']:.4f}, MPM {mpm['L1_density']:.4f} "
           f"(ratio {ratio:.2f}), PIC {pic['L1_density']:.4f}; PIC range "
@@ -239,9 +212,9 @@ def per_cell_max(h):
 
 
 def test_shock1d_mpm_close_to_grid_and_quieter_than_pic():
-    grid = run_case("shock1d", method="grid").summary["errors"]
-    mpm = run_case("shock1d", method="mpm", on_step=invariants).summary
-    pic = run_case("shock1d", method="pic").summary["errors"]
+    grid = shared_run("shock1d", method="grid").summary["errors"]
+    mpm = shared_run("shock1d", method="mpm").summary  # (checked after every step)
+    pic = shared_run("shock1d", method="pic").summary["errors"]
     e = mpm["errors"]
     print(f"shock1d: L1 grid {grid['L1_density']:.3f} MPM {e['L1_density']:.3f} PIC "
           f"{pic['L1_density']:.3f}; oscillation MPM {e['post_shock_oscillation']:.3f} "
@@ -289,8 +262,8 @@ def test_shell_mpm_particles_fall_and_stay_under_the_cap(shell_mpm):
 
 
 def shell_peaks(cfl, mpm=None):
-    mpm = mpm or run_case("shell", method="mpm", cfl=cfl).summary["diagnostics"]
-    grid = run_case("shell", method="grid", cfl=cfl).summary["diagnostics"]
+    mpm = mpm or shared_run("shell", method="mpm", cfl=cfl).summary["diagnostics"]
+    grid = shared_run("shell", method="grid", cfl=cfl).summary["diagnostics"]
     ratio = mpm["max_mean_gas_density"] / grid["max_mean_gas_density"]
     print(f"shell 110^2 cfl {cfl}: MPM {mpm['max_mean_gas_density']:.3f} at "
           f"{mpm['t_max_mean_gas_density']:.4f}, grid {grid['max_mean_gas_density']:.3f} at "
@@ -321,8 +294,8 @@ def test_shell_mpm_peak_against_grid_other_steps(cfl):
 
 
 def test_blast_mpm_radius_and_symmetry():
-    grid = run_case("blast", method="grid", nx=100, ny=100, size=10.0).summary["errors"]
-    r = run_case("blast", method="mpm", nx=100, ny=100, size=10.0, on_step=invariants)
+    grid = shared_run("blast", method="grid", nx=100, ny=100, size=10.0).summary["errors"]
+    r = shared_run("blast", method="mpm", nx=100, ny=100, size=10.0)  # (checked every step)
     e, p = r.summary["errors"], r.summary["particles"]
     print(f"blast MPM 100^2: radius error {e['shock_radius_rel_error']:+.3%}, spread "
           f"{e['shock_radius_half_max_spread']:.3%} (grid {grid['shock_radius_half_max_spread']:.3%})"

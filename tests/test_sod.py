@@ -2,12 +2,12 @@
 import numpy as np
 import pytest
 
-from conftest import run_case
+from helpers import shared_run
 
 
 @pytest.fixture(scope="module")
 def sod_errors():
-    return {(order, n): run_case("sod", nx=n, remap_order=order).summary["errors"]["L1_density"]
+    return {(order, n): shared_run("sod", nx=n, remap_order=order).summary["errors"]["L1_density"]
             for order in (1, 2) for n in (100, 200, 400)}
 
 
@@ -29,8 +29,8 @@ def test_sod_second_order_remap_beats_donor_cell(sod_errors):
 
 
 def test_sod_x_and_y_agree_to_round_off():
-    rx = run_case("sod", nx=200, ny=2, direction="x")
-    ry = run_case("sod", nx=2, ny=200, direction="y")
+    rx = shared_run("sod", nx=200, ny=2, direction="x")
+    ry = shared_run("sod", nx=2, ny=200, direction="y")
     gx, gy = rx.state.geom, ry.state.geom
     ax = rx.state.rho[gx.interior]
     ay = ry.state.rho[gy.interior].T
@@ -40,7 +40,7 @@ def test_sod_x_and_y_agree_to_round_off():
 
 
 def test_closed_box_conserves_mass_and_energy():
-    r = run_case("sod", nx=100)
+    r = shared_run("sod", nx=100)
     m = r.summary["materials"][0]
     assert abs(m["mass"] / m["mass0"] - 1) <= 1e-12
     # planar Lagrangian step is compatible (midpoint PdV with the accelerating forces) and the

@@ -1,62 +1,125 @@
-"""The accuracy-against-time study, quick variant: pipeline end to end, and what it must show."""
+"""The accuracy-against-time study (postproc/study.py): the pipeline end to end, and what the
+quick variant's curves must show.
+
+The default suite runs the pipeline (runs, CSV, plot, table) on one problem, and takes each
+curve an assertion reads from the study's own run function (postproc.study.one) at the quick
+resolutions, once per session. The whole quick study (every problem, method and particle
+count, the curves no assertion reads among them) is `-m slow`."""
 import csv
 
 import pytest
 
+from postproc import study as S
 
-@pytest.fixture(scope="module")
-def quick(tmp_path_factory):
-    from postproc.study import study
-    out = study(tmp_path_factory.mktemp("study"), quick=True, progress=None)
+_ROWS = {}  # (problem, method label, nx, ppc as in runs.csv) -> the study's row
+
+
+class _NoMemoryTrace:
+    """Stands in for tracemalloc inside postproc.study.one while the curves are made: tracing
+    every allocation slows a particle run two to three times and does not touch the numbers
+    (the curves need the errors; the pipeline test below measures the memory for real)."""
+    start = staticmethod(lambda: None)
+    stop = staticmethod(lambda: None)
+    get_traced_memory = staticmethod(lambda: (0, 0))
+
+
+def read_rows(out):
     with open(out / "runs.csv") as f:
         rows = list(csv.DictReader(f))
     for r in rows:
         r["error"], r["wall_s"], r["nx"] = float(r["error"]), float(r["wall_s"]), int(r["nx"])
-    return out, rows
+        r["peak_mem_mb"] = float(r["peak_mem_mb"])
+    return rows
 
 
-def curve(rows, problem, method, ppc=""):
-    rs = [r for r in rows if r["problem"] == problem and r["method"] == method
-          and r["ppc"] == ppc]
-    return {r["nx"]: r["error"] for r in sorted(rs, key=lambda r: r["nx"])}
+def quick_curve(problem, method, ppc=""):
+    """nx -> error of one of the quick study's curves (its resolutions, its fixed parameters)."""
+    _, _, _, res, fixed, _ = S.PROBLEMS[problem]
+    out = {}
+    for n in res[0]:
+        key = (problem, method, n, str(ppc))
+        if key not in _ROWS:
+            real, S.tracemalloc = S.tracemalloc, _NoMemoryTrace
+            try:
+                _ROWS[key] = S.one(problem, method, n, int(ppc) if ppc else None, fixed)
+            finally:
+                S.tracemalloc = real
+        out[n] = _ROWS[key]["error"]
+    return out
 
 
-def test_outputs_exist_with_the_columns(quick):
-    out, rows = quick
+def rows_curve(rows):
+    def curve(problem, method, ppc=""):
+        rs = [r for r in rows if r["problem"] == problem and r["method"] == method
+              and r["ppc"] == ppc]
+        return {r["nx"]: r["error"] for r in sorted(rs, key=lambda r: r["nx"])}
+    return curve
+
+
+def check_outputs(out, rows, problems):
     for c in ("problem", "method", "nx", "ny", "ppc", "error", "wall_s", "steps",
               "particles_max", "peak_mem_mb", "other_errors"):
         assert c in rows[0]
-    assert {r["ppc"] for r in rows if r["problem"] == "cross"} == {"", "1", "4", "9"}
-    assert {r["problem"] for r in rows} == {"cross", "sod", "shock1d", "blast", "vortex@0.5",
-                                            "vortex@0.25", "vortex@0.1"}
+    assert {r["problem"] for r in rows} == set(problems)
+    for p in problems:  # every declared method, particle count and quick resolution ran
+        _, _, methods, res, _, ppcs = S.PROBLEMS[p]
+        want = {(m, str(q) if q and S.METHODS[m][0] != "grid" else "", n) for m in methods
+                for q in (ppcs if S.METHODS[m][0] != "grid" else [None]) for n in res[0]}
+        assert {(r["method"], r["ppc"], r["nx"]) for r in rows if r["problem"] == p} == want
+    assert all(r["peak_mem_mb"] > 0 and r["wall_s"] > 0 for r in rows)
     assert (out / "error_vs_time.png").stat().st_size > 10_000
     table = (out / "table.md").read_text()
     assert "order" in table and "cheapest" in table
 
 
-def test_cross_mpm_at_n_beats_grid_at_2n(quick):
-    _, rows = quick
-    grid = curve(rows, "cross", "grid-2nd")
-    mpm = curve(rows, "cross", "mpm-all", "4")
+@pytest.fixture(scope="module")
+def quick_sod(tmp_path_factory):
+    out = S.study(tmp_path_factory.mktemp("study"), quick=True, problems=["sod"], progress=None)
+    rows = read_rows(out)
+    for r in rows:  # the same runs as quick_curve's (one() with the same arguments)
+        _ROWS.setdefault((r["problem"], r["method"], r["nx"], r["ppc"]), r)
+    return out, rows
+
+
+def test_pipeline_writes_runs_plot_and_table(quick_sod):
+    check_outputs(*quick_sod, ["sod"])
+
+
+def test_the_study_declares_every_problem_and_particle_count():
+    # what the whole study runs (the pipeline above runs every declared method and resolution)
+    assert set(S.PROBLEMS) == {"cross", "sod", "shock1d", "blast", "vortex@0.5", "vortex@0.25",
+                               "vortex@0.1"}
+    _, _, methods, _, _, ppcs = S.PROBLEMS["cross"]
+    assert sorted(ppcs) == [1, 4, 9] and "grid-2nd" in methods and "mpm-all" in methods
+
+
+def check_cross_mpm_at_n_beats_grid_at_2n(curve):
+    grid = curve("cross", "grid-2nd")
+    mpm = curve("cross", "mpm-all", "4")
     pairs = [(n, mpm[n], grid[2 * n]) for n in mpm if 2 * n in grid]
     print("cross: (N, MPM(N), grid(2N))", pairs)
     assert pairs and all(m < g for _, m, g in pairs)
 
 
-@pytest.mark.parametrize("problem,method,ppc", [
+def test_cross_mpm_at_n_beats_grid_at_2n():
+    check_cross_mpm_at_n_beats_grid_at_2n(quick_curve)
+
+
+FALLING = [
     ("cross", "grid-2nd", ""), ("cross", "mpm-all", "1"), ("cross", "mpm-all", "4"),
     ("sod", "grid-donor", ""), ("sod", "grid-2nd", ""),
     ("sod", "lagrangian", ""),
     ("shock1d", "grid-2nd", ""), ("shock1d", "mpm-all", "4"), ("blast", "grid-2nd", ""),
-    ("blast", "mpm-all", "1")])
-def test_errors_fall_with_resolution(quick, problem, method, ppc):
-    _, rows = quick
-    e = list(curve(rows, problem, method, ppc).values())
+    ("blast", "mpm-all", "1")]
+
+
+def check_errors_fall(curve, problem, method, ppc):
     # the finest is well below the coarsest; each refinement does not make it worse by more
     # than 50 %, except that the blast's shock radius is a cell centre: it cannot resolve
     # better than half a cell, so below that level (0.5 dx / R) a refinement may go either way
     # (measured: MPM-all 0.0016 at 80 cells, 0.0042 at 160, half a cell 0.027 and 0.014)
-    c = curve(rows, problem, method, ppc)
+    c = curve(problem, method, ppc)
+    e = list(c.values())
     floor = {n: 0.0 for n in c}
     if problem == "cross" and method == "mpm-all":
         # from 60^2 on the cross's edges are on grid lines and the translation is exact: round-off
@@ -65,9 +128,8 @@ def test_errors_fall_with_resolution(quick, problem, method, ppc):
         floor = {n: 1e-12 for n in c}
     if problem == "blast":
         from mmpc import cases
-        from postproc.study import PROBLEMS
         mod = cases.load_case("blast")
-        fixed = PROBLEMS["blast"][4]
+        fixed = S.PROBLEMS["blast"][4]
         R = mod.exact(cases.build(mod, cases.resolve_params(mod, fixed))).shock_radius(
             fixed["t_end"])
         floor = {n: 0.5 * fixed["size"] / n / R for n in c}
@@ -76,12 +138,39 @@ def test_errors_fall_with_resolution(quick, problem, method, ppc):
     assert all(c[b] < max(1.5 * c[a], floor[b]) for a, b in zip(ns, ns[1:]))
 
 
-@pytest.mark.parametrize("cfl", ["0.5", "0.25", "0.1"])
-def test_rotating_disc_mpm_beats_grid_at_every_courant_number(quick, cfl):
+@pytest.mark.parametrize("problem,method,ppc", FALLING)
+def test_errors_fall_with_resolution(problem, method, ppc):
+    check_errors_fall(quick_curve, problem, method, ppc)
+
+
+def check_rotating_disc(curve, cfl):
     # the disc at 16^2 and 32^2 (4 particles per cell): MPM's boxes keep the interface, the
     # grid smears it over cells -- at each resolution MPM's E well under grid-only's
-    _, rows = quick
-    grid = curve(rows, f"vortex@{cfl}", "grid-2nd")
-    mpm = curve(rows, f"vortex@{cfl}", "mpm-all", "4")
+    grid = curve(f"vortex@{cfl}", "grid-2nd")
+    mpm = curve(f"vortex@{cfl}", "mpm-all", "4")
     print(f"vortex cfl {cfl}: MPM {mpm}, grid {grid}")
     assert mpm and all(mpm[n] < 0.5 * grid[n] for n in mpm)
+
+
+@pytest.mark.parametrize("cfl", [
+    # at 0.5 and 0.1 the same property is in the default suite at 50^2 with a stronger bound
+    # (tests/test_transport.py, test_rotation_without_lag: MPM's E at most grid-only's / 2.5)
+    pytest.param("0.5", marks=pytest.mark.slow), "0.25",
+    pytest.param("0.1", marks=pytest.mark.slow)])
+def test_rotating_disc_mpm_beats_grid_at_every_courant_number(cfl):
+    check_rotating_disc(quick_curve, cfl)
+
+
+@pytest.mark.slow
+def test_whole_quick_study(tmp_path):
+    # every problem, method and particle count of `mmpc study --quick`, and what its curves
+    # must show, from its own runs.csv
+    out = S.study(tmp_path / "study", quick=True, progress=None)
+    rows = read_rows(out)
+    check_outputs(out, rows, list(S.PROBLEMS))
+    curve = rows_curve(rows)
+    check_cross_mpm_at_n_beats_grid_at_2n(curve)
+    for problem, method, ppc in FALLING:
+        check_errors_fall(curve, problem, method, ppc)
+    for cfl in ("0.5", "0.25", "0.1"):
+        check_rotating_disc(curve, cfl)

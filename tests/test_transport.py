@@ -1,14 +1,12 @@
 """Particles carry interfaces in 2D (issue 16; docs/method.md, "Particles as boxes"): exact
 translation at every Courant number, rotation without lag, a reversing deformation brought
 back, each material's volume kept -- against grid-only beside it."""
-import subprocess
-import sys
+import json
 
 import numpy as np
 import pytest
 
-from conftest import ROOT, run_case
-from mmpc.checks import invariants
+from helpers import cli, shared_run
 
 ROUND = 1e-12
 
@@ -19,7 +17,7 @@ def test_cross_translation_is_exact_at_every_courant_number(cfl):
     # face's volume flux (its part beyond the face is the flux of a uniform velocity), and the
     # pieces of one box join again -- the exact field to round-off, and no interior cell of
     # the cross polluted by the light material
-    r = run_case("cross", method="mpm", cfl=cfl, on_step=invariants)
+    r = shared_run("cross", method="mpm", cfl=cfl)  # (checked after every step)
     g = r.state.geom
     from mmpc.cases import load_case
     ex = load_case("cross").exact_fraction(g, r.state.t)
@@ -30,7 +28,7 @@ def test_cross_translation_is_exact_at_every_courant_number(cfl):
 
 
 def vortex(method, n, cfl, **kw):
-    return run_case("vortex", method=method, nx=n, ny=n, cfl=cfl, **kw).summary["errors"]
+    return shared_run("vortex", method=method, nx=n, ny=n, cfl=cfl, **kw).summary["errors"]
 
 
 def check_vortex(n, cfl):
@@ -73,7 +71,7 @@ def test_pic_keeps_each_materials_volume_in_rotation():
     # classical PIC moves whole particles, so cells hold lumps of them; their volumes are
     # kept (a crowded cell holds them denser), so the dye's volume is the disc's to the
     # painting's sampling (1e-4 of it) and the lumps show as noise, not as a loss
-    r = run_case("vortex", method="pic", nx=50, ny=50, cfl=0.5)
+    r = shared_run("vortex", method="pic", nx=50, ny=50, cfl=0.5)
     s, g = r.state, r.state.geom
     vol = float(np.sum(s.vf[(1,) + g.interior] * g.vol[g.interior]))
     print(f"PIC dye volume after a revolution / the disc's: {vol / (np.pi * 0.15 ** 2):.5f}")
@@ -81,7 +79,7 @@ def test_pic_keeps_each_materials_volume_in_rotation():
 
 
 def deform(method, n, period):
-    return run_case("deform", method=method, nx=n, ny=n, period=period).summary["errors"]
+    return shared_run("deform", method=method, nx=n, ny=n, period=period).summary["errors"]
 
 
 def test_reversing_deformation_comes_back():
@@ -109,8 +107,9 @@ def test_reversing_deformation_beside_plic():
 
 def test_rotation_runs_with_every_method(tmp_path):
     for method in ("grid", "pic", "mpm"):
-        p = subprocess.run([sys.executable, "-m", "mmpc.cli", "run", "vortex", "--method", method,
-                            "--set", "nx=20", "--set", "ny=20", "--set", "t_end=0.05",
-                            "--out", str(tmp_path / method), "--quiet"], cwd=ROOT,
-                           capture_output=True, text=True)
-        assert p.returncode == 0, p.stderr
+        code, _, err = cli("run", "vortex", "--method", method, "--set", "nx=20", "--set",
+                           "ny=20", "--set", "t_end=0.05", "--out", str(tmp_path / method),
+                           "--quiet")
+        assert code == 0, err
+        s = json.loads((tmp_path / method / "summary.json").read_text())
+        assert s["method"] == method and s["complete"] and s["t"] == 0.05

@@ -20,6 +20,7 @@ VALUES = st.one_of(
     st.text(max_size=8),
 )
 TRIED = {"set": 0, "scene": 0}
+SEEN = {"set": set(), "scene": set()}  # the outcomes the fuzz reached
 
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -40,6 +41,7 @@ def test_set_parser_fuzz(case, sets):
         except SystemExit as e:
             code = e.code
     msg = err.getvalue().strip()
+    SEEN["set"].add(code)
     assert code in (0, 2), (argv, code, msg)
     if code == 2:
         assert len(msg.splitlines()) == 1 and "Traceback" not in msg, (argv, msg)
@@ -67,11 +69,19 @@ def test_scene_fuzz(which, a, b, c):
     }[which]
     try:
         make()
+        SEEN["scene"].add("accepted")
     except SceneError as e:
+        SEEN["scene"].add("refused")
         assert "\n" not in str(e)
     except TypeError as e:  # pragma: no cover - a wrong type must be a SceneError
         pytest.fail(f"{which}({a!r}, {b!r}, {c!r}) raised TypeError: {e}")
 
 
-def test_report_fuzz_count():
-    print(f"fuzzed inputs: --set {TRIED['set']}, scenes {TRIED['scene']}")
+def test_fuzz_reached_both_outcomes():
+    # a fuzz that only ever refused (or only accepted) would not test the other side: the
+    # strategies must reach runs that pass and inputs that are refused, for both parsers
+    if not (TRIED["set"] and TRIED["scene"]):
+        pytest.skip("the fuzz tests did not run in this session")
+    print(f"fuzzed inputs: --set {TRIED['set']}, scenes {TRIED['scene']}; outcomes {SEEN}")
+    assert SEEN["set"] == {0, 2}
+    assert SEEN["scene"] == {"accepted", "refused"}

@@ -9,7 +9,7 @@ Fast versions here; `-m slow` runs the long ones.
 import numpy as np
 import pytest
 
-from conftest import run_case
+from helpers import run_case, shared_run
 from mmpc.checks import InvariantError, particle_invariants
 
 MASS_TOL = 1e-12
@@ -84,7 +84,8 @@ def hard(case, method, coverage=None, **params):
 @pytest.mark.parametrize("geometry", [
     "planar", "cylindrical", "axisymmetric"])
 def test_noh(geometry):
-    hard("noh", None, geometry=geometry, nx=40, ny=2 if geometry == "planar" else 40)
+    r, w = hard("noh", None, geometry=geometry, nx=40, ny=2 if geometry == "planar" else 40)
+    assert r.summary["complete"] and w.rho_min > 0 and w.mass_err <= MASS_TOL
 
 
 @pytest.mark.parametrize("method,coverage", [("grid", None), ("mpm", "all"), ("mpm", "band")])
@@ -115,7 +116,7 @@ def test_shell_grid_full_resolution_small_step():
     # cell, between cells without shell material in the other sweep, once took the raw quotient
     # of two cancelled energy sums (e = 6e12) and the run was NaN two steps later (t = 0.228)
     r, w = hard("shell", "grid", None, cfl=0.45)
-    ref = run_case("shell", method="grid").summary["diagnostics"]["max_mean_gas_density"]
+    ref = shared_run("shell", method="grid").summary["diagnostics"]["max_mean_gas_density"]
     # the peak as at cfl 0.5: the step size moves it by < 0.1 % when nothing breaks (measured
     # 20.188 against 20.191)
     assert abs(r.summary["diagnostics"]["max_mean_gas_density"] / ref - 1) < 0.01
@@ -174,7 +175,8 @@ LONG = [
                          ids=[f"{c}-{m or 'grid'}-{v or ''}-{'-'.join(map(str, p.values()))}"
                               for c, m, v, p in LONG])
 def test_long(case, method, coverage, params):
-    hard(case, method, coverage, **params)
+    r, w = hard(case, method, coverage, **params)
+    assert r.summary["complete"] and w.rho_min > 0 and w.mass_err <= MASS_TOL
 
 
 @pytest.mark.parametrize("coverage", ["all", "band"])

@@ -1,0 +1,153 @@
+"""Helpers the test modules share (no test module imports another): running a case, a
+session-wide cache of runs, the CLI in-process, mass bookkeeping and the hand-made particle
+line of tests/test_particles.py."""
+import contextlib
+import io
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+
+def run_case(name, out=None, on_step=None, method=None, coverage=None, **params):
+    """Run a case from cases/ with overrides; return the Result (errors in .summary)."""
+    from mmpc import cases, run
+    mod = cases.load_case(name)
+    sc = cases.build(mod, cases.resolve_params(mod, params), method, coverage)
+    return run(sc, out, analyse=getattr(mod, "analyse", None), case=name, on_step=on_step,
+               monitor=mod.monitor() if hasattr(mod, "monitor") else None)
+
+
+# ---- the session's run cache -------------------------------------------------------------
+
+_RUNS = {}
+RUN_COUNT = {}  # key -> how many times the cache ran it (1; the tests of the cache read it)
+
+
+def run_key(name, method=None, coverage=None, **params):
+    """What decides a run: the case, its parameters after defaults and parsing (so nx=100 and
+    nx=100, remap_order=2 at the default order are one run), the particle method and coverage
+    of the scene they build (so method=None and the case's own method are one run)."""
+    from mmpc import cases
+    mod = cases.load_case(name)
+    resolved = cases.resolve_params(mod, params)
+    sc = cases.build(mod, resolved, method, coverage)
+    part = sc.particles
+    return (name, tuple(sorted(resolved.items())), part.method if part.materials else None,
+            part.coverage if part.materials else None)
+
+
+def _freeze(res):
+    """A shared run is read by many tests: its arrays are made read-only, so a test that
+    writes into one fails at once instead of changing what the next test reads."""
+    holders = [res.state]
+    if res.hydro.part is not None:
+        holders.append(res.hydro.part)
+    if res.hydro.lag is not None:
+        holders.append(res.hydro.lag)
+    for h in holders:
+        for v in vars(h).values():
+            if isinstance(v, np.ndarray):
+                v.flags.writeable = False
+    return res
+
+
+def shared_run(name, method=None, coverage=None, **params):
+    """The run of a case once per session, whichever module asks first; later asks with the
+    same case, parameters, method and coverage get the same Result (read-only).
+
+    Every shared run is checked after every step with mmpc.checks.invariants: finite fields,
+    non-negative densities, volume fractions in [0, 1] summing to 1; under MPM with
+    mmpc.checks.particle_invariants as well: V_xi = sum V_p, positive volumes, the cap and the
+    band (classical PIC keeps none of those by design: its particles jump whole). A check does
+    not change the run (it only reads the state), so a test that asked for no check gets the
+    same numbers, checked as well."""
+    from mmpc.checks import invariants, particle_invariants
+    key = run_key(name, method, coverage, **params)
+    if key not in _RUNS:
+        check = particle_invariants if key[2] == "mpm" else invariants
+        _RUNS[key] = _freeze(run_case(name, method=method, coverage=coverage, on_step=check,
+                                      **params))
+        RUN_COUNT[key] = RUN_COUNT.get(key, 0) + 1
+    return _RUNS[key]
+
+
+# ---- the CLI in the test's own process ---------------------------------------------------
+
+def cli(*argv):
+    """`mmpc ARGV` run in this process (mmpc.cli.main, what the console script calls): its
+    exit status, stdout and stderr. Saves an interpreter start and the imports per call; the
+    subprocess path itself is covered in tests/test_cli.py."""
+    from mmpc import cli as mmpc_cli
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = mmpc_cli.main(list(argv))
+        except SystemExit as e:
+            code = e.code
+    return code, out.getvalue(), err.getvalue()
+
+
+def explain(*args):
+    """`mmpc run ARGS --explain`: its first line (why gas dynamics is on or off) and the
+    stages, one a line."""
+    code, out, err = cli("run", *args, "--explain")
+    assert code == 0, err
+    lines = out.splitlines()
+    return lines[0], lines[1:]
+
+
+def refused_in_one_line(argv, word):
+    """The CLI refuses argv with status 2 and one line on stderr that names `word`."""
+    code, _, err = cli(*argv)
+    assert code == 2, (argv, code, err)
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and word in lines[0], (argv, err)
+    assert "Traceback" not in err
+
+
+# ---- bookkeeping ---------------------------------------------------------------------------
+
+def booked_mass_error(summary):
+    """Largest over materials of |mass - (mass0 - what left through open sides)| / mass0."""
+    out = []
+    for m in summary["materials"]:
+        if m["mass0"] > 0:
+            booked = m["mass0"] - sum(m["mass_out"].values())
+            out.append(abs(m["mass"] - booked) / m["mass0"])
+    return max(out)
+
+
+# ---- the hand-made line of cells (tests/test_particles.py, tests/test_history.py) ----------
+
+def line(heavy=(1.0, 2.0), n=3, ppc=1, u=1.0, **part):
+    """n unit cells in a row; heavy (on particles) over `heavy` (an interval or a list of them),
+    light grid material elsewhere."""
+    from mmpc import (Boundaries, Boundary, Control, Everywhere, Grid, IdealGas, Material,
+                      Particles, Rect, Region, Scene)
+    from mmpc.driver import Hydro
+    inflow = Boundary("inflow", material="light", rho=1.0, velocity=(u, 0.0))
+    spans = heavy if isinstance(heavy, list) else [heavy]
+    sc = Scene(grid=Grid(0.0, float(n), 0.0, 1.0, n, 1),
+               materials=[Material("light", IdealGas(1.4)), Material("heavy", IdealGas(1.4))],
+               regions=[Region(Everywhere(), "light", 1.0, velocity=(u, 0.0))]
+               + [Region(Rect(a, b, -1, 2), "heavy", 10.0, velocity=(u, 0.0)) for a, b in spans],
+               control=Control(t_end=10.0),
+               boundaries=Boundaries(left=inflow, right="outflow", bottom="wall", top="wall"),
+               particles=Particles(method=part.pop("method", "mpm"), materials=("heavy",),
+                                   ppc=ppc, lattice=(ppc, 1), **part))
+    return Hydro(sc)
+
+
+def parts(h):
+    """The particles of h sorted by x: centre, width, cell, volume, id, lineage."""
+    from mmpc.state import G
+    P = h.part
+    n = P.n
+    o = np.argsort(P.x[:n])
+    return [dict(x=P.x[j], wx=P.wx[j], cell=P.pi[j] - G, vol=P.vol[j], id=P.pid[j],
+                 lin=P.lin[j]) for j in o]
