@@ -1,6 +1,7 @@
 """Lagrangian history variables on particles (issue 10): the update rules, splitting copies,
 merging combines (mass-weighted or max), the grid copy under band coverage, output, and the
 blast's peak pressure against the exact Sedov post-shock pressure."""
+import functools
 import math
 
 import numpy as np
@@ -182,6 +183,7 @@ def test_restart_keeps_history_bit_for_bit(tmp_path):
     assert np.array_equal(a.hg, b.hg)
 
 
+@functools.lru_cache(maxsize=None)  # 60 cells serve the default test and the slow one
 def blast_peaks(n):
     """Seed problem 3 on a 3 x 3 box (dx = 3 / n; the shock ends at R = 2.19): the median over
     particles with initial radius in [0.3, 0.9] R of peak pressure / p_s(r0), from the
