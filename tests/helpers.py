@@ -56,24 +56,31 @@ def _freeze(res):
     return res
 
 
-def shared_run(name, method=None, coverage=None, **params):
+def shared_run(name, method=None, coverage=None, check="fields", **params):
     """The run of a case once per session, whichever module asks first; later asks with the
     same case, parameters, method and coverage get the same Result (read-only).
 
-    Every shared run is checked after every step with mmpc.checks.invariants: finite fields,
-    non-negative densities, volume fractions in [0, 1] summing to 1; under MPM with
-    mmpc.checks.particle_invariants as well: V_xi = sum V_p, positive volumes, the cap and the
-    band (classical PIC keeps none of those by design: its particles jump whole). A check does
-    not change the run (it only reads the state), so a test that asked for no check gets the
-    same numbers, checked as well."""
+    Every shared run is checked after every step. check="fields": mmpc.checks.invariants
+    (finite fields, non-negative densities, volume fractions in [0, 1] summing to 1; ~7 % of
+    a particle run). check="particles": under MPM mmpc.checks.particle_invariants as well
+    (V_xi = sum V_p, positive volumes, the cap, the band; ~30 % of a particle run, so only
+    where a test asks; classical PIC keeps none of those by design: its particles jump whole).
+    A check only reads the state, so it does not change the run: a test that asked for a
+    weaker check (or none) gets the same numbers, checked as well; one that asks for a
+    stronger check than the cached run had gets the run again, with it."""
     from mmpc.checks import invariants, particle_invariants
     key = run_key(name, method, coverage, **params)
-    if key not in _RUNS:
-        check = particle_invariants if key[2] == "mpm" else invariants
-        _RUNS[key] = _freeze(run_case(name, method=method, coverage=coverage, on_step=check,
-                                      **params))
+    level = CHECKS.index(check)
+    if key not in _RUNS or _RUNS[key][0] < level:
+        hook = particle_invariants if check == "particles" and key[2] == "mpm" else invariants
+        res = _freeze(run_case(name, method=method, coverage=coverage, on_step=hook,
+                               **params))
+        _RUNS[key] = (level, res)
         RUN_COUNT[key] = RUN_COUNT.get(key, 0) + 1
-    return _RUNS[key]
+    return _RUNS[key][1]
+
+
+CHECKS = ("fields", "particles")  # in order of strength
 
 
 # ---- the CLI in the test's own process ---------------------------------------------------

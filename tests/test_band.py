@@ -7,8 +7,8 @@ ROUND = 1e-12
 
 
 def band_run(name, **params):
-    # shared runs are checked after every step with particle_invariants
-    return shared_run(name, method="mpm", coverage="band", **params)
+    # particle_invariants after every step (the band's rules: all or nothing per cell)
+    return shared_run(name, method="mpm", coverage="band", check="particles", **params)
 
 
 @pytest.mark.parametrize("name,params", [

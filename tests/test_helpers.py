@@ -31,3 +31,13 @@ def test_a_shared_run_runs_once_is_read_only_and_equals_an_unchecked_run():
     P, Q = a.hydro.part, c.hydro.part
     assert P.n == Q.n and np.array_equal(P.vol[:P.n], Q.vol[:Q.n])
     assert a.summary["errors"] == c.summary["errors"]
+
+
+def test_a_stronger_check_runs_again_and_then_serves_every_ask():
+    key = run_key("slab", ppc=2)
+    a = shared_run("slab", ppc=2)
+    n = RUN_COUNT[key]
+    b = shared_run("slab", ppc=2, check="particles")  # V_xi = sum V_p after every step
+    assert RUN_COUNT[key] == n + 1 and b is not a
+    assert shared_run("slab", ppc=2) is b and RUN_COUNT[key] == n + 1
+    assert np.array_equal(a.state.vf, b.state.vf)
