@@ -13,8 +13,12 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 MMPC = [sys.executable, "-m", "mmpc.cli"]
-# long enough to be killed in the middle (~3 s), many snapshots (each with a checkpoint)
-ARGS = ["run", "blast", "--set", "nx=48", "--set", "ny=48", "--set", "size=4",
+# many snapshots (each with a checkpoint), the run long enough to be killed in the middle: 221
+# steps at 36^2 (4.4 s of stepping on a loaded 2-core machine, 7.2 s at 48^2), so after the 3
+# or 4 snapshots of 30 the tests wait for, nearly 90 % of the run is left to be killed in,
+# far more than the 20 ms they poll at (the property does not depend on the grid)
+N = 36
+ARGS = ["run", "blast", "--set", f"nx={N}", "--set", f"ny={N}", "--set", "size=4",
         "--set", "t_end=30", "--set", "outputs=30", "--quiet"]
 WAIT = 60.0  # seconds: generous on a loaded 2-core machine
 
@@ -53,7 +57,7 @@ def check_readable_and_restart(d, reference):
     series = snapshots(d)
     assert len(series) >= 2
     for _, f in series:  # every snapshot the series lists is whole
-        assert read_grid(f)["density"].size == 48 * 48
+        assert read_grid(f)["density"].size == N * N
     arrays, meta = load_checkpoint(d / "checkpoint.npz")
     assert meta["n_out"] <= len(series) - 1
     p = subprocess.run(MMPC + ["run", "--restart", str(d), "--quiet"], cwd=ROOT,
