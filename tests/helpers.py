@@ -25,7 +25,7 @@ def run_case(name, out=None, on_step=None, method=None, coverage=None, **params)
 # ---- the session's run cache -------------------------------------------------------------
 
 _RUNS = {}
-RUN_COUNT = {}  # key -> how many times the cache ran it (1; the tests of the cache read it)
+RUN_COUNT = {}  # key -> how many times the cache ran it (tests/test_helpers.py reads it)
 
 
 def run_key(name, method=None, coverage=None, **params):
