@@ -112,13 +112,21 @@ def run(scene: Scene, out=None, *, method: str = "grid", max_steps: Optional[int
         return _run(scene, None, method, max_steps, restart, progress, analyse, on_step, case,
                     monitor, on_output, script, command, threads)
     out = Path(out)
+    made = not out.exists()
     if not restart:
         folder.run_folder(out, overwrite=True)  # creatable and writable: one line if not
-    with folder.lock(out):
-        if overwrite and not restart:
-            folder.clear_run_files(out)
-        return _run(scene, out, method, max_steps, restart, progress, analyse, on_step, case,
-                    monitor, on_output, script, command, threads)
+    try:
+        with folder.lock(out):
+            if overwrite and not restart:
+                folder.clear_run_files(out)
+            return _run(scene, out, method, max_steps, restart, progress, analyse, on_step,
+                        case, monitor, on_output, script, command, threads)
+    except SceneError:
+        # a scene refused while the run was built: a folder made for it goes again
+        if made and {p.name for p in out.iterdir()} <= {folder.LOCK}:
+            (out / folder.LOCK).unlink(missing_ok=True)
+            out.rmdir()
+        raise
 
 
 @dataclass

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from conftest import run_case
-from test_hard_cases import PIC_EMPTY, Watch, hard
+from hardcase import PIC_EMPTY, Watch, hard
 
 PPM = 3
 # with particles the particle sweeps advect the cells (PPM reaches the momentum remap only):
