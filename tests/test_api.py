@@ -101,3 +101,16 @@ def test_the_readme_scene_example_runs(tmp_path, monkeypatch):
     # the dye is carried, not lost: its volume is the disc's (pi 0.15^2) to the painting's
     # accuracy on 64^2 cells
     assert ns["dye"].sum() / 64 ** 2 == pytest.approx(np.pi * 0.15 ** 2, rel=0.01)
+
+
+def test_the_wheel_lists_every_package():
+    """Every folder of mmpc/ with an __init__.py ships (a package missing from pyproject.toml
+    builds a wheel that fails at import; .ci/wheel runs it, this finds it in a second)."""
+    import tomllib
+    from conftest import ROOT
+    cfg = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    listed = set(cfg["packages"])
+    found = {".".join(p.parent.relative_to(ROOT).parts)
+             for p in (ROOT / "mmpc").rglob("__init__.py")}
+    assert found <= listed, found - listed
+    assert set(cfg["package-dir"]) <= listed
