@@ -13,13 +13,11 @@ os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
 
 
 def _title(run_dir: Path, field: str, t: float) -> str:
-    """case, field, method and time (from summary.json or the checkpoint, else the folder)."""
-    meta = {}
-    for name in ("summary.json",):
-        try:
-            meta = json.loads((run_dir / name).read_text())
-        except (OSError, ValueError):
-            pass
+    """case, field, method and time (from summary.json, else the folder's name)."""
+    try:
+        meta = json.loads((run_dir / "summary.json").read_text())
+    except (OSError, ValueError):  # an interrupted run has none yet
+        meta = {}
     case = meta.get("case", run_dir.name)
     method = meta.get("method")
     return f"{case}: {field}" + (f" ({method})" if method else "") + f", t = {t:.4g}"
