@@ -42,8 +42,10 @@ PARTICLE_VOL_TOL = 1e-12  # V_xi = sum V_p per cell, relative to the cell volume
 
 
 def particle_invariants(hydro):
-    """With particles, every cell and particle material: all of it on particles (V_xi = sum
-    V_p) or none of it (§6); positive particle volumes; at most the cap per cell."""
+    """With particles: positive particle volumes, at most the cap per cell; under MPM, every
+    cell and particle material all on particles (V_xi = sum V_p) or none of it (§6). Classical
+    PIC has no such identity: a particle goes whole to the cell its centre is in, so a cell's
+    particles can hold more or less than its material (docs/method.md, "Sweep")."""
     invariants(hydro)
     P = hydro.part
     if P is None:
@@ -64,7 +66,7 @@ def particle_invariants(hydro):
         on = ((hydro.pband >> m) & 1).astype(bool)
         has = C > 0
         bad = has[I] & (np.abs(V - Vc)[I] > PARTICLE_VOL_TOL * g.vol[I])
-        if bad.any():
+        if bad.any() and hydro.scene.particles.method == "mpm":
             k, i = np.argwhere(bad)[0]
             raise InvariantError(f"step {s.step}: material {m} cell ({k}, {i}): sum of particle "
                                  f"volumes {V[I][k, i]:.17g} != its volume {Vc[I][k, i]:.17g}")
