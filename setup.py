@@ -1,6 +1,7 @@
 """Build the Cython kernels. All compiler directives live here, in one place.
 
-MMPC_DEBUG=1 builds with bounds and wrap-around checks on (a debug build CI can run).
+MMPC_DEBUG=1 builds with bounds checks on and wrap-around off, so that a negative index is caught
+too (.ci/debug runs small cases on such a build).
 """
 import os
 
@@ -15,7 +16,7 @@ if os.environ.get("MMPC_STRICT", "0") == "1":  # ./run (and so CI): a Cython war
 directives = dict(
     language_level=3,
     boundscheck=DEBUG,
-    wraparound=DEBUG,
+    wraparound=False,
     cdivision=True,
     initializedcheck=DEBUG,
     nonecheck=False,
