@@ -1,4 +1,5 @@
-"""The arrays of a run: grid geometry, nodes, cells (per material), the run's books.
+"""The arrays of a run: nodes, cells (per material), the run's books, on the grid of
+mmpc/geometry.py; painted by mmpc/paint.py.
 
 Layout (see _lagrange.pyx): C-ordered [k, i] arrays with G ghost layers. Cells (NY, NX), nodes
 (NY+1, NX+1), x-faces (NY, NX+1), y-faces (NY+1, NX). Per material m: vf[m], rho_m[m], e_m[m]
@@ -11,122 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .scene import Rect, Scene, Void, pressure, unsteady
-
-G = 2  # ghost layers
-
-
-class Geometry:
-    """Coordinates and the 1D geometry factors of the fixed rectilinear grid, ghosts included."""
-
-    def __init__(self, grid):
-        self.nx, self.ny = grid.nx, grid.ny
-        self.planar = grid.geometry == "planar"
-        dx, dy = grid.dx, grid.dy
-        # node coordinates, ghosts extended with the boundary cell width (mirror images)
-        self.xn = grid.x0 + dx * np.arange(-G, grid.nx + G + 1, dtype=float)
-        self.yn = grid.y0 + dy * np.arange(-G, grid.ny + G + 1, dtype=float)
-        self.xn[G + grid.nx] = grid.x1  # land the far side exactly
-        self.yn[G + grid.ny] = grid.y1
-        self.dxc = np.diff(self.xn)
-        self.dyc = np.diff(self.yn)
-        self.xc = 0.5 * (self.xn[1:] + self.xn[:-1])
-        self.yc = 0.5 * (self.yn[1:] + self.yn[:-1])
-        if self.planar:
-            self.ry = np.ones_like(self.yn)
-            self.rc = np.ones_like(self.yc)
-        else:
-            # mirror-symmetric about the axis: |y| (volume per radian = dx dy rc)
-            self.ry = np.abs(self.yn)
-            self.rc = 0.5 * (np.abs(self.yn[1:]) + np.abs(self.yn[:-1]))
-        self.vol = self.dyc[:, None] * self.rc[:, None] * self.dxc[None, :]
-        self.interior = (slice(G, G + grid.ny), slice(G, G + grid.nx))
-        self.interior_nodes = (slice(G, G + grid.ny + 1), slice(G, G + grid.nx + 1))
-
-    @property
-    def shape(self):
-        return (self.ny + 2 * G, self.nx + 2 * G)
-
-
-def cell_fractions(shape, geom: Geometry, subsample: int) -> np.ndarray:
-    """True-volume fraction of every interior cell inside `shape` (ny, nx).
-
-    Exact for rectangles (planar and r-z); otherwise the mean over subsample^2 points per cell,
-    each weighted by its radius in r-z.
-    """
-    xl = geom.xn[G:G + geom.nx]
-    xr = geom.xn[G + 1:G + geom.nx + 1]
-    yb = geom.yn[G:G + geom.ny]
-    yt = geom.yn[G + 1:G + geom.ny + 1]
-    if isinstance(shape, Rect):
-        fx = np.clip(np.minimum(xr, shape.x1) - np.maximum(xl, shape.x0), 0, None) / (xr - xl)
-        lo = np.clip(shape.y0, yb, yt)
-        hi = np.clip(shape.y1, yb, yt)
-        if geom.planar:
-            fy = (hi - lo) / (yt - yb)
-        else:
-            fy = (hi ** 2 - lo ** 2) / (yt ** 2 - yb ** 2)
-        return fy[:, None] * fx[None, :]
-    s = subsample
-    acc = np.zeros((geom.ny, geom.nx))
-    wsum = np.zeros((geom.ny, 1))
-    for a in range(s):
-        x = xl + (a + 0.5) / s * (xr - xl)
-        for b in range(s):
-            y = yb + (b + 0.5) / s * (yt - yb)
-            w = np.ones_like(y) if geom.planar else np.abs(y)
-            acc += w[:, None] * shape.contains(x[None, :], y[:, None])
-            wsum += w[:, None]
-    return acc / wsum
-
-
-def visible_fractions(regions, geom: Geometry, subsample: int, cells):
-    """Per region, the fraction of each interior cell where `cells` (ny, nx) whose points it
-    is the last region to contain (subsample^2 points per cell, weighted by radius in r-z);
-    elsewhere 0."""
-    k, i = np.nonzero(cells)
-    xl = geom.xn[G + i]
-    dx = geom.dxc[G + i]
-    yb = geom.yn[G + k]
-    dy = geom.dyc[G + k]
-    out = [np.zeros((geom.ny, geom.nx)) for _ in regions]
-    acc = np.zeros((len(regions), len(k)))
-    wsum = np.zeros(len(k))
-    s = subsample
-    for a in range(s):
-        x = xl + (a + 0.5) / s * dx
-        for b in range(s):
-            y = yb + (b + 0.5) / s * dy
-            w = np.ones_like(y) if geom.planar else np.abs(y)
-            last = np.full(len(k), -1)
-            for j, r in enumerate(regions):
-                last[r.shape.contains(x, y)] = j
-            for j in range(len(regions)):
-                acc[j] += w * (last == j)
-            wsum += w
-    for j in range(len(regions)):
-        out[j][k, i] = acc[j] / wsum
-    return out
-
-
-def node_velocity(scene: Scene, geom: Geometry, t: float = 0.0):
-    """Node velocity: that of the last region whose shape (at t = 0) contains the node; a
-    velocity f(x, y, t) is taken at time t (the initial one at t = 0)."""
-    X, Y = np.meshgrid(geom.xn, geom.yn)
-    ux = np.zeros_like(X)
-    uy = np.zeros_like(X)
-    for r in scene.regions:
-        inside = r.shape.contains(X, Y)
-        if callable(r.velocity):
-            vx, vy = r.velocity(X, Y, t) if unsteady(r.velocity) else r.velocity(X, Y)
-            vx = np.broadcast_to(vx, X.shape)
-            vy = np.broadcast_to(vy, X.shape)
-            ux[inside] = vx[inside]
-            uy[inside] = vy[inside]
-        else:
-            ux[inside] = r.velocity[0]
-            uy[inside] = r.velocity[1]
-    return ux, uy
+from .geometry import G, Geometry  # noqa: F401 (mmpc.state.G, the ghost layers)
+from .paint import cell_fractions, node_velocity, paint  # noqa: F401 (used by case scripts)
+from .scene import Scene, Void, pressure
 
 
 CHECKPOINT_SCHEMA = 2  # the layout of State.checkpoint (1: books and step in the metadata)
@@ -217,48 +105,8 @@ class State:
         return s
 
     def paint(self, scene: Scene):
-        """Paint the regions in order into volume fractions, masses and energies."""
-        g = self.geom
-        nm = self.nmat
-        vol = g.vol[g.interior]
-        vf = np.zeros((nm,) + vol.shape)
-        mass = np.zeros_like(vf)
-        ie = np.zeros_like(vf)
-        fr = [np.broadcast_to(cell_fractions(r.shape, g, scene.numerics.subsample),
-                              vol.shape).copy() for r in scene.regions]
-        # a cell cut by two or more regions: what each covers there is sampled (the later
-        # region on top); covering each earlier one pro rata would make void between two
-        # regions that touch inside the cell (docs/decisions.md, "Painting")
-        cut = sum(((0.0 < f) & (f < 1.0)).astype(int) for f in fr) >= 2
-        if cut.any():
-            vis = visible_fractions(scene.regions, g, scene.numerics.subsample, cut)
-            for f, fv in zip(fr, vis):
-                f[cut] = fv[cut]
-        for j, r in enumerate(scene.regions):
-            f = fr[j]
-            keep = np.where(cut, 1.0, 1.0 - f)
-            vf *= keep
-            mass *= keep
-            ie *= keep
-            m = scene.material_index(r.material)
-            vf[m] += f
-            mass[m] += f * r.rho * vol
-            ie[m] += f * r.rho * r.e * vol
-        with np.errstate(invalid="ignore", divide="ignore"):
-            rho_m = np.where(vf > 0, mass / (vf * vol), 0.0)
-            e_m = np.where(mass > 0, ie / mass, 0.0)
-        if nm == 1:
-            self.rho[g.interior] = mass[0] / vol
-            self.e[g.interior] = e_m[0]
-        else:
-            self.vf[(slice(None),) + g.interior] = vf
-            self.rho_m[(slice(None),) + g.interior] = rho_m
-            self.e_m[(slice(None),) + g.interior] = e_m
-            mtot = mass.sum(axis=0)
-            self.rho[g.interior] = mtot / vol
-            with np.errstate(invalid="ignore", divide="ignore"):
-                self.e[g.interior] = np.where(mtot > 0, ie.sum(axis=0) / mtot, 0.0)
-        self.ux[...], self.uy[...] = node_velocity(scene, g)
+        """Paint the regions in order into volume fractions, masses and energies (mmpc/paint.py)."""
+        paint(self, scene)
 
     # ------------------------------------------------------------------ totals
     def mass(self):
