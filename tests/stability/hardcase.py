@@ -78,3 +78,23 @@ def hard(case, method, coverage=None, **params):
 PIC_EMPTY = ("classical PIC's own failure: whole particles leave a cell of pure particle "
              "material and nothing can fill it (no grid material there), so the cell empties "
              "(volume fractions sum to 0) -- the non-monotonicity MPM's splitting removes")
+
+
+# The long versions (-m slow) of both modules: the hard cases at production resolution, to
+# their end times.
+LONG = [
+    ("noh", None, None, dict(geometry="planar", nx=400, ny=2)),
+    ("noh", None, None, dict(geometry="cylindrical", nx=120, ny=120)),
+    ("noh", None, None, dict(geometry="axisymmetric", nx=120, ny=120)),
+    ("blast", "grid", None, dict(nx=120, ny=120, size=4.0, t_end=40.0, ambient_energy=1e-12)),
+    ("blast", "mpm", "all", dict(nx=120, ny=120, size=4.0, t_end=40.0, ambient_energy=1e-12)),
+    ("blast", "mpm", "band", dict(nx=120, ny=120, size=4.0, t_end=40.0, ambient_energy=1e-12)),
+    ("sod", None, None, dict(problem="toro123", nx=1000)),
+    ("shell", "grid", None, dict(t_end=0.6)),
+    ("shell", "mpm", "all", dict(t_end=0.6)),
+    ("shell", "mpm", "band", dict(t_end=0.6)),
+    ("square", "mpm", "all", dict(ratio=1e4, nx=120, ny=120)),
+    ("square", "pic", "all", dict(ratio=1e4, nx=120, ny=120)),  # (at 120^2 no cell empties)
+]
+LONG_IDS = [f"{c}-{m or 'grid'}-{v or ''}-{'-'.join(map(str, p.values()))}"
+            for c, m, v, p in LONG]

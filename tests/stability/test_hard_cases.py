@@ -1,4 +1,4 @@
-"""Hard cases stay numerically stable (issue 8): checked after every step, not from files.
+"""Hard cases stay numerically stable: checked after every step, not from files.
 
 Each case runs with the methods that make sense for it. After every step: finite fields,
 density > 0 where a non-void material is, specific internal energy >= -EPS_E, volume fractions
@@ -9,7 +9,7 @@ Fast versions here; `-m slow` runs the long ones.
 import numpy as np
 import pytest
 
-from hardcase import MASS_TOL, PIC_EMPTY, Watch, hard
+from hardcase import LONG, LONG_IDS, MASS_TOL, PIC_EMPTY, Watch, hard
 from helpers import run_case, shared_run
 from mmpc.checks import InvariantError, particle_invariants
 
@@ -81,27 +81,10 @@ def test_density_ratio_1e4_contact(method, coverage):
     assert e["velocity_deviation"] < 1e-9 and e["pressure_deviation"] < 1e-9
 
 
-# Long versions (-m slow): the same cases at production resolution, to their end times.
-LONG = [
-    ("noh", None, None, dict(geometry="planar", nx=400, ny=2)),
-    ("noh", None, None, dict(geometry="cylindrical", nx=120, ny=120)),
-    ("noh", None, None, dict(geometry="axisymmetric", nx=120, ny=120)),
-    ("blast", "grid", None, dict(nx=120, ny=120, size=4.0, t_end=40.0, ambient_energy=1e-12)),
-    ("blast", "mpm", "all", dict(nx=120, ny=120, size=4.0, t_end=40.0, ambient_energy=1e-12)),
-    ("blast", "mpm", "band", dict(nx=120, ny=120, size=4.0, t_end=40.0, ambient_energy=1e-12)),
-    ("sod", None, None, dict(problem="toro123", nx=1000)),
-    ("shell", "grid", None, dict(t_end=0.6)),
-    ("shell", "mpm", "all", dict(t_end=0.6)),
-    ("shell", "mpm", "band", dict(t_end=0.6)),
-    ("square", "mpm", "all", dict(ratio=1e4, nx=120, ny=120)),
-    ("square", "pic", "all", dict(ratio=1e4, nx=120, ny=120)),  # (at 120^2 no cell empties)
-]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("case,method,coverage,params", LONG,
-                         ids=[f"{c}-{m or 'grid'}-{v or ''}-{'-'.join(map(str, p.values()))}"
-                              for c, m, v, p in LONG])
+@pytest.mark.parametrize("case,method,coverage,params", LONG, ids=LONG_IDS)
 def test_long(case, method, coverage, params):
     r, w = hard(case, method, coverage, **params)
     assert r.summary["complete"] and w.rho_min > 0 and w.mass_err <= MASS_TOL

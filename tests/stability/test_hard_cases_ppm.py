@@ -1,12 +1,13 @@
-"""The hard cases of test_hard_cases.py with the PPM remap (remap_order = 3, issue 19): the same
-cases, methods, invariants after every step (Watch) and assertions as there. With particles,
+"""The hard cases of test_hard_cases.py with the PPM remap (remap_order = 3; docs/method.md,
+"PPM remap"): the same cases, methods, invariants after every step (Watch) and assertions as
+there, the long versions from the same list (hardcase.LONG). With particles,
 PPM is the momentum remap's and the grid materials' of the grid sweeps; a particle sweep's grid
 materials take the limited (order 2) correction (docs/decisions.md, "PPM remap")."""
 import numpy as np
 import pytest
 
 from conftest import run_case
-from hardcase import PIC_EMPTY, Watch, hard
+from hardcase import LONG, LONG_IDS, MASS_TOL, PIC_EMPTY, Watch, hard
 
 PPM = 3
 # with particles the particle sweeps advect the cells (PPM reaches the momentum remap only):
@@ -76,24 +77,11 @@ def test_density_ratio_1e4_contact_ppm(method, coverage):
     assert e["velocity_deviation"] < 1e-9 and e["pressure_deviation"] < 1e-9
 
 
-LONG = [
-    ("noh", None, None, dict(geometry="planar", nx=400, ny=2)),
-    ("noh", None, None, dict(geometry="cylindrical", nx=120, ny=120)),
-    ("noh", None, None, dict(geometry="axisymmetric", nx=120, ny=120)),
-    ("blast", "grid", None, dict(nx=120, ny=120, size=4.0, t_end=40.0, ambient_energy=1e-12)),
-    ("blast", "mpm", "all", dict(nx=120, ny=120, size=4.0, t_end=40.0, ambient_energy=1e-12)),
-    ("sod", None, None, dict(problem="toro123", nx=1000)),
-    ("shell", "grid", None, dict(t_end=0.6)),
-    ("square", "mpm", "all", dict(ratio=1e4, nx=120, ny=120)),
-]
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("case,method,coverage,params", LONG,
-                         ids=[f"{c}-{m or 'grid'}-{v or ''}-{'-'.join(map(str, p.values()))}"
-                              for c, m, v, p in LONG])
+@pytest.mark.parametrize("case,method,coverage,params", LONG, ids=LONG_IDS)
 def test_long_ppm(case, method, coverage, params):
-    hard(case, method, coverage, remap_order=PPM, **params)
+    r, w = hard(case, method, coverage, remap_order=PPM, **params)
+    assert r.summary["complete"] and w.rho_min > 0 and w.mass_err <= MASS_TOL
 
 
 def _ppm_scene(name, method, coverage=None, **params):
@@ -101,10 +89,8 @@ def _ppm_scene(name, method, coverage=None, **params):
     remap_order themselves)."""
     import dataclasses
     from mmpc import cases
-    mod = cases.load_case(name)
-    sc = cases.build(mod, cases.resolve_params(mod, params), method, coverage)
-    return mod, dataclasses.replace(sc, numerics=dataclasses.replace(sc.numerics,
-                                                                    remap_order=PPM))
+    sc = cases.prepare(name, params, method, coverage).scene
+    return dataclasses.replace(sc, numerics=dataclasses.replace(sc.numerics, remap_order=PPM))
 
 
 @SLOW
@@ -115,7 +101,7 @@ def test_particle_storm_ppm(coverage):
     # sweeps advect the cells and there is no momentum remap, so order 3 runs the order-2
     # arithmetic; -m slow)
     from mmpc import run
-    mod, sc = _ppm_scene("vortex", "mpm", coverage, t_end=0.5)
+    sc = _ppm_scene("vortex", "mpm", coverage, t_end=0.5)
     w = Watch()
     vmin = [np.inf]
 
