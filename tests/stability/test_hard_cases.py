@@ -124,11 +124,12 @@ def test_particle_storm_long():
     assert r.summary["steps"] >= 10_000 and w.pmax <= 4 * 4 * 1600
 
 
-def test_momentum_guard_opposed_corners():
+@pytest.mark.parametrize("remap_order", [2, 3])
+def test_momentum_guard_opposed_corners(remap_order):
     # a cell whose corner velocities cancel at its particles: particle momentum ~ 0, lambda
-    # undefined -> no correction, no NaN
-    from mmpc import (Boundaries, Control, Everywhere, Grid, IdealGas, Material, Particles,
-                      Rect, Region, Scene)
+    # undefined -> no correction, no NaN (with van Leer and with PPM)
+    from mmpc import (Boundaries, Control, Everywhere, Grid, IdealGas, Material, Numerics,
+                      Particles, Rect, Region, Scene)
     from mmpc.driver import Hydro
 
     def shear(x, y):
@@ -139,6 +140,7 @@ def test_momentum_guard_opposed_corners():
                regions=[Region(Everywhere(), "a", 1.0, 1.0, velocity=shear),
                         Region(Rect(0.25, 0.75, 0.25, 0.75), "b", 2.0, 1.0, velocity=shear)],
                control=Control(t_end=1.0), boundaries=Boundaries(),
+               numerics=Numerics(remap_order=remap_order),
                particles=Particles(method="mpm", materials=("b",), ppc=1))
     h = Hydro(sc)
     for _ in range(5):

@@ -1,6 +1,7 @@
 """The hard cases of test_hard_cases.py with the PPM remap (remap_order = 3; docs/method.md,
 "PPM remap"): the same cases, methods, invariants after every step (Watch) and assertions as
-there, the long versions from the same list (hardcase.LONG). With particles,
+there, the long versions from the same list (hardcase.LONG; the momentum guard runs with PPM in
+test_hard_cases.py). With particles,
 PPM is the momentum remap's and the grid materials' of the grid sweeps; a particle sweep's grid
 materials take the limited (order 2) correction (docs/decisions.md, "PPM remap")."""
 import numpy as np
@@ -114,27 +115,3 @@ def test_particle_storm_ppm(coverage):
     run(sc, on_step=hook)
     assert w.pmax <= 4 * 4 * 40 * 40
     assert vmin[0] > 1e-14
-
-
-def test_momentum_guard_opposed_corners_ppm():
-    # test_hard_cases.py's cell whose corner velocities cancel at its particles, with PPM
-    from mmpc import (Boundaries, Control, Everywhere, Grid, IdealGas, Material, Numerics,
-                      Particles, Rect, Region, Scene)
-    from mmpc.checks import particle_invariants
-    from mmpc.driver import Hydro
-
-    def shear(x, y):
-        return np.where((np.round(x * 4) + np.round(y * 4)) % 2 == 0, 1.0, -1.0) * 0.01, 0 * x
-
-    sc = Scene(grid=Grid(0, 1, 0, 1, 4, 4),
-               materials=[Material("a", IdealGas(1.4)), Material("b", IdealGas(1.4))],
-               regions=[Region(Everywhere(), "a", 1.0, 1.0, velocity=shear),
-                        Region(Rect(0.25, 0.75, 0.25, 0.75), "b", 2.0, 1.0, velocity=shear)],
-               control=Control(t_end=1.0), boundaries=Boundaries(),
-               numerics=Numerics(remap_order=PPM),
-               particles=Particles(method="mpm", materials=("b",), ppc=1))
-    h = Hydro(sc)
-    for _ in range(5):
-        h.step(h.choose_dt(1.0))
-        particle_invariants(h)
-    assert np.all(np.isfinite(h.part.x[:h.part.n]))
