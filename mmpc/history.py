@@ -1,4 +1,5 @@
-"""Lagrangian history variables on particles (issue 10): the built-in update rules.
+"""Lagrangian history variables on particles (docs/method.md, "History variables in the band";
+docs/verification.md): the built-in update rules.
 
 A scene declares them by name (`Particles(history=("peak_pressure",))`, or
 `mmpc run CASE --set history=peak_pressure,burn_fraction`). Each has

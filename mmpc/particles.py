@@ -1,5 +1,5 @@
 """The particle store (struct of arrays that grows and compacts without Python loops) and the
-initial seeding (the paper's §2.2, issue 4)."""
+initial seeding (the paper's §2.2; docs/method.md, "Seeding")."""
 from __future__ import annotations
 
 import math
