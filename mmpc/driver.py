@@ -117,7 +117,8 @@ class Hydro:
         self._dt_at_step = None  # the step whose EOS / viscosity the dt stage made
         po = scene.particles
         if po.active:
-            from .particles import ParticleStore, seed
+            from .particles import ParticleStore
+            from .seeding import seed
             self.part = store if store is not None else ParticleStore(
                 history=po.history, grid_shape=(len(scene.materials),) + s.rho.shape)
             if fresh:

@@ -1,0 +1,158 @@
+"""Seeding particles: the initial seeding of the particle materials (the paper's §2.2;
+docs/method.md, "Seeding") and the cells that enter the band (§6)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .particles import ParticleStore
+from .state import G
+
+
+def lattice(ppc: int):
+    """Sub-cell lattice (nx_sub, ny_sub) of ppc points: s x s for a perfect square, else ppc x 1."""
+    s = math.isqrt(ppc)
+    return (s, s) if s * s == ppc else (ppc, 1)
+
+
+def material_at(scene, X, Y):
+    """Index of the material painted last at each point (the regions' order)."""
+    out = np.full(np.broadcast(X, Y).shape, -1)
+    for r in scene.regions:
+        out[r.shape.contains(X, Y)] = scene.material_index(r.material)
+    return out
+
+
+FULL = 1e-9  # a cell whose fraction of a material is within this of 1 is full of it
+SAMPLES = 8  # points along x per band of a partly filled cell (the staircase's resolution)
+
+
+def _volumes(state, y, w, area, cell):
+    """Each box's share of its cell's volume of the material (the box's area, times its
+    radius in r-z, over the sum of those in its cell); cell: the box's cell number."""
+    g = state.geom
+    wt = area * (np.abs(y) if not g.planar else 1.0)
+    tot = np.bincount(cell, weights=wt, minlength=cell.max() + 1 if len(cell) else 0)
+    return w * wt / np.where(tot[cell] > 0, tot[cell], 1.0)
+
+
+def _lattice_boxes(state, k, i, lat):
+    """The lattice boxes of cells (k, i): centres, widths, cell numbers (index into k)."""
+    g = state.geom
+    nsx, nsy = lat
+    X, Y, WX, WY, C = [], [], [], [], []
+    for a in range(nsx):
+        for b in range(nsy):
+            X.append(g.xn[i] + (a + 0.5) / nsx * g.dxc[i])
+            Y.append(g.yn[k] + (b + 0.5) / nsy * g.dyc[k])
+            WX.append(g.dxc[i] / nsx)
+            WY.append(g.dyc[k] / nsy)
+            C.append(np.arange(len(k)))
+    return [np.concatenate(v) for v in (X, Y, WX, WY, C)]
+
+
+def _staircase_boxes(scene, state, m, k, i, rows, q=SAMPLES):
+    """Boxes of material m in partly filled cells (k, i): each cell cut into `rows` bands, each
+    band sampled at q points along x; a run of points where m is painted last is a box (the
+    band's height, the run's length). A cell where no point holds m gets one box at its
+    centre with the cell's shape scaled to the fraction."""
+    g = state.geom
+    X, Y, WX, WY, C = [], [], [], [], []
+    dx, dy = g.dxc[i], g.dyc[k]
+    for b in range(rows):
+        yb = g.yn[k] + (b + 0.5) / rows * dy
+        xs = g.xn[i][:, None] + (np.arange(q)[None, :] + 0.5) / q * dx[:, None]
+        cov = material_at(scene, xs, np.broadcast_to(yb[:, None], xs.shape)) == m
+        pad = np.zeros((len(k), q + 2), np.int8)
+        pad[:, 1:-1] = cov
+        d = np.diff(pad, axis=1)
+        c0, s0 = np.nonzero(d == 1)
+        c1, s1 = np.nonzero(d == -1)
+        x0 = g.xn[i[c0]] + s0 / q * dx[c0]
+        x1 = g.xn[i[c1]] + s1 / q * dx[c1]
+        X.append(0.5 * (x0 + x1)); WX.append(x1 - x0)
+        Y.append(yb[c0]); WY.append(dy[c0] / rows); C.append(c0)
+    X, Y, WX, WY, C = [np.concatenate(v) for v in (X, Y, WX, WY, C)]
+    lone = np.ones(len(k), bool)
+    lone[C] = False
+    if lone.any():
+        c = np.nonzero(lone)[0]
+        f = np.sqrt(state.vf[m][k[c], i[c]])
+        X = np.concatenate([X, g.xc[i[c]]]); Y = np.concatenate([Y, g.yc[k[c]]])
+        WX = np.concatenate([WX, f * dx[c]]); WY = np.concatenate([WY, f * dy[c]])
+        C = np.concatenate([C, c])
+    return X, Y, WX, WY, C
+
+
+def _add_boxes(state, store, m, k, i, boxes, h=None):
+    g = state.geom
+    X, Y, WX, WY, C = boxes
+    vm = state.vf[m][k, i] * g.vol[k, i]
+    vol = _volumes(state, Y, vm[C], WX * WY, C)
+    store.add(h=h if h is None else h[:, C], x=X, y=Y, wx=WX, wy=WY, sx=np.ones_like(X),
+              sy=np.ones_like(X), pk=k[C], pi=i[C], mat=np.full(len(X), m), vol=vol,
+              rho=state.rho_m[m][k[C], i[C]], e=state.e_m[m][k[C], i[C]])
+
+
+def seed(scene, state, store: ParticleStore, materials, ppc: int, lat=None, rows=None):
+    """Particles of each material in `materials` (docs/method.md, "Seeding"): a cell full of it
+    gets ppc boxes on a regular sub-lattice (lat, default lattice(ppc)); a cell it fills in part
+    gets the staircase of its painted shape (_staircase_boxes, `rows` bands, default 4 ppc).
+    The boxes share the material's volume in the cell by their areas (times radius in r-z)."""
+    g = state.geom
+    lat = lat or lattice(ppc)
+    rows = rows or 4 * ppc
+    for m in materials:
+        vf = state.vf[m][g.interior]
+        k, i = np.nonzero(vf > 0)
+        k, i = k + G, i + G
+        full = state.vf[m][k, i] >= 1.0 - FULL
+        for sel, make in ((full, lambda kk, ii: _lattice_boxes(state, kk, ii, lat)),
+                          (~full, lambda kk, ii: _staircase_boxes(scene, state, m, kk, ii,
+                                                                  rows))):
+            if sel.any():
+                _add_boxes(state, store, m, k[sel], i[sel], make(k[sel], i[sel]))
+
+
+def _side_boxes(state, m, k, i):
+    """One box of material m in each part-filled cell (k, i), against the side its neighbours
+    hold more of it (the larger of the two central differences of its fraction): the cell's
+    extent across, the fraction's share along (by r dr along the radius of an r-z grid)."""
+    g = state.geom
+    vf = state.vf[m]
+    f = vf[k, i]
+    gx = vf[k, i + 1] - vf[k, i - 1]
+    gy = vf[k + 1, i] - vf[k - 1, i]
+    xl, xr, yb, yt = g.xn[i], g.xn[i + 1], g.yn[k], g.yn[k + 1]
+    along_x = np.abs(gx) >= np.abs(gy)
+    # along x: [xl, xl + f dx] if the material is to the left, else [xr - f dx, xr]
+    x0 = np.where(gx < 0, xl, xr - f * (xr - xl))
+    x1 = np.where(gx < 0, xl + f * (xr - xl), xr)
+    if g.planar:
+        y0 = np.where(gy < 0, yb, yt - f * (yt - yb))
+        y1 = np.where(gy < 0, yb + f * (yt - yb), yt)
+    else:
+        a2, b2 = yb ** 2, yt ** 2
+        y0 = np.where(gy < 0, yb, np.sqrt(np.maximum(b2 - f * (b2 - a2), 0.0)))
+        y1 = np.where(gy < 0, np.sqrt(a2 + f * (b2 - a2)), yt)
+    X0, X1 = np.where(along_x, x0, xl), np.where(along_x, x1, xr)
+    Y0, Y1 = np.where(along_x, yb, y0), np.where(along_x, yt, y1)
+    return (0.5 * (X0 + X1), 0.5 * (Y0 + Y1), X1 - X0, Y1 - Y0, np.arange(len(k)))
+
+
+def seed_cells(state, store: ParticleStore, m: int, cells, lat):
+    """Particles of material m in the given cells ((k, i) index arrays, ghost-layer indices),
+    with the cell's state (creation when a cell enters the band, §6): a full cell gets the
+    lattice boxes of lat = (nx_sub, ny_sub); a part-filled one, whose grid form does not say
+    where in it the material is, one box against the side where its neighbours hold more of it
+    (_side_boxes: exact for an interface along a grid line)."""
+    k, i = (np.asarray(a) for a in cells)
+    if len(k) == 0:
+        return
+    full = state.vf[m][k, i] >= 1.0 - FULL
+    for sel, make in ((full, lambda kk, ii: _lattice_boxes(state, kk, ii, lat)),
+                      (~full, lambda kk, ii: _side_boxes(state, m, kk, ii))):
+        if sel.any():
+            h = store.hg[:, m, k[sel], i[sel]] if store.nh else None
+            _add_boxes(state, store, m, k[sel], i[sel], make(k[sel], i[sel]), h)
