@@ -1,2 +1,2 @@
-"""The built-in cases (each module: PARAMS, scene(**params), maybe analyse and monitor); shipped
+"""The built-in cases (each module: PARAMS, scene(p), maybe analyse and monitor); shipped
 in the package as mmpc.builtin."""

@@ -35,24 +35,23 @@ GAMMA = 1.4
 R_HOT, E_HOT, RHO = 0.1, 1.0, 1.0
 
 
-def scene(nx, ny, t_end, cfl, size, materials, remap_order, outputs, ppc, ambient_energy,
-          method=METHOD):
-    hot, amb = ("hot", "ambient") if materials == 2 else ("gas", "gas")
+def scene(p):
+    hot, amb = ("hot", "ambient") if p.materials == 2 else ("gas", "gas")
     mats = [Material(hot, IdealGas(GAMMA))]
-    if materials == 2:
+    if p.materials == 2:
         mats.append(Material(amb, IdealGas(GAMMA)))
     return Scene(
-        name="blast", grid=Grid(0.0, size, 0.0, size, nx, ny, "axisymmetric"),
+        name="blast", grid=Grid(0.0, p.size, 0.0, p.size, p.nx, p.ny, "axisymmetric"),
         materials=mats,
         # ambient e so that its total energy is `ambient_energy` x the blast's (volumes per
         # radian: the hot hemisphere r^3 / 3, the box size^3 / 2)
         regions=[Region(Everywhere(), amb, RHO,
-                        ambient_energy * E_HOT * (R_HOT ** 3 / 3.0) / (size ** 3 / 2.0)),
+                        p.ambient_energy * E_HOT * (R_HOT ** 3 / 3.0) / (p.size ** 3 / 2.0)),
                  Region(Circle(0.0, 0.0, R_HOT), hot, RHO, E_HOT)],
-        control=Control(t_end=t_end, cfl=cfl, outputs=outputs),
+        control=Control(t_end=p.t_end, cfl=p.cfl, outputs=p.outputs),
         boundaries=Boundaries(left="symmetry", right="outflow", bottom="axis", top="outflow"),
-        numerics=Numerics(remap_order=remap_order),
-        particles=Particles(method=method, materials=tuple(m.name for m in mats), ppc=ppc),
+        numerics=Numerics(remap_order=p.remap_order),
+        particles=Particles(method=METHOD, materials=tuple(m.name for m in mats), ppc=p.ppc),
     )
 
 
@@ -124,10 +123,11 @@ def analyse(state, scene):
 
 
 def peak_pressures(result, lo=0.3, hi=0.9):
-    """History check (issue 10): for the particles whose initial radius r0 lies in [lo, hi] of
-    the final shock radius, r0, the exact post-shock pressure p_s(r0) = 8 E / (25 (g+1) alpha
-    r0^3) and the history variables they carry (peak_pressure, peak_cell_pressure if declared).
-    Needs history origin_x, origin_y and peak_pressure."""
+    """History check (docs/verification.md, "Lagrangian history on particles"): for the
+    particles whose initial radius r0 lies in [lo, hi] of the final shock radius, r0, the
+    exact post-shock pressure p_s(r0) = 8 E / (25 (g+1) alpha r0^3) and the history variables
+    they carry (peak_pressure, peak_cell_pressure if declared). Needs history origin_x,
+    origin_y and peak_pressure."""
     P = result.hydro.part
     H = {k: P.h[v, :P.n] for v, k in enumerate(P.history)}
     sed = exact(result.hydro.scene)

@@ -35,18 +35,18 @@ def arms(shift=0.0):
             Rect(c - HALF_W, c + HALF_W, c - HALF_LEN, c + HALF_LEN))
 
 
-def scene(nx, ny, t_end, cfl, remap_order, gas_dynamics, outputs, ppc, method=METHOD):
+def scene(p):
     inflow = Boundary("inflow", material="light", rho=RHO_LIGHT, e=0.0, velocity=U)
     return Scene(
-        name="cross", grid=Grid(0.0, 12.0, 0.0, 12.0, nx, ny),
+        name="cross", grid=Grid(0.0, 12.0, 0.0, 12.0, p.nx, p.ny),
         materials=[Material("light", IdealGas(1.4)), Material("cross", IdealGas(1.4))],
         regions=[Region(Everywhere(), "light", RHO_LIGHT, 0.0, velocity=U)]
         + [Region(a, "cross", RHO_CROSS, 0.0, velocity=U) for a in arms()],
-        control=Control(t_end=t_end, cfl=cfl, outputs=outputs),
+        control=Control(t_end=p.t_end, cfl=p.cfl, outputs=p.outputs),
         boundaries=Boundaries(left=inflow, bottom=inflow, right="outflow", top="outflow"),
-        numerics=Numerics(remap_order=remap_order),
-        effects=Effects(gas_dynamics={"auto": None, "on": True, "off": False}[gas_dynamics]),
-        particles=Particles(method=method, materials=("cross",), ppc=ppc),
+        numerics=Numerics(remap_order=p.remap_order),
+        effects=Effects(gas_dynamics={"auto": None, "on": True, "off": False}[p.gas_dynamics]),
+        particles=Particles(method=METHOD, materials=("cross",), ppc=p.ppc),
     )
 
 

@@ -37,17 +37,17 @@ def velocity_field(period):
     return velocity
 
 
-def scene(nx, ny, period, cfl, ppc, outputs, method=METHOD):
-    u = velocity_field(period)
+def scene(p):
+    u = velocity_field(p.period)
     return Scene(
-        name="deform", grid=Grid(0.0, 1.0, 0.0, 1.0, nx, ny),
+        name="deform", grid=Grid(0.0, 1.0, 0.0, 1.0, p.nx, p.ny),
         materials=[Material("water", IdealGas(1.4)), Material("dye", IdealGas(1.4))],
         regions=[Region(Everywhere(), "water", 1.0, 0.0, velocity=u),
                  Region(Circle(*CENTRE, RADIUS), "dye", 2.0, 0.0, velocity=u)],
-        control=Control(t_end=period, cfl=cfl, outputs=outputs),
+        control=Control(t_end=p.period, cfl=p.cfl, outputs=p.outputs),
         boundaries=Boundaries("wall", "wall", "wall", "wall"),
         effects=Effects(gas_dynamics=False),
-        particles=Particles(method=method, materials=("dye",), ppc=ppc),
+        particles=Particles(method=METHOD, materials=("dye",), ppc=p.ppc),
     )
 
 

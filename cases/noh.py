@@ -29,38 +29,38 @@ PARAMS = {
 GAMMA = 5.0 / 3.0
 
 
-def scene(nx, ny, t_end, cfl, geometry, remap_order, outputs):
-    if geometry == "planar":
-        h = 1.0 / nx
+def scene(p):
+    if p.geometry == "planar":
+        h = 1.0 / p.nx
         return Scene(
-            name="noh", grid=Grid(0.0, 1.0, 0.0, ny * h, nx, ny),
+            name="noh", grid=Grid(0.0, 1.0, 0.0, p.ny * h, p.nx, p.ny),
             materials=[Material("gas", IdealGas(GAMMA))],
             regions=[Region(Everywhere(), "gas", 1.0, 0.0, velocity=(-1.0, 0.0))],
-            control=Control(t_end=t_end, cfl=cfl, outputs=outputs),
+            control=Control(t_end=p.t_end, cfl=p.cfl, outputs=p.outputs),
             boundaries=Boundaries(left="wall", bottom="wall", top="wall",
                                   right=Boundary("inflow", rho=1.0, e=0.0, velocity=(-1.0, 0.0))),
-            numerics=Numerics(remap_order=remap_order))
+            numerics=Numerics(remap_order=p.remap_order))
 
     def radial_in(x, y):
         r = np.maximum(np.hypot(x, y), 1e-300)
         return -x / r, -y / r
 
-    if geometry == "cylindrical":
+    if p.geometry == "cylindrical":
         return Scene(
-            name="noh", grid=Grid(0.0, 1.0, 0.0, 1.0, nx, nx),
+            name="noh", grid=Grid(0.0, 1.0, 0.0, 1.0, p.nx, p.nx),
             materials=[Material("gas", IdealGas(GAMMA))],
             regions=[Region(Everywhere(), "gas", 1.0, 0.0, velocity=radial_in)],
-            control=Control(t_end=t_end, cfl=cfl, outputs=outputs),
+            control=Control(t_end=p.t_end, cfl=p.cfl, outputs=p.outputs),
             boundaries=Boundaries(left="symmetry", right="outflow", bottom="symmetry",
                                   top="outflow"),
-            numerics=Numerics(remap_order=remap_order))
+            numerics=Numerics(remap_order=p.remap_order))
     return Scene(
-        name="noh", grid=Grid(0.0, 1.0, 0.0, 1.0, nx, nx, "axisymmetric"),
+        name="noh", grid=Grid(0.0, 1.0, 0.0, 1.0, p.nx, p.nx, "axisymmetric"),
         materials=[Material("gas", IdealGas(GAMMA))],
         regions=[Region(Everywhere(), "gas", 1.0, 0.0, velocity=radial_in)],
-        control=Control(t_end=t_end, cfl=cfl, outputs=outputs),
+        control=Control(t_end=p.t_end, cfl=p.cfl, outputs=p.outputs),
         boundaries=Boundaries(left="symmetry", right="outflow", bottom="axis", top="outflow"),
-        numerics=Numerics(remap_order=remap_order))
+        numerics=Numerics(remap_order=p.remap_order))
 
 
 def analyse(state, scene):

@@ -33,20 +33,20 @@ def inward(x, y):
     return -x / r, -y / r
 
 
-def scene(nx, ny, t_end, cfl, remap_order, outputs, ppc, max_per_cell, method=METHOD):
+def scene(p):
     return Scene(
-        name="shell", grid=Grid(0.0, L, 0.0, L, nx, ny, "axisymmetric"),
+        name="shell", grid=Grid(0.0, L, 0.0, L, p.nx, p.ny, "axisymmetric"),
         materials=[Material("gas", IdealGas(5.0 / 3.0)),
                    Material("shell", ThreeTerm(rho0=10.0, c0=4.0, n=5.0, gamma=2.0)),
                    Material("void", Void())],
         regions=[Region(Everywhere(), "void", 0.0, 0.0),
                  Region(Annulus(0.0, 0.0, R1, R2), "shell", 10.0, 0.0, velocity=inward),
                  Region(Circle(0.0, 0.0, R1), "gas", 0.01, 0.0)],
-        control=Control(t_end=t_end, cfl=cfl, outputs=outputs),
+        control=Control(t_end=p.t_end, cfl=p.cfl, outputs=p.outputs),
         boundaries=Boundaries(left="symmetry", right="wall", bottom="axis", top="wall"),
-        numerics=Numerics(remap_order=remap_order),
-        particles=Particles(method=method, materials=("gas", "shell"), ppc=ppc,
-                            max_per_cell=max_per_cell),
+        numerics=Numerics(remap_order=p.remap_order),
+        particles=Particles(method=METHOD, materials=("gas", "shell"), ppc=p.ppc,
+                            max_per_cell=p.max_per_cell),
     )
 
 

@@ -24,16 +24,16 @@ GAMMA = 3.0
 SHOCK_SPEED = 4.0  # (rho2 u2) / (rho2 - rho1) = 4 / 1
 
 
-def scene(nx, ny, t_end, cfl, remap_order, outputs, ppc, method=METHOD):
+def scene(p):
     return Scene(
-        name="shock1d", grid=Grid(0.0, 50.0, 0.0, 4.0, nx, ny),
+        name="shock1d", grid=Grid(0.0, 50.0, 0.0, 4.0, p.nx, p.ny),
         materials=[Material("gas", IdealGas(GAMMA))],
         regions=[Region(Everywhere(), "gas", 1.0, 0.0)],
-        control=Control(t_end=t_end, cfl=cfl, outputs=outputs),
+        control=Control(t_end=p.t_end, cfl=p.cfl, outputs=p.outputs),
         boundaries=Boundaries(left=Boundary("inflow", rho=2.0, e=2.0, velocity=(2.0, 0.0)),
                               right=Boundary("outflow"), bottom="wall", top="wall"),
-        numerics=Numerics(remap_order=remap_order),
-        particles=Particles(method=method, materials=("gas",), ppc=ppc),
+        numerics=Numerics(remap_order=p.remap_order),
+        particles=Particles(method=METHOD, materials=("gas",), ppc=p.ppc),
     )
 
 

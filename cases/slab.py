@@ -25,17 +25,17 @@ SLAB = (1.0, 3.0)
 U = (1.0, 0.0)
 
 
-def scene(nx, t_end, cfl, ppc, outputs, method=METHOD):
-    h = 10.0 / nx
+def scene(p):
+    h = 10.0 / p.nx
     inflow = Boundary("inflow", material="light", rho=1.0, e=0.0, velocity=U)
     return Scene(
-        name="slab", grid=Grid(0.0, 10.0, 0.0, h, nx, 1),
+        name="slab", grid=Grid(0.0, 10.0, 0.0, h, p.nx, 1),
         materials=[Material("light", IdealGas(1.4)), Material("heavy", IdealGas(1.4))],
         regions=[Region(Everywhere(), "light", 1.0, 0.0, velocity=U),
                  Region(Rect(SLAB[0], SLAB[1], -1.0, 1.0 + h), "heavy", 10.0, 0.0, velocity=U)],
-        control=Control(t_end=t_end, cfl=cfl, outputs=outputs),
+        control=Control(t_end=p.t_end, cfl=p.cfl, outputs=p.outputs),
         boundaries=Boundaries(left=inflow, right="outflow", bottom="wall", top="wall"),
-        particles=Particles(method=method, materials=("heavy",), ppc=ppc, lattice=(ppc, 1)),
+        particles=Particles(method=METHOD, materials=("heavy",), ppc=p.ppc, lattice=(p.ppc, 1)),
     )
 
 

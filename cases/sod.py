@@ -6,8 +6,8 @@ t = 0.2. Error: L1 of density against the exact Riemann solution, cell-averaged.
 """
 import numpy as np
 
-from mmpc import (Boundaries, Control, Everywhere, Grid, HalfPlane, IdealGas, Material, Numerics, Param,
-                  Region, Scene)
+from mmpc import (Boundaries, Control, Everywhere, Grid, HalfPlane, IdealGas, Material, Numerics,
+                  Param, Region, Scene)
 from mmpc.exact import cell_average, riemann
 
 PARAMS = {
@@ -27,29 +27,29 @@ LEFT, RIGHT = STATES["sod"]
 GAMMA = 1.4
 
 
-def scene(nx, ny, t_end, cfl, direction, remap_order, outputs, problem):
-    left, right = STATES[problem]
-    n, w = (nx, ny) if direction == "x" else (ny, nx)
+def scene(p):
+    left, right = STATES[p.problem]
+    n, w = (p.nx, p.ny) if p.direction == "x" else (p.ny, p.nx)
     h = 1.0 / n
-    if direction == "x":
-        grid = Grid(0.0, 1.0, 0.0, w * h, nx, ny)
+    if p.direction == "x":
+        grid = Grid(0.0, 1.0, 0.0, w * h, p.nx, p.ny)
         left_half = HalfPlane(1.0, 0.0, 0.5)
     else:
-        grid = Grid(0.0, w * h, 0.0, 1.0, nx, ny)
+        grid = Grid(0.0, w * h, 0.0, 1.0, p.nx, p.ny)
         left_half = HalfPlane(0.0, 1.0, 0.5)
-    e = lambda rho, p: p / ((GAMMA - 1.0) * rho)
-    along = (lambda u: (u, 0.0)) if direction == "x" else (lambda u: (0.0, u))
-    end = "wall" if problem == "sod" else "outflow"
-    ends = dict(left=end, right=end, bottom="wall", top="wall") if direction == "x" else \
+    e = lambda rho, pressure: pressure / ((GAMMA - 1.0) * rho)
+    along = (lambda u: (u, 0.0)) if p.direction == "x" else (lambda u: (0.0, u))
+    end = "wall" if p.problem == "sod" else "outflow"
+    ends = dict(left=end, right=end, bottom="wall", top="wall") if p.direction == "x" else \
         dict(left="wall", right="wall", bottom=end, top=end)
     return Scene(
         name="sod", grid=grid, materials=[Material("gas", IdealGas(GAMMA))],
         regions=[Region(Everywhere(), "gas", right[0], e(right[0], right[2]),
                         velocity=along(right[1])),
                  Region(left_half, "gas", left[0], e(left[0], left[2]), velocity=along(left[1]))],
-        control=Control(t_end=t_end, cfl=cfl, outputs=outputs),
+        control=Control(t_end=p.t_end, cfl=p.cfl, outputs=p.outputs),
         boundaries=Boundaries(**ends),
-        numerics=Numerics(remap_order=remap_order),
+        numerics=Numerics(remap_order=p.remap_order),
     )
 
 

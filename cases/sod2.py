@@ -22,17 +22,17 @@ LEFT, GL = (1.0, 0.0, 1.0), 1.4
 RIGHT, GR = (0.125, 0.0, 0.1), 5.0 / 3.0
 
 
-def scene(nx, ny, t_end, cfl, remap_order, outputs):
-    h = 1.0 / nx
+def scene(p):
+    h = 1.0 / p.nx
     return Scene(
-        name="sod2", grid=Grid(0.0, 1.0, 0.0, ny * h, nx, ny),
+        name="sod2", grid=Grid(0.0, 1.0, 0.0, p.ny * h, p.nx, p.ny),
         materials=[Material("driver", IdealGas(GL)), Material("test", IdealGas(GR))],
         regions=[Region(Everywhere(), "test", RIGHT[0], RIGHT[2] / ((GR - 1) * RIGHT[0])),
                  Region(HalfPlane(1.0, 0.0, 0.5), "driver", LEFT[0],
                         LEFT[2] / ((GL - 1) * LEFT[0]))],
-        control=Control(t_end=t_end, cfl=cfl, outputs=outputs),
+        control=Control(t_end=p.t_end, cfl=p.cfl, outputs=p.outputs),
         boundaries=Boundaries("wall", "wall", "wall", "wall"),
-        numerics=Numerics(remap_order=remap_order),
+        numerics=Numerics(remap_order=p.remap_order),
     )
 
 

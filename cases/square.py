@@ -32,19 +32,19 @@ def e_of(rho, gamma):
     return P / ((gamma - 1.0) * rho)
 
 
-def scene(nx, ny, t_end, cfl, remap_order, outputs, ratio, ppc, method=METHOD):
-    heavy = (ratio * LIGHT[0], HEAVY[1])
+def scene(p):
+    heavy = (p.ratio * LIGHT[0], HEAVY[1])
     inflow = Boundary("inflow", material="light", rho=LIGHT[0], e=e_of(*LIGHT), velocity=U)
     a, b = SQUARE
     return Scene(
-        name="square", grid=Grid(0.0, 12.0, 0.0, 12.0, nx, ny),
+        name="square", grid=Grid(0.0, 12.0, 0.0, 12.0, p.nx, p.ny),
         materials=[Material("light", IdealGas(LIGHT[1])), Material("heavy", IdealGas(HEAVY[1]))],
         regions=[Region(Everywhere(), "light", LIGHT[0], e_of(*LIGHT), velocity=U),
                  Region(Rect(a, b, a, b), "heavy", heavy[0], e_of(*heavy), velocity=U)],
-        control=Control(t_end=t_end, cfl=cfl, outputs=outputs),
+        control=Control(t_end=p.t_end, cfl=p.cfl, outputs=p.outputs),
         boundaries=Boundaries(left=inflow, bottom=inflow, right="outflow", top="outflow"),
-        numerics=Numerics(remap_order=remap_order),
-        particles=Particles(method=method, materials=("heavy",), ppc=ppc),
+        numerics=Numerics(remap_order=p.remap_order),
+        particles=Particles(method=METHOD, materials=("heavy",), ppc=p.ppc),
     )
 
 

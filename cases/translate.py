@@ -27,18 +27,18 @@ SQUARE = (1.0, 4.0)
 RHO_IN, RHO_OUT = 10.0, 1.0
 
 
-def scene(nx, ny, t_end, cfl, remap_order, gas_dynamics, outputs):
+def scene(p):
     inflow = Boundary("inflow", rho=RHO_OUT, e=0.0, velocity=U)
     a, b = SQUARE
     return Scene(
-        name="translate", grid=Grid(0.0, 12.0, 0.0, 12.0, nx, ny),
+        name="translate", grid=Grid(0.0, 12.0, 0.0, 12.0, p.nx, p.ny),
         materials=[Material("gas", IdealGas(1.4))],
         regions=[Region(Everywhere(), "gas", RHO_OUT, 0.0, velocity=U),
                  Region(Rect(a, b, a, b), "gas", RHO_IN, 0.0, velocity=U)],
-        control=Control(t_end=t_end, cfl=cfl, outputs=outputs),
+        control=Control(t_end=p.t_end, cfl=p.cfl, outputs=p.outputs),
         boundaries=Boundaries(left=inflow, bottom=inflow, right="outflow", top="outflow"),
-        numerics=Numerics(remap_order=remap_order),
-        effects=Effects(gas_dynamics={"auto": None, "on": True, "off": False}[gas_dynamics]),
+        numerics=Numerics(remap_order=p.remap_order),
+        effects=Effects(gas_dynamics={"auto": None, "on": True, "off": False}[p.gas_dynamics]),
     )
 
 

@@ -5,7 +5,7 @@ The unit box, the disc r < 0.15 centred at (0.5, 0.75) on particles ("dye", rho 
 dye's particles are split at every face of every step and merged again. Walls all round (the
 rotation runs along them). One revolution takes t = 1. Errors (analyse): E = sum |f - f0| /
 sum f0 against the disc turned to time t, and the lag of the dye's centroid behind the rotation
-(the measures of issue 16; docs/verification.md).
+(the measures of docs/verification.md, "Particle transport in 2D").
 """
 import numpy as np
 
@@ -27,16 +27,16 @@ def rotation(x, y):
     return 2 * np.pi * (0.5 - y), 2 * np.pi * (x - 0.5)
 
 
-def scene(nx, ny, t_end, cfl, ppc, outputs, method=METHOD):
+def scene(p):
     return Scene(
-        name="vortex", grid=Grid(0.0, 1.0, 0.0, 1.0, nx, ny),
+        name="vortex", grid=Grid(0.0, 1.0, 0.0, 1.0, p.nx, p.ny),
         materials=[Material("water", IdealGas(1.4)), Material("dye", IdealGas(1.4))],
         regions=[Region(Everywhere(), "water", 1.0, 0.0, velocity=rotation),
                  Region(Circle(0.5, 0.75, 0.15), "dye", 2.0, 0.0, velocity=rotation)],
-        control=Control(t_end=t_end, cfl=cfl, outputs=outputs),
+        control=Control(t_end=p.t_end, cfl=p.cfl, outputs=p.outputs),
         boundaries=Boundaries("wall", "wall", "wall", "wall"),
         effects=Effects(gas_dynamics=False),
-        particles=Particles(method=method, materials=("dye",), ppc=ppc),
+        particles=Particles(method=METHOD, materials=("dye",), ppc=p.ppc),
     )
 
 

@@ -1,18 +1,19 @@
-"""Cases: modules in cases/ (or any script) with PARAMS, scene(**params) and maybe analyse().
+"""Cases: a script (a built-in in cases/ or any path) that declares PARAMS, builds its scene in
+scene(p) and may analyse() its result, loaded, resolved and built into a Case by prepare().
 
-A case declares its parameters as `PARAMS = {"nx": Param(200, "cells along x", lo=1), ...}`;
-`--set KEY=VALUE` is parsed by the declared type and range, and refused in one line otherwise.
+A case declares its parameters as `PARAMS = {"nx": Param(200, "cells along x", lo=1), ...}`
+(mmpc.params); `--set KEY=VALUE` is parsed by the declared type and range, refused in one line
+otherwise, and scene() receives the resolved values as one read-only object, `p.nx`.
 """
 from __future__ import annotations
 
 import importlib.util
-import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Optional, Tuple
+from typing import Any, Optional
 
+from .params import GENERIC, Param, Params, parse_sets, resolve  # noqa: F401 (mmpc.cases.Param)
 from .scene import SceneError
-
 
 
 def _cases_dir() -> Path:
@@ -26,58 +27,6 @@ def _cases_dir() -> Path:
 
 
 CASES_DIR = _cases_dir()
-
-
-@dataclass(frozen=True)
-class Param:
-    default: Any
-    help: str = ""
-    lo: Optional[float] = None
-    hi: Optional[float] = None
-    choices: Optional[Tuple] = None
-    lo_open: bool = False
-
-    def parse(self, key: str, text):
-        """A value from the command line (str) or Python; raises SceneError in one line."""
-        kind = type(self.default)
-        if kind is bool:
-            if isinstance(text, bool):
-                v = text
-            elif str(text).lower() in ("1", "true", "yes", "on"):
-                v = True
-            elif str(text).lower() in ("0", "false", "no", "off"):
-                v = False
-            else:
-                raise SceneError(f"{key}: expected true or false, got {text!r}")
-        elif kind is int:
-            try:
-                v = int(str(text), 10) if isinstance(text, str) else text
-                if isinstance(v, bool) or not isinstance(v, int):
-                    raise ValueError
-            except ValueError:
-                raise SceneError(f"{key}: expected an integer, got {text!r}") from None
-        elif kind is float:
-            try:
-                v = float(text)
-                if isinstance(text, bool):
-                    raise ValueError
-            except (TypeError, ValueError):
-                raise SceneError(f"{key}: expected a number, got {text!r}") from None
-            if not math.isfinite(v):
-                raise SceneError(f"{key}: must be finite, got {text!r}")
-        else:
-            v = str(text)
-        if self.choices is not None and v not in self.choices:
-            raise SceneError(f"{key}: got {text!r}, allowed one of "
-                             f"{', '.join(map(str, self.choices))}")
-        if kind in (int, float):
-            lo_bad = self.lo is not None and (v < self.lo or (self.lo_open and v == self.lo))
-            hi_bad = self.hi is not None and v > self.hi
-            if lo_bad or hi_bad:
-                lo = "(-inf" if self.lo is None else ("(" if self.lo_open else "[") + f"{self.lo}"
-                hi = "inf)" if self.hi is None else f"{self.hi}]"
-                raise SceneError(f"{key}: got {text!r}, allowed {lo}, {hi}")
-        return v
 
 
 def list_cases():
@@ -159,44 +108,9 @@ def describe(mod) -> str:
     return (mod.__doc__ or "").strip().splitlines()[0] if mod.__doc__ else ""
 
 
-# Keys every case takes (they change the scene's particles, not the case's own parameters).
-GENERIC = {
-    "history": Param("", "Lagrangian history variables on particles, a comma list of "
-                         "peak_pressure, peak_density, burn_fraction, peak_cell_pressure, "
-                         "origin_x, origin_y"),
-    "burn_k": Param(1.0, "burn_fraction rate k", lo=0.0),
-    "burn_pref": Param(1.0, "burn_fraction reference pressure", lo=0.0, lo_open=True),
-    "burn_m": Param(1.0, "burn_fraction pressure exponent", lo=0.0, hi=10.0),
-    "remap": Param(True, "the Eulerian remap (false: a pure Lagrangian run on a moving mesh)"),
-}
-
-
 def resolve_params(mod, overrides: dict) -> dict:
-    """Defaults updated by overrides (strings or values), each parsed by its Param. The
-    GENERIC keys are included only when given."""
-    params = {k: p.default for k, p in mod.PARAMS.items()}
-    for k, v in overrides.items():
-        if k in GENERIC and k not in mod.PARAMS:
-            params[k] = GENERIC[k].parse(k, v)
-            continue
-        if k not in mod.PARAMS:
-            raise SceneError(f"--set {k}: unknown parameter, allowed one of "
-                             f"{', '.join(list(mod.PARAMS) + list(GENERIC))}")
-        params[k] = mod.PARAMS[k].parse(k, v)
-    return params
-
-
-def parse_sets(items) -> dict:
-    out = {}
-    for item in items or ():
-        if "=" not in item:
-            raise SceneError(f"--set {item!r}: expected KEY=VALUE")
-        k, v = item.split("=", 1)
-        k = k.strip()
-        if not k:
-            raise SceneError(f"--set {item!r}: empty key")
-        out[k] = v.strip()
-    return out
+    """The case's PARAMS defaults updated by overrides (mmpc.params.resolve)."""
+    return resolve(mod.PARAMS, overrides)
 
 
 def build(mod, params: dict, method: Optional[str] = None, coverage: Optional[str] = None):
@@ -222,31 +136,43 @@ def build(mod, params: dict, method: Optional[str] = None, coverage: Optional[st
         sc = dataclasses.replace(sc, effects=dataclasses.replace(sc.effects,
                                                                  remap=generic["remap"]))
     if generic:
-        po = sc.particles
+        part = sc.particles
         burn = tuple(generic.get(k, d) for k, d in zip(("burn_k", "burn_pref", "burn_m"),
-                                                       po.burn))
+                                                       part.burn))
         hist = generic.get("history")
-        hist = po.history if hist is None else tuple(h.strip() for h in hist.split(",")
-                                                     if h.strip())
-        po = dataclasses.replace(po, history=hist, burn=burn)
-        sc = dataclasses.replace(sc, particles=po)
+        hist = part.history if hist is None else tuple(h.strip() for h in hist.split(",")
+                                                       if h.strip())
+        sc = dataclasses.replace(sc, particles=dataclasses.replace(part, history=hist,
+                                                                   burn=burn))
     return dataclasses.replace(sc, params=dict(params))
 
 
-def _call_scene(mod, kwargs):
-    """mod.scene(**kwargs), with a scene() that does not take its PARAMS said in one line."""
+def _call_scene(mod, values: dict):
+    """mod.scene(p) with the values as one Params, or mod.scene(**values) for a scene() in the
+    keyword style (its arguments named as PARAMS: docs/decisions.md, "Case parameters declared
+    once"); one that takes neither, fails or returns no Scene is one line naming the script."""
     import inspect
     from .scene import Scene
-    where = getattr(mod, "__mmpc_path__", mod.__name__)
+    path = getattr(mod, "__mmpc_path__", None)
+    where = path or mod.__name__
     try:
         sig = inspect.signature(mod.scene)
-        sig.bind(**kwargs)
-    except TypeError as e:
-        raise SceneError(f"case {where}: scene() does not match PARAMS ({e})") from None
-    except ValueError:
-        pass  # no signature to check (a builtin or C callable)
+    except (TypeError, ValueError):
+        sig = None  # no signature to check (a builtin or C callable)
+    need = [] if sig is None else [q for q in sig.parameters.values() if q.default is q.empty
+                                   and q.kind in (q.POSITIONAL_ONLY, q.POSITIONAL_OR_KEYWORD)]
+    if sig is None or (len(need) == 1 and need[0].name not in values):
+        args, kwargs = (Params(path.stem if path else mod.__name__, values),), {}
+    else:
+        args, kwargs = (), values
     try:
-        sc = mod.scene(**kwargs)
+        if sig is not None:
+            sig.bind(*args, **kwargs)
+    except TypeError as e:
+        raise SceneError(f"case {where}: scene() does not match PARAMS: it takes the parameters "
+                         f"as one argument, scene(p) ({e})") from None
+    try:
+        sc = mod.scene(*args, **kwargs)
     except SceneError:
         raise
     except Exception as e:

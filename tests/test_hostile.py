@@ -161,14 +161,14 @@ def rotation(x, y):
     return -(y - 0.5), x - 0.5
 
 
-def scene(nx, t_end, rho):
+def scene(p):
     return mmpc.Scene(
-        name="dye", grid=mmpc.Grid(0.0, 1.0, 0.0, 1.0, nx, nx),
+        name="dye", grid=mmpc.Grid(0.0, 1.0, 0.0, 1.0, p.nx, p.nx),
         materials=[mmpc.Material("water", mmpc.IdealGas(1.4)),
                    mmpc.Material("dye", mmpc.IdealGas(1.4))],
         regions=[mmpc.Region(mmpc.Everywhere(), "water", 1.0, 0.0, velocity=rotation),
-                 mmpc.Region(mmpc.Circle(0.5, 0.7, 0.15), "dye", rho, 0.0, velocity=rotation)],
-        control=mmpc.Control(t_end=t_end, cfl=0.5, outputs=2),
+                 mmpc.Region(mmpc.Circle(0.5, 0.7, 0.15), "dye", p.rho, 0.0, velocity=rotation)],
+        control=mmpc.Control(t_end=p.t_end, cfl=0.5, outputs=2),
         boundaries=mmpc.Boundaries("wall", "wall", "wall", "wall"),
         effects=mmpc.Effects(gas_dynamics=False),
         particles=mmpc.Particles(method="mpm", materials=("dye",), ppc=4))
@@ -195,14 +195,49 @@ def test_bad_scripts_are_one_line_and_never_run(tmp_path):
     no_params.write_text(f"open({str(marker)!r}, 'w').write('x')\ndef scene(): pass\n")
     refused(mmpc("run", no_params, "--out", tmp_path / "o"), "PARAMS")
     assert not marker.exists()  # refused before any of it ran
-    mismatch = write_script(tmp_path / "mismatch.py",
-                            body=SCRIPT.replace("def scene(nx, t_end, rho)", "def scene(nx)"))
-    refused(mmpc("run", mismatch, "--out", tmp_path / "o"), "scene()", "PARAMS")
+    for i, args in enumerate(("", "nx", "p, q")):  # neither scene(p) nor one per parameter
+        mismatch = write_script(tmp_path / f"mismatch{i}.py",
+                                body=SCRIPT.replace("def scene(p)", f"def scene({args})"))
+        refused(mmpc("run", mismatch, "--out", tmp_path / "o"), "scene()", "PARAMS")
+    unknown = write_script(tmp_path / "unknown.py", body=SCRIPT.replace("p.rho,", "p.density,"))
+    refused(mmpc("run", unknown, "--out", tmp_path / "o"), "'density'", "nx, t_end, rho")
     refused(mmpc("run", tmp_path / "missing.py"), "no such file")
     broken = tmp_path / "broken.py"
     broken.write_text("PARAMS = {}\ndef scene(:\n")
     refused(mmpc("run", broken), "syntax error", "line 2")
     assert not (tmp_path / "o").exists()
+
+
+def test_scene_reads_one_read_only_object_of_the_cases_own_parameters():
+    from mmpc.params import Params
+    p = Params("dye", {"nx": 12, "rho": 2.0})
+    assert (p.nx, p.rho) == (12, 2.0) and repr(p) == "Params(dye: nx=12, rho=2.0)"
+    with pytest.raises(AttributeError, match="read-only"):
+        p.nx = 24
+    with pytest.raises(AttributeError, match="case 'dye' has no parameter 'ny', allowed one of "
+                                             "nx, rho"):
+        p.ny
+    assert getattr(p, "ny", None) is None and p.nx == 12
+    import pickle
+    assert pickle.loads(pickle.dumps(p)) == p  # (multiprocessing sends it so)
+
+
+def test_a_keyword_style_script_builds_the_same_scene(tmp_path):
+    # the older form, scene(nx, t_end, rho), is still accepted (docs/decisions.md)
+    import re
+    from mmpc import cases
+    from mmpc.state import State
+    new = write_script(tmp_path / "dye_p.py")
+    old = write_script(tmp_path / "dye_kw.py", body=re.sub(
+        r"\bp\.", "", SCRIPT.replace("def scene(p)", "def scene(nx, t_end, rho)")))
+    a, b = (cases.prepare(s, {"nx": "8", "rho": 3.0, "history": "peak_pressure"}).scene
+            for s in (new, old))
+    assert a.grid == b.grid and a.control == b.control and a.particles == b.particles
+    assert a.params == b.params == {"nx": 8, "t_end": 0.5, "rho": 3.0,
+                                    "history": "peak_pressure"}
+    sa, sb = State(a).arrays(), State(b).arrays()
+    for k in sa:
+        assert np.array_equal(sa[k], sb[k]), k
 
 
 def test_a_script_case_restarts_as_itself_and_refuses_a_changed_script(tmp_path):
