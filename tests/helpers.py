@@ -15,11 +15,19 @@ if str(ROOT) not in sys.path:
 
 def run_case(name, out=None, on_step=None, method=None, coverage=None, **params):
     """Run a case from cases/ with overrides; return the Result (errors in .summary)."""
-    from mmpc import cases, run
-    mod = cases.load_case(name)
-    sc = cases.build(mod, cases.resolve_params(mod, params), method, coverage)
-    return run(sc, out, analyse=getattr(mod, "analyse", None), case=name, on_step=on_step,
-               monitor=mod.monitor() if hasattr(mod, "monitor") else None)
+    return _run(prepare(name, method, coverage, **params), out, on_step)
+
+
+def prepare(name, method=None, coverage=None, **params):
+    """The case with its parameters resolved and its scene built (mmpc.cases.prepare)."""
+    from mmpc import cases
+    return cases.prepare(name, params, method, coverage)
+
+
+def _run(case, out=None, on_step=None):
+    from mmpc import run
+    return run(case.scene, out, method=case.method, analyse=case.analyse(), case=case.name,
+               on_step=on_step, monitor=case.monitor(), script=case.path)
 
 
 # ---- the session's run cache -------------------------------------------------------------
@@ -28,17 +36,17 @@ _RUNS = {}
 RUN_COUNT = {}  # key -> how many times the cache ran it (tests/test_helpers.py reads it)
 
 
+def _key(case):
+    part = case.scene.particles
+    return (case.name, tuple(sorted(case.params.items())),
+            part.method if part.materials else None, part.coverage if part.materials else None)
+
+
 def run_key(name, method=None, coverage=None, **params):
     """What decides a run: the case, its parameters after defaults and parsing (so nx=100 and
     nx=100, remap_order=2 at the default order are one run), the particle method and coverage
     of the scene they build (so method=None and the case's own method are one run)."""
-    from mmpc import cases
-    mod = cases.load_case(name)
-    resolved = cases.resolve_params(mod, params)
-    sc = cases.build(mod, resolved, method, coverage)
-    part = sc.particles
-    return (name, tuple(sorted(resolved.items())), part.method if part.materials else None,
-            part.coverage if part.materials else None)
+    return _key(prepare(name, method, coverage, **params))
 
 
 def _freeze(res):
@@ -69,12 +77,12 @@ def shared_run(name, method=None, coverage=None, check="fields", **params):
     weaker check (or none) gets the same numbers, checked as well; one that asks for a
     stronger check than the cached run had gets the run again, with it."""
     from mmpc.checks import invariants, particle_invariants
-    key = run_key(name, method, coverage, **params)
+    case = prepare(name, method, coverage, **params)
+    key = _key(case)
     level = CHECKS.index(check)
     if key not in _RUNS or _RUNS[key][0] < level:
         hook = particle_invariants if check == "particles" and key[2] == "mpm" else invariants
-        res = _freeze(run_case(name, method=method, coverage=coverage, on_step=hook,
-                               **params))
+        res = _freeze(_run(case, on_step=hook))
         _RUNS[key] = (level, res)
         RUN_COUNT[key] = RUN_COUNT.get(key, 0) + 1
     return _RUNS[key][1]

@@ -7,10 +7,10 @@ from helpers import RUN_COUNT, run_case, run_key, shared_run
 
 
 def test_defaults_and_the_cases_own_method_are_one_key():
-    from mmpc.cases import load_case
-    slab = load_case("slab")
-    nx = slab.PARAMS["nx"].default
-    assert run_key("slab", ppc=1) == run_key("slab", method=slab.METHOD, ppc=1, nx=nx)
+    from mmpc.cases import prepare
+    slab = prepare("slab")
+    nx = slab.params["nx"]
+    assert run_key("slab", ppc=1) == run_key("slab", method=slab.method, ppc=1, nx=nx)
     assert run_key("slab", ppc=1) == run_key("slab", ppc="1")  # parsed as the CLI would
     assert run_key("sod", nx=100) == run_key("sod", nx=100, remap_order=2, direction="x")
     assert run_key("sod", nx=100) != run_key("sod", nx=100, remap_order=1)

@@ -1,6 +1,7 @@
-"""Lagrangian history variables on particles (issue 10): the update rules, splitting copies,
-merging combines (mass-weighted or max), the grid copy under band coverage, output, and the
-blast's peak pressure against the exact Sedov post-shock pressure."""
+"""Lagrangian history variables on particles (docs/verification.md, "Lagrangian history on
+particles"): the update rules, splitting copies, merging combines (mass-weighted or max), the
+grid copy under band coverage, output, and the blast's peak pressure against the exact Sedov
+post-shock pressure."""
 import functools
 import math
 
@@ -132,9 +133,8 @@ def test_conservation_untouched_by_history():
 
 def test_no_history_no_stage():
     from mmpc import cases
-    mod = cases.load_case("blast")
-    plain = cases.build(mod, cases.resolve_params(mod, {}))
-    with_h = cases.build(mod, cases.resolve_params(mod, {"history": "peak_pressure"}))
+    plain = cases.prepare("blast").scene
+    with_h = cases.prepare("blast", {"history": "peak_pressure"}).scene
     assert "particles_history" not in Hydro.stage_names(plain)
     assert "particles_history" in Hydro.stage_names(with_h)
     assert with_h.particles.history == ("peak_pressure",)
@@ -170,10 +170,9 @@ def test_history_in_snapshots_and_rendered(tmp_path):
 
 def test_restart_keeps_history_bit_for_bit(tmp_path):
     from mmpc import cases, run
-    mod = cases.load_case("blast")
-    sc = cases.build(mod, cases.resolve_params(mod, {
+    sc = cases.prepare("blast", {
         "nx": 16, "ny": 16, "size": 2.0, "t_end": 5.0, "outputs": 2, "materials": 2,
-        "history": "peak_pressure,origin_x"}), None, "band")
+        "history": "peak_pressure,origin_x"}, None, "band").scene
     full = run(sc, tmp_path / "full")
     run(sc, tmp_path / "part", max_steps=40)
     resumed = run(sc, tmp_path / "part", restart=True)
@@ -189,11 +188,10 @@ def blast_peaks(n):
     particles with initial radius in [0.3, 0.9] R of peak pressure / p_s(r0), from the
     particle's own state and from its cells along its path."""
     from mmpc import cases, run
-    mod = cases.load_case("blast")
-    sc = cases.build(mod, cases.resolve_params(mod, {
+    case = cases.prepare("blast", {
         "nx": n, "ny": n, "size": 3.0, "outputs": 1,
-        "history": "peak_pressure,peak_cell_pressure,origin_x,origin_y"}))
-    pk = mod.peak_pressures(run(sc))
+        "history": "peak_pressure,peak_cell_pressure,origin_x,origin_y"})
+    pk = case.module.peak_pressures(run(case.scene))
     return (float(np.median(pk["peak_pressure"] / pk["p_s"])),
             float(np.median(pk["peak_cell_pressure"] / pk["p_s"])))
 

@@ -1,5 +1,5 @@
 """A pure Lagrangian run (Effects(remap=False), `--set remap=false`): the mesh moves with the
-flow, no remap stage runs (issue 9). Against exact solutions, conservation, boundaries,
+flow, no remap stage runs. Against exact solutions, conservation, boundaries,
 refusals, output and restart."""
 import numpy as np
 import pytest
@@ -32,8 +32,7 @@ def test_sod_converges_and_conserves_to_round_off():
 
 def test_no_remap_stage_and_explain():
     from mmpc import cases
-    mod = cases.load_case("sod")
-    sc = cases.build(mod, cases.resolve_params(mod, {"remap": "false"}))
+    sc = cases.prepare("sod", {"remap": "false"}).scene
     names = Hydro.stage_names(sc)
     assert not any("advect" in n or "remap" in n or "sweep" in n for n in names)
     r = run(sc)
@@ -116,8 +115,7 @@ def test_refusals_are_one_line_status_2(args, word, tmp_path):
 def test_snapshots_are_moving_meshes_and_restart_is_exact(tmp_path):
     from mmpc import cases
     from mmpc.io import read_grid, read_series
-    mod = cases.load_case("sod")
-    sc = cases.build(mod, cases.resolve_params(mod, {"remap": "false", "outputs": 3}))
+    sc = cases.prepare("sod", {"remap": "false", "outputs": 3}).scene
     full = run(sc, tmp_path / "full")
     series = read_series(tmp_path / "full")
     assert all(str(f).endswith(".vts") for _, f in series)
@@ -136,8 +134,7 @@ def test_render_and_export_a_moving_mesh(tmp_path):
     from postproc.export import export
     from postproc.render import render_raster
     from mmpc import cases
-    mod = cases.load_case("sod2")
-    sc = cases.build(mod, cases.resolve_params(mod, {"remap": "false", "outputs": 2}))
+    sc = cases.prepare("sod2", {"remap": "false", "outputs": 2}).scene
     r = run(sc, tmp_path / "run")
     png = render_raster(tmp_path / "run", out=tmp_path / "d.png", size=(300, 300))
     assert png.stat().st_size > 3000

@@ -272,9 +272,9 @@ def shell_peaks(cfl, mpm=None):
 
 
 def check_shell(cfl, mpm=None):
-    # Issue 16's target: the MPM's peak of the mean gas density at least 0.95 of grid-only's
-    # (the paper: 16.03 / 16.49 = 0.972) and at the same time within 0.01 (the paper: 0.368 and
-    # 0.369). Both share the gas-dynamic stage; MPM carries the gas and the shell on particles,
+    # The MPM's peak of the mean gas density at least 0.95 of grid-only's (the paper: 16.03 /
+    # 16.49 = 0.972) and at the same time within 0.01 (the paper: 0.368 and 0.369; the bound
+    # of docs/verification.md, "Particle transport in 2D"). Both share the gas-dynamic stage; MPM carries the gas and the shell on particles,
     # so only the remap differs -- a peak more than 5 % above grid-only's would be as wrong as
     # one below. (The absolute peak at 110^2, 12.7, is below the paper's 16.49 since the shell's
     # painting no longer puts void between the gas and the shell: docs/decisions.md.)
@@ -311,12 +311,11 @@ def square_l1(cfl):
     import dataclasses
     from mmpc import cases, run
     from mmpc.scene import Effects
-    mod = cases.load_case("square")
     err = {}
     for method in ("grid", "mpm"):
-        sc = cases.build(mod, cases.resolve_params(mod, {"cfl": cfl}), method)
-        sc = dataclasses.replace(sc, effects=Effects(gas_dynamics=False))
-        err[method] = run(sc, analyse=mod.analyse).summary["errors"]["L1_vf"]
+        case = cases.prepare("square", {"cfl": cfl}, method)
+        sc = dataclasses.replace(case.scene, effects=Effects(gas_dynamics=False))
+        err[method] = run(sc, analyse=case.analyse()).summary["errors"]["L1_vf"]
     print(f"square, pure advection, cfl {cfl}: L1(vf) grid {err['grid']:.4f}, "
           f"MPM {err['mpm']:.4f}")
     return err
@@ -324,8 +323,8 @@ def square_l1(cfl):
 
 @pytest.mark.parametrize("cfl", [0.5, 0.1])
 def test_square_mpm_third_of_grid_at_any_courant_number(cfl):
-    # issue 16's 2D target: the particles carry the square exactly (boxes cut at the faces,
-    # every flux shared in proportion) -- at most a third of grid-only's error at any Courant
-    # number (measured ~1e-14 against 0.08 / 0.18)
+    # the particles carry the square exactly (boxes cut at the faces, every flux shared in
+    # proportion) -- at most a third of grid-only's error at any Courant number (measured
+    # ~1e-14 against 0.08 / 0.18)
     err = square_l1(cfl)
     assert err["mpm"] <= err["grid"] / 3

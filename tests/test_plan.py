@@ -24,8 +24,7 @@ def _combos():
 
 @pytest.mark.parametrize("name,method,coverage,extra", _combos())
 def test_explain_lists_the_stages_that_run(name, method, coverage, extra):
-    mod = cases.load_case(name)
-    small = {k: 8 for k in ("nx", "ny") if k in mod.PARAMS}
+    small = {k: 8 for k in ("nx", "ny") if k in cases.prepare(name).params}
     try:
         case = cases.prepare(name, {**small, **extra}, method, coverage)
     except SceneError:
@@ -38,8 +37,7 @@ def test_explain_lists_the_stages_that_run(name, method, coverage, extra):
 
 
 def _small(name, extra=None, method=None, coverage=None):
-    mod = cases.load_case(name)
-    small = {k: 12 for k in ("nx", "ny") if k in mod.PARAMS}
+    small = {k: 12 for k in ("nx", "ny") if k in cases.prepare(name).params}
     return cases.prepare(name, {**small, **(extra or {})}, method, coverage).scene
 
 

@@ -1,4 +1,4 @@
-"""The PPM remap (remap_order = 3, issue 19; docs/method.md, "PPM remap"): third-order
+"""The PPM remap (remap_order = 3; docs/method.md, "PPM remap"): third-order
 advection of smooth profiles, Sod's tube and its contact against the van Leer remap,
 conservation with several materials, planar and r-z."""
 import numpy as np
@@ -82,7 +82,7 @@ def orders(profile, ns, **kw):
 
 def test_ppm_advection_1d_third_order():
     # PPM is third order in space and, advecting the swept parabola exactly, in time: >= 2.5
-    # (the issue's bound) leaves room for the pre-asymptotic flanks at 100 cells (W = 4.5 dx).
+    # (the required order, docs/verification.md) leaves room for the pre-asymptotic flanks at 100 cells (W = 4.5 dx).
     # The order-2 remap's limited slope is the third-order upwind-biased one away from extrema
     # (CloverLeaf's (1+sigma, 2-sigma)/6 weights), so in 1D it converges at ~3 too; PPM's
     # fourth-order edge values make its error several times smaller
@@ -178,8 +178,7 @@ def test_shell_rz_materials_conserved_with_ppm():
 
 def test_remap_order_3_from_the_command_line():
     from mmpc import cases
-    mod = cases.load_case("sod")
-    sc = cases.build(mod, cases.resolve_params(mod, cases.parse_sets(["remap_order=3"])))
+    sc = cases.prepare("sod", cases.parse_sets(["remap_order=3"])).scene
     assert sc.numerics.remap_order == 3
 
 

@@ -1,4 +1,4 @@
-"""Particles carry interfaces in 2D (issue 16; docs/method.md, "Particles as boxes"): exact
+"""Particles carry interfaces in 2D (docs/method.md, "Particles as boxes"): exact
 translation at every Courant number, rotation without lag, a reversing deformation brought
 back, each material's volume kept -- against grid-only beside it."""
 import json
@@ -19,8 +19,8 @@ def test_cross_translation_is_exact_at_every_courant_number(cfl):
     # the cross polluted by the light material
     r = shared_run("cross", method="mpm", cfl=cfl)  # (checked after every step)
     g = r.state.geom
-    from mmpc.cases import load_case
-    ex = load_case("cross").exact_fraction(g, r.state.t)
+    from mmpc.cases import prepare
+    ex = prepare("cross").module.exact_fraction(g, r.state.t)
     vf = r.state.vf[(1,) + g.interior]
     print(f"cross cfl {cfl}: L1(vf) {r.summary['errors']['L1_vf']:.2e}")
     assert r.summary["errors"]["L1_vf"] <= ROUND
@@ -35,8 +35,8 @@ def check_vortex(n, cfl):
     # one revolution of the disc (r = 0.15, 4 particles per cell). E: the boxes' edges on a
     # circle are a staircase of a 16th of a cell (the seeding), so E starts at ~0.005 and the
     # merges of pieces that no longer form a box smear a little more each revolution: the
-    # issue's bound E <= 0.05 has room for that, not for a lag. Lag: the move is second order
-    # and splits and merges keep sum V x, so the centroid turns with the flow; the issue's
+    # required E <= 0.05 has room for that, not for a lag. Lag: the move is second order
+    # and splits and merges keep sum V x, so the centroid turns with the flow; the required
     # bound 0.005 rad is 1/40 of a cell at 50^2 (the radius is 12.5 cells). Grid-only, whose
     # interface smears over cells, at least 2.5 times worse.
     mpm = vortex("mpm", n, cfl)
@@ -95,8 +95,8 @@ def test_reversing_deformation_comes_back():
 def test_reversing_deformation_beside_plic():
     # T = 8 (the filament thinner than a cell): MPM below grid-only at every resolution, and
     # below the published PLIC figures (Rider & Kothe 1998) -- the particles hold the filament
-    from mmpc.cases import load_case
-    RIDER_KOTHE_T8 = load_case("deform").RIDER_KOTHE_T8
+    from mmpc.cases import prepare
+    RIDER_KOTHE_T8 = prepare("deform").module.RIDER_KOTHE_T8
     for n in (32, 64, 128):
         m, g = deform("mpm", n, 8.0), deform("grid", n, 8.0)
         print(f"deform T 8 {n}^2: MPM {m['L1_vf_area']:.2e} grid {g['L1_vf_area']:.2e} "
