@@ -1,4 +1,4 @@
-"""Scenes switch effects on; the engine runs only the stages they need (issue 9's first slice)."""
+"""Scenes switch effects on; the engine runs only the stages they need."""
 import numpy as np
 
 from helpers import cli, explain, shared_run

@@ -18,7 +18,7 @@ def test_two_material_sod_against_exact():
     print(e)
     assert booked_mass_error(r.summary) <= MASS_TOL
     # the exact solution has a different gamma on each side; the scheme class reaches 0.006
-    # at 200 cells on Sod (issue 2); the interface is now a material boundary as well
+    # at 200 cells on Sod (tests/test_sod.py); the interface is now a material boundary as well
     assert e["L1_density"] <= 0.006
     assert abs(e["contact_position"] - e["contact_position_exact"]) <= 1.0 / 200
     assert e["mixed_cells"] <= 2  # the contact stays one or two cells wide

@@ -9,14 +9,14 @@ from mmpc.exact import Noh
 def test_seed_problem_2_shock_position_and_state():
     e = shared_run("shock1d").summary["errors"]
     dx = 0.5
-    assert abs(e["shock_position"] - 40.0) <= dx  # one cell (issue 2)
+    assert abs(e["shock_position"] - 40.0) <= dx  # within one cell of the exact x = 40
     assert e["post_shock_density_mean"] == pytest.approx(2.0, rel=0.02)
 
 
 def test_noh_planar_post_shock_density():
     r = shared_run("noh", nx=100)
     e = r.summary["errors"]
-    # 4 within 5 % away from the wall-heating zone (issue 2)
+    # 4 within 5 % away from the wall-heating zone (the bound in docs/verification.md)
     assert e["post_shock_density"] == pytest.approx(4.0, rel=0.05)
 
 
@@ -63,7 +63,7 @@ def blast():
 def test_sedov_rz_shock_radius(blast):
     e = blast.summary["errors"]
     print({k: round(v, 4) for k, v in e.items()})
-    assert abs(e["shock_radius_rel_error"]) <= 0.03  # issue 2: within 3 %
+    assert abs(e["shock_radius_rel_error"]) <= 0.03  # within 3 % of exact Sedov
     # the half-maximum crossing brackets the shock from outside (front smeared ~3 cells)
     assert e["shock_radius_half_max"] > e["shock_radius_exact"] > 0.95 * e["shock_radius"]
 

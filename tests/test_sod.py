@@ -24,7 +24,8 @@ def test_sod_converges(sod_errors):
 
 def test_sod_second_order_remap_beats_donor_cell(sod_errors):
     assert sod_errors[(2, 200)] < sod_errors[(1, 200)]
-    # the class of scheme reaches 0.006 at 200 cells (issue 2); a good Godunov code ~0.003
+    # the class of scheme reaches 0.006 at 200 cells (measured 0.0025, docs/verification.md);
+    # a good Godunov code ~0.003
     assert sod_errors[(2, 200)] <= 0.006
 
 

@@ -1,4 +1,4 @@
-"""Nothing is lost on a crash (issue 8): a run killed at any moment, even in the middle of
+"""Nothing is lost on a crash: a run killed at any moment, even in the middle of
 writing, leaves its last complete snapshot and checkpoint readable, and `--restart` continues
 from them to the same result, bit for bit, as a run never stopped."""
 import signal
