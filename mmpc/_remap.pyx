@@ -6,6 +6,14 @@
 # volume of a cell is V + div(flux) over both directions in the first sweep and over the sweep's
 # own direction in the second (CloverLeaf advec_cell).
 #
+# One kernel serves both directions. It works on lines: rows in the x sweep; the y sweep passes
+# every array transposed, so a line is a column (Direction holds the sweep direction's cell
+# volumes and widths in that frame, and the lines and nodes it updates). Lines are independent
+# (a line's update reads only that line of the arrays it writes), so the kernels walk them in
+# memory order: line by line where a line is contiguous, else face by face across a block of
+# LINES adjacent lines (the y sweep's transposed arrays are contiguous across lines); the result
+# does not depend on the walk.
+#
 # order == 1: donor cell; order == 2: donor cell plus the van Leer-type limited correction of
 # CloverLeaf (the paper's §2.1a), with Courant number sigma of volume (density) or mass (energy);
 # order == 3: PPM (Colella & Woodward 1984; docs/method.md, "PPM remap"): the donor's monotonised
@@ -13,127 +21,151 @@
 # the part that crosses the face; where a stencil width is not positive, order 2.
 # Stencil indices outside the arrays are clamped (they only ever touch ghost values).
 
+import numpy as np
+
 from libc.math cimport fabs
 
-from mmpc._inline cimport clamp, floored, limited, positive5, ppm_face
+from mmpc._inline cimport (clamp, floored, limited, positive5, ppm_face, swept_volume,
+                           walk)
 
-def advect_cells_x(bint first, int order, double[:, ::1] rho, double[:, ::1] e,
-                   double[:, ::1] vfx, double[:, ::1] vfy, double[:, ::1] mfx,
-                   double[:, ::1] efx, double[::1] dxc, double[::1] dyc, double[::1] rc,
-                   int k0, int k1):
-    """x sweep of cell mass and energy on rows [k0, k1), all columns.
+cdef enum:
+    # lines walked together, face by face, where lines are adjacent in memory (the y sweep):
+    # 32 doubles are 4 cache lines of each array per face
+    LINES = 32
 
-    rho, e: cells, updated in place (Lagrangian -> remapped in x).
-    vfx, vfy: face volume fluxes of the step.  mfx, efx: x-face mass and energy fluxes (out).
+# the momentum sweep's work per node of a line (MomentumWork)
+cdef enum:
+    NFLUX   # dual-face mass flux at cell centre j (between nodes j and j + 1)
+    MPRE    # node mass before the sweep
+    MPOST   # node mass after it
+    FUX     # x-velocity flux through dual face j
+    FUY     # y-velocity flux
+    FKE     # kinetic-energy flux
+    NWORK
+
+
+cdef class Direction:
+    """One sweep direction in its line frame (the y sweep's arrays are the x sweep's transposed):
+    vol[line, cell] the cell volumes, (dxc dyc) rc evaluated in that order; width[cell] the cell
+    widths along a line (dxc for x, dyc for y); cells = (r0, r1) the lines whose cells the sweep
+    advects; nodes = (r0, r1, j0, j1) the node lines [r0, r1) and nodes [j0, j1) along them whose
+    velocities it updates."""
+    cdef readonly double[:, :] vol
+    cdef readonly double[::1] width
+    cdef readonly Py_ssize_t c0, c1, n0, n1, j0, j1
+
+    def __init__(self, double[:, :] vol, double[::1] width, cells, nodes):
+        self.vol = vol
+        self.width = width
+        self.c0, self.c1 = cells
+        self.n0, self.n1, self.j0, self.j1 = nodes
+
+
+cdef class MomentumWork:
+    """advect_mom's work, allocated once for lines of up to n nodes: per node of a line the
+    NWORK quantities of the enum above. `line` (NWORK, 1, n) serves a walk line by line;
+    `block` (NWORK, LINES, n), one buffer with the lines adjacent in memory, a walk face by face
+    across LINES lines."""
+    cdef readonly double[:, :, :] line
+    cdef readonly double[:, :, :] block
+
+    def __init__(self, Py_ssize_t n):
+        buf = np.zeros(NWORK * n * LINES)
+        self.line = buf[:NWORK * n].reshape(NWORK, 1, n)
+        self.block = buf.reshape(NWORK, n, LINES).transpose(0, 2, 1)
+
+
+cdef inline bint along_lines(double[:, :] a) noexcept nogil:
+    """Whether a line (a row of a) is contiguous in memory: then the walk goes line by line."""
+    return a.strides[1] <= a.strides[0]
+
+
+def advect_cells(bint first, int order, Direction d, double[:, :] rho, double[:, :] e,
+                 double[:, :] own, double[:, :] other, double[:, :] mf, double[:, :] ef):
+    """One sweep of cell mass and energy on the lines [d.c0, d.c1), all cells along them.
+
+    rho, e (lines, cells): updated in place (Lagrangian -> remapped in this direction).
+    own (lines, cells + 1), other (lines + 1, cells): the step's face volume fluxes in this
+    direction and in the other one. mf, ef (lines, cells + 1): this direction's face mass and
+    energy fluxes (out).
     """
-    cdef Py_ssize_t k, i, NX = rho.shape[1], don, up, dn, dif, q, c
-    cdef double f, pv, sig, lim, wr, m_pre, m_post, v_post, dvy
+    cdef double[:, :] vol = d.vol
+    cdef double[::1] width = d.width
+    cdef bint along = along_lines(rho)
+    cdef Py_ssize_t c0 = d.c0, c1, end = d.c1
+    with nogil:
+        while c0 < end:
+            c1 = c0 + (1 if along else LINES)
+            if c1 > end:
+                c1 = end
+            _cell_fluxes(first, order, along, c0, c1, vol, width, rho, e, own, other, mf, ef)
+            _cell_update(first, along, c0, c1, vol, rho, e, own, other, mf, ef)
+            c0 = c1
+
+
+cdef void _cell_fluxes(bint first, int order, bint along, Py_ssize_t c0, Py_ssize_t c1,
+                       double[:, :] vol, double[::1] width, double[:, :] rho, double[:, :] e,
+                       double[:, :] own, double[:, :] other, double[:, :] mf,
+                       double[:, :] ef) noexcept nogil:
+    """mf, ef on every face of the lines [c0, c1)."""
+    cdef Py_ssize_t NC = rho.shape[1], a, b, r = 0, j = 0, don, up, dn, dif, q, c
+    cdef Py_ssize_t outer = c1 - c0 if along else NC + 1, inner = NC + 1 if along else c1 - c0
+    cdef double f, pv, sig, lim, wr
     cdef double ra[5]
     cdef double ea[5]
     cdef double wv[5]
     cdef double wm[5]
-    with nogil:
-        for k in range(k0, k1):
-            for i in range(NX + 1):
-                f = vfx[k, i]
-                if f > 0.0:
-                    don = clamp(i - 1, NX); up = clamp(i - 2, NX); dn = clamp(i, NX); dif = don
-                else:
-                    don = clamp(i, NX); up = clamp(i + 1, NX); dn = clamp(i - 1, NX); dif = up
-                if order == 1 or rho[k, don] <= 0.0:
-                    mfx[k, i] = f * rho[k, don]
-                    efx[k, i] = mfx[k, i] * e[k, don]
+    for a in range(outer):
+        for b in range(inner):
+            walk(along, c0, a, b, &r, &j)
+            f = own[r, j]
+            if f > 0.0:
+                don = clamp(j - 1, NC); up = clamp(j - 2, NC); dn = clamp(j, NC); dif = don
+            else:
+                don = clamp(j, NC); up = clamp(j + 1, NC); dn = clamp(j - 1, NC); dif = up
+            if order == 1 or rho[r, don] <= 0.0:
+                mf[r, j] = f * rho[r, don]
+                ef[r, j] = mf[r, j] * e[r, don]
+                continue
+            if order == 3:
+                for q in range(5):
+                    c = clamp(don - 2 + q, NC)
+                    ra[q] = rho[r, c]
+                    ea[q] = e[r, c]
+                    wv[q] = swept_volume(first, vol, own, other, r, c)
+                    wm[q] = ra[q] * wv[q]
+                if positive5(wv) and positive5(wm):
+                    mf[r, j] = f * ppm_face(ra, wv, fabs(f) / wv[2], f > 0.0)
+                    ef[r, j] = mf[r, j] * ppm_face(ea, wm, fabs(mf[r, j]) / wm[2], f > 0.0)
                     continue
-                if order == 3:
-                    for q in range(5):
-                        c = clamp(don - 2 + q, NX)
-                        ra[q] = rho[k, c]
-                        ea[q] = e[k, c]
-                        wv[q] = dxc[c] * dyc[k] * rc[k] + vfx[k, c + 1] - vfx[k, c]
-                        if first:
-                            wv[q] = wv[q] + vfy[k + 1, c] - vfy[k, c]
-                        wm[q] = ra[q] * wv[q]
-                    if positive5(wv) and positive5(wm):
-                        mfx[k, i] = f * ppm_face(ra, wv, fabs(f) / wv[2], f > 0.0)
-                        efx[k, i] = mfx[k, i] * ppm_face(ea, wm, fabs(mfx[k, i]) / wm[2], f > 0.0)
-                        continue
-                pv = dxc[don] * dyc[k] * rc[k] + vfx[k, don + 1] - vfx[k, don]
-                if first:
-                    pv = pv + vfy[k + 1, don] - vfy[k, don]
-                sig = fabs(f) / pv
-                wr = dxc[don] / dxc[dif]
-                lim = limited(rho[k, up], rho[k, don], rho[k, dn], sig, wr)
-                mfx[k, i] = f * (rho[k, don] + lim)
-                sig = fabs(mfx[k, i]) / (rho[k, don] * pv)
-                lim = limited(e[k, up], e[k, don], e[k, dn], sig, wr)
-                efx[k, i] = mfx[k, i] * (e[k, don] + lim)
-            for i in range(NX):
-                dvy = vfy[k + 1, i] - vfy[k, i] if first else 0.0
-                pv = dxc[i] * dyc[k] * rc[k] + vfx[k, i + 1] - vfx[k, i] + dvy
-                v_post = pv + vfx[k, i] - vfx[k, i + 1]
-                m_pre = rho[k, i] * pv
-                m_post = m_pre + mfx[k, i] - mfx[k, i + 1]
-                if m_post > 0.0:
-                    e[k, i] = (e[k, i] * m_pre + efx[k, i] - efx[k, i + 1]) / m_post
-                rho[k, i] = m_post / v_post
+            pv = swept_volume(first, vol, own, other, r, don)
+            sig = fabs(f) / pv
+            wr = width[don] / width[dif]
+            lim = limited(rho[r, up], rho[r, don], rho[r, dn], sig, wr)
+            mf[r, j] = f * (rho[r, don] + lim)
+            sig = fabs(mf[r, j]) / (rho[r, don] * pv)
+            lim = limited(e[r, up], e[r, don], e[r, dn], sig, wr)
+            ef[r, j] = mf[r, j] * (e[r, don] + lim)
 
 
-def advect_cells_y(bint first, int order, double[:, ::1] rho, double[:, ::1] e,
-                   double[:, ::1] vfx, double[:, ::1] vfy, double[:, ::1] mfy,
-                   double[:, ::1] efy, double[::1] dxc, double[::1] dyc, double[::1] rc,
-                   int i0, int i1):
-    """y sweep of cell mass and energy on columns [i0, i1), all rows (see advect_cells_x)."""
-    cdef Py_ssize_t k, i, NY = rho.shape[0], don, up, dn, dif, q, c
-    cdef double f, pv, sig, lim, wr, m_pre, m_post, v_post, dvx
-    cdef double ra[5]
-    cdef double ea[5]
-    cdef double wv[5]
-    cdef double wm[5]
-    with nogil:
-        for k in range(NY + 1):
-            for i in range(i0, i1):
-                f = vfy[k, i]
-                if f > 0.0:
-                    don = clamp(k - 1, NY); up = clamp(k - 2, NY); dn = clamp(k, NY); dif = don
-                else:
-                    don = clamp(k, NY); up = clamp(k + 1, NY); dn = clamp(k - 1, NY); dif = up
-                if order == 1 or rho[don, i] <= 0.0:
-                    mfy[k, i] = f * rho[don, i]
-                    efy[k, i] = mfy[k, i] * e[don, i]
-                    continue
-                if order == 3:
-                    for q in range(5):
-                        c = clamp(don - 2 + q, NY)
-                        ra[q] = rho[c, i]
-                        ea[q] = e[c, i]
-                        wv[q] = dxc[i] * dyc[c] * rc[c] + vfy[c + 1, i] - vfy[c, i]
-                        if first:
-                            wv[q] = wv[q] + vfx[c, i + 1] - vfx[c, i]
-                        wm[q] = ra[q] * wv[q]
-                    if positive5(wv) and positive5(wm):
-                        mfy[k, i] = f * ppm_face(ra, wv, fabs(f) / wv[2], f > 0.0)
-                        efy[k, i] = mfy[k, i] * ppm_face(ea, wm, fabs(mfy[k, i]) / wm[2], f > 0.0)
-                        continue
-                pv = dxc[i] * dyc[don] * rc[don] + vfy[don + 1, i] - vfy[don, i]
-                if first:
-                    pv = pv + vfx[don, i + 1] - vfx[don, i]
-                sig = fabs(f) / pv
-                wr = dyc[don] / dyc[dif]
-                lim = limited(rho[up, i], rho[don, i], rho[dn, i], sig, wr)
-                mfy[k, i] = f * (rho[don, i] + lim)
-                sig = fabs(mfy[k, i]) / (rho[don, i] * pv)
-                lim = limited(e[up, i], e[don, i], e[dn, i], sig, wr)
-                efy[k, i] = mfy[k, i] * (e[don, i] + lim)
-        for k in range(NY):
-            for i in range(i0, i1):
-                dvx = vfx[k, i + 1] - vfx[k, i] if first else 0.0
-                pv = dxc[i] * dyc[k] * rc[k] + vfy[k + 1, i] - vfy[k, i] + dvx
-                v_post = pv + vfy[k, i] - vfy[k + 1, i]
-                m_pre = rho[k, i] * pv
-                m_post = m_pre + mfy[k, i] - mfy[k + 1, i]
-                if m_post > 0.0:
-                    e[k, i] = (e[k, i] * m_pre + efy[k, i] - efy[k + 1, i]) / m_post
-                rho[k, i] = m_post / v_post
+cdef void _cell_update(bint first, bint along, Py_ssize_t c0, Py_ssize_t c1, double[:, :] vol,
+                       double[:, :] rho, double[:, :] e, double[:, :] own, double[:, :] other,
+                       double[:, :] mf, double[:, :] ef) noexcept nogil:
+    """rho, e of every cell of the lines [c0, c1) from their faces' fluxes."""
+    cdef Py_ssize_t NC = rho.shape[1], a, b, r = 0, j = 0
+    cdef Py_ssize_t outer = c1 - c0 if along else NC, inner = NC if along else c1 - c0
+    cdef double pv, m_pre, m_post, v_post, dvo
+    for a in range(outer):
+        for b in range(inner):
+            walk(along, c0, a, b, &r, &j)
+            dvo = other[r + 1, j] - other[r, j] if first else 0.0
+            pv = vol[r, j] + own[r, j + 1] - own[r, j] + dvo
+            v_post = pv + own[r, j] - own[r, j + 1]
+            m_pre = rho[r, j] * pv
+            m_post = m_pre + mf[r, j] - mf[r, j + 1]
+            if m_post > 0.0:
+                e[r, j] = (e[r, j] * m_pre + ef[r, j] - ef[r, j + 1]) / m_post
+            rho[r, j] = m_post / v_post
 
 
 cdef inline double mom_limited(double up, double don, double down, double sigma,
@@ -154,9 +186,9 @@ cdef inline double defect_bounded(double dk, double kpre, double knew, double fk
     """The kinetic-energy defect per unit node mass dk, held within what mixing the velocities
     involved can lose or gain: |dk| <= 2 max |u|^2 over the node's old and new velocity and the
     two faces' flux velocities (|a|^2 = 2 fke / f). A defect is a mixing variance, at most
-    2 max |u|^2; beyond that it is the round-off of a near-massless node (a shell remnant of
-    2e-34 of a cell beside void took dk = 1e15 at 220^2 with |u| < 1 around, then velocities
-    of 1e14 and dt 1e-17). Never active elsewhere: the results are unchanged."""
+    2 max |u|^2; beyond that it is the round-off of a near-massless node, which the bound keeps
+    from turning into velocities. Where the defect is a mixing variance the bound is never
+    active."""
     cdef double u2 = kpre if kpre > knew else knew
     if fl != 0.0 and 2.0 * fkl / fl > u2:
         u2 = 2.0 * fkl / fl
@@ -196,203 +228,168 @@ cdef inline double bounded(double u, double old, double Fl, double fl, double Fr
     return u
 
 
-def advect_mom_x(bint first, int order, double[:, ::1] rho, double[:, ::1] ux,
-                 double[:, ::1] uy, double[:, ::1] vfy,
-                 double[:, ::1] mfx, double[::1] dxc, double[::1] dyc, double[::1] rc,
-                 double[::1] nflux, double[::1] mpre, double[::1] mpost,
-                 double[::1] fux, double[::1] fuy, double[::1] fke, double[:, ::1] dk,
-                 bint ke_fix, int k0, int k1, int i0, int i1):
-    """x sweep of node momentum on node rows [k0, k1), nodes [i0, i1), on the dual grid.
+cdef inline double start_volume(bint first, double[:, :] vol, double[:, :] other, Py_ssize_t r,
+                                Py_ssize_t j) noexcept nogil:
+    """Cell j of line r's volume once this sweep's cell advection is done: its volume, and in
+    the first sweep the other direction's flux divergence on top."""
+    cdef double v = vol[r, j]
+    if first:
+        v = v + other[r + 1, j] - other[r, j]
+    return v
 
-    rho: cells after this sweep's cell advection (halo updated). mfx: this sweep's x mass fluxes.
-    Node mass flux through the dual face at cell centre j: 1/4 of the four x-face fluxes around
-    it; node masses before/after from the cells' post-sweep masses; limited upwind velocity.
-    nflux, mpre, mpost, fux, fuy, fke: 1D work arrays of length >= NX + 1.
-    ke_fix: the kinetic energy the remap loses at node (k, i), per unit node mass, goes to
-    dk[k, i] (given the same limited upwind velocities as the momentum flux, so the sum of
-    kinetic and internal energy is conserved); ke_to_cells hands it to the cells.
+
+def advect_mom(bint first, int order, bint ke_fix, Direction d, MomentumWork work,
+               double[:, :] rho, double[:, :] ux, double[:, :] uy, double[:, :] other,
+               double[:, :] mf, double[:, :] dk):
+    """One sweep of node momentum on the node lines [d.n0, d.n1), nodes [d.j0, d.j1) of each,
+    on the dual grid.
+
+    rho (lines, cells): cells after this sweep's cell advection (halo updated). mf (lines,
+    cells + 1): this sweep's mass fluxes; other (lines + 1, cells): the other direction's face
+    volume fluxes. ux, uy, dk (lines + 1, cells + 1): nodes; ux, uy stay the x and y velocity
+    in either direction. Node mass flux through the dual face at cell centre j: 1/4 of the four
+    face fluxes around it; node masses before/after from the cells' post-sweep masses; limited
+    upwind velocity. work: the per-line work (MomentumWork).
+    ke_fix: the kinetic energy the remap loses at a node, per unit node mass, goes to dk (given
+    the same limited upwind velocities as the momentum flux, so the sum of kinetic and internal
+    energy is conserved); ke_to_cells hands it to the cells.
     """
-    cdef Py_ssize_t k, i, NX = rho.shape[1], NN = NX + 1, don, up, dn, q, c
-    cdef double pv0, pv1, pv2, pv3, sig, w, wdif, ax, ay, kpre, nx_, ny_, ox, oy
+    cdef double[:, :] vol = d.vol
+    cdef double[::1] width = d.width
+    cdef bint along = along_lines(ux)
+    cdef double[:, :, :] wk = work.line if along else work.block
+    cdef Py_ssize_t c0 = d.n0, c1, end = d.n1, j0 = d.j0, j1 = d.j1
+    if wk.shape[2] < ux.shape[1]:
+        raise ValueError(f"MomentumWork for lines of {wk.shape[2]} nodes, given {ux.shape[1]}")
+    with nogil:
+        while c0 < end:
+            c1 = c0 + (1 if along else LINES)
+            if c1 > end:
+                c1 = end
+            _node_masses(first, along, c0, c1, vol, rho, other, mf, wk)
+            _mom_fluxes(order, along, c0, c1, j0, j1, width, ux, uy, wk)
+            _mom_update(ke_fix, along, c0, c1, j0, j1, ux, uy, dk, wk)
+            c0 = c1
+
+
+cdef void _node_masses(bint first, bint along, Py_ssize_t c0, Py_ssize_t c1, double[:, :] vol,
+                       double[:, :] rho, double[:, :] other, double[:, :] mf,
+                       double[:, :, :] wk) noexcept nogil:
+    """Lines [c0, c1) (work row r - c0): the dual-face mass fluxes and the node masses before
+    and after the sweep, on every node of the line (the end nodes copy their neighbours)."""
+    cdef Py_ssize_t NC = rho.shape[1], NN = NC + 1, nl = c1 - c0, a, b, r = 0, j = 0, w
+    cdef Py_ssize_t outer = nl if along else NC, inner = NC if along else nl
+    for a in range(outer):
+        for b in range(inner):
+            walk(along, c0, a, b, &r, &j)
+            wk[NFLUX, r - c0, j] = 0.25 * (mf[r - 1, j] + mf[r, j] + mf[r - 1, j + 1]
+                                           + mf[r, j + 1])
+    outer = nl if along else NC - 1
+    inner = NC - 1 if along else nl
+    for a in range(outer):
+        for b in range(inner):
+            walk(along, c0, a, b, &r, &j)
+            j += 1
+            w = r - c0
+            wk[MPOST, w, j] = 0.25 * (rho[r - 1, j - 1] * start_volume(first, vol, other, r - 1,
+                                                                       j - 1)
+                                      + rho[r - 1, j] * start_volume(first, vol, other, r - 1, j)
+                                      + rho[r, j - 1] * start_volume(first, vol, other, r, j - 1)
+                                      + rho[r, j] * start_volume(first, vol, other, r, j))
+            wk[MPRE, w, j] = wk[MPOST, w, j] - wk[NFLUX, w, j - 1] + wk[NFLUX, w, j]
+    for w in range(nl):
+        wk[MPOST, w, 0] = wk[MPOST, w, 1]; wk[MPRE, w, 0] = wk[MPRE, w, 1]
+        wk[MPOST, w, NN - 1] = wk[MPOST, w, NN - 2]; wk[MPRE, w, NN - 1] = wk[MPRE, w, NN - 2]
+
+
+cdef void _mom_fluxes(int order, bint along, Py_ssize_t c0, Py_ssize_t c1, Py_ssize_t j0,
+                      Py_ssize_t j1, double[::1] width, double[:, :] ux, double[:, :] uy,
+                      double[:, :, :] wk) noexcept nogil:
+    """Lines [c0, c1): the velocity and kinetic-energy fluxes through the dual faces
+    [j0 - 1, j1) from the limited upwind velocity."""
+    cdef Py_ssize_t NN = ux.shape[1], NC = NN - 1, a, b, r = 0, j = 0, w, don, up, dn, q, c
+    cdef Py_ssize_t outer = c1 - c0 if along else j1 - j0 + 1
+    cdef Py_ssize_t inner = j1 - j0 + 1 if along else c1 - c0
+    cdef double sig, wd, wdif, ax, ay, nf
     cdef double wq[5]
     cdef double xa[5]
     cdef double ya[5]
     cdef bint done
-    with nogil:
-        for k in range(k0, k1):
-            # dual-face mass flux at cell centre j (between nodes j and j+1)
-            for i in range(NX):
-                nflux[i] = 0.25 * (mfx[k - 1, i] + mfx[k, i] + mfx[k - 1, i + 1] + mfx[k, i + 1])
-            for i in range(1, NX):
-                pv0 = dxc[i - 1] * dyc[k - 1] * rc[k - 1]
-                pv1 = dxc[i] * dyc[k - 1] * rc[k - 1]
-                pv2 = dxc[i - 1] * dyc[k] * rc[k]
-                pv3 = dxc[i] * dyc[k] * rc[k]
-                if first:
-                    pv0 = pv0 + vfy[k, i - 1] - vfy[k - 1, i - 1]
-                    pv1 = pv1 + vfy[k, i] - vfy[k - 1, i]
-                    pv2 = pv2 + vfy[k + 1, i - 1] - vfy[k, i - 1]
-                    pv3 = pv3 + vfy[k + 1, i] - vfy[k, i]
-                mpost[i] = 0.25 * (rho[k - 1, i - 1] * pv0 + rho[k - 1, i] * pv1
-                                   + rho[k, i - 1] * pv2 + rho[k, i] * pv3)
-                mpre[i] = mpost[i] - nflux[i - 1] + nflux[i]
-            mpost[0] = mpost[1]; mpre[0] = mpre[1]
-            mpost[NN - 1] = mpost[NN - 2]; mpre[NN - 1] = mpre[NN - 2]
-            for i in range(i0 - 1, i1):
-                if nflux[i] < 0.0:
-                    don = i + 1; up = clamp(i + 2, NN); dn = i
-                    wdif = dxc[clamp(i + 1, NX)]
-                else:
-                    don = i; up = clamp(i - 1, NN); dn = i + 1
-                    wdif = dxc[clamp(i - 1, NX)]
-                ax = ux[k, don]
-                ay = uy[k, don]
-                done = False
-                if order == 3:
-                    for q in range(5):
-                        c = clamp(don - 2 + q, NN)
-                        wq[q] = mpre[c]
-                        xa[q] = ux[k, c]
-                        ya[q] = uy[k, c]
-                    if positive5(wq):
-                        sig = fabs(nflux[i]) / mpre[don]
-                        ax = ppm_face(xa, wq, sig, nflux[i] >= 0.0)
-                        ay = ppm_face(ya, wq, sig, nflux[i] >= 0.0)
-                        done = True
-                if not done and order >= 2 and mpre[don] > 0.0:
-                    sig = fabs(nflux[i]) / mpre[don]
-                    if sig > 1.0: sig = 1.0
-                    w = dxc[i]
-                    ax = ax + mom_limited(ux[k, up], ux[k, don], ux[k, dn], sig, w, wdif)
-                    ay = ay + mom_limited(uy[k, up], uy[k, don], uy[k, dn], sig, w, wdif)
-                fux[i] = nflux[i] * ax
-                fuy[i] = nflux[i] * ay
-                fke[i] = 0.5 * (fux[i] * ax + fuy[i] * ay)
-            for i in range(i0, i1):
-                if mpost[i] <= 0.0:  # no mass around the node (void): no velocity
-                    ux[k, i] = 0.0
-                    uy[k, i] = 0.0
-                    if ke_fix:
-                        dk[k, i] = 0.0
-                elif mpost[i] > 0.0:
-                    # u_new m_post = u m_pre + F_in - F_out with m_pre = m_post - f_in + f_out,
-                    # written as an increment: exact (no round-off) for a uniform velocity
-                    ox = ux[k, i]
-                    oy = uy[k, i]
-                    nx_ = ox + (fux[i - 1] - ox * nflux[i - 1] - fux[i] + ox * nflux[i]) / mpost[i]
-                    ny_ = oy + (fuy[i - 1] - oy * nflux[i - 1] - fuy[i] + oy * nflux[i]) / mpost[i]
-                    if outflow_exceeds(nflux[i - 1], nflux[i], mpre[i]):
-                        nx_ = bounded(nx_, ox, fux[i - 1], nflux[i - 1], fux[i], nflux[i])
-                        ny_ = bounded(ny_, oy, fuy[i - 1], nflux[i - 1], fuy[i], nflux[i])
-                    ux[k, i] = nx_
-                    uy[k, i] = ny_
-                    if ke_fix:
-                        kpre = ox * ox + oy * oy
-                        dk[k, i] = defect_bounded(0.5 * (kpre - nx_ * nx_ - ny_ * ny_) + (
-                            fke[i - 1] - 0.5 * nflux[i - 1] * kpre
-                            - fke[i] + 0.5 * nflux[i] * kpre) / mpost[i],
-                            kpre, nx_ * nx_ + ny_ * ny_, fke[i - 1], nflux[i - 1], fke[i],
-                            nflux[i])
+    for a in range(outer):
+        for b in range(inner):
+            walk(along, c0, a, b, &r, &j)
+            j += j0 - 1
+            w = r - c0
+            nf = wk[NFLUX, w, j]
+            if nf < 0.0:
+                don = j + 1; up = clamp(j + 2, NN); dn = j
+                wdif = width[clamp(j + 1, NC)]
+            else:
+                don = j; up = clamp(j - 1, NN); dn = j + 1
+                wdif = width[clamp(j - 1, NC)]
+            ax = ux[r, don]
+            ay = uy[r, don]
+            done = False
+            if order == 3:
+                for q in range(5):
+                    c = clamp(don - 2 + q, NN)
+                    wq[q] = wk[MPRE, w, c]
+                    xa[q] = ux[r, c]
+                    ya[q] = uy[r, c]
+                if positive5(wq):
+                    sig = fabs(nf) / wk[MPRE, w, don]
+                    ax = ppm_face(xa, wq, sig, nf >= 0.0)
+                    ay = ppm_face(ya, wq, sig, nf >= 0.0)
+                    done = True
+            if not done and order >= 2 and wk[MPRE, w, don] > 0.0:
+                sig = fabs(nf) / wk[MPRE, w, don]
+                if sig > 1.0: sig = 1.0
+                wd = width[j]
+                ax = ax + mom_limited(ux[r, up], ux[r, don], ux[r, dn], sig, wd, wdif)
+                ay = ay + mom_limited(uy[r, up], uy[r, don], uy[r, dn], sig, wd, wdif)
+            wk[FUX, w, j] = nf * ax
+            wk[FUY, w, j] = nf * ay
+            wk[FKE, w, j] = 0.5 * (wk[FUX, w, j] * ax + wk[FUY, w, j] * ay)
 
 
-def advect_mom_y(bint first, int order, double[:, ::1] rho, double[:, ::1] ux,
-                 double[:, ::1] uy, double[:, ::1] vfx,
-                 double[:, ::1] mfy, double[::1] dxc, double[::1] dyc, double[::1] rc,
-                 double[:, ::1] nflux, double[:, ::1] mpre, double[:, ::1] mpost,
-                 double[:, ::1] fux, double[:, ::1] fuy, double[:, ::1] fke, double[:, ::1] dk,
-                 bint ke_fix, int k0, int k1, int i0, int i1):
-    """y sweep of node momentum on node rows [k0, k1), node columns [i0, i1) (see advect_mom_x).
-
-    Work arrays are 2D, node-shaped (NY+1, NX+1), so that the loops run along rows.
-    nflux[k, i]: dual-face flux at the centre of cell row k, between node rows k and k+1.
-    """
-    cdef Py_ssize_t k, i, NY = rho.shape[0], NN = NY + 1, don, up, dn, q, c
-    cdef double pv0, pv1, pv2, pv3, sig, w, wdif, ax, ay, kpre, nx_, ny_, ox, oy
-    cdef double wq[5]
-    cdef double xa[5]
-    cdef double ya[5]
-    cdef bint done
-    with nogil:
-        for k in range(NY):
-            for i in range(i0, i1):
-                nflux[k, i] = 0.25 * (mfy[k, i - 1] + mfy[k, i] + mfy[k + 1, i - 1] + mfy[k + 1, i])
-        for k in range(1, NY):
-            for i in range(i0, i1):
-                pv0 = dxc[i - 1] * dyc[k - 1] * rc[k - 1]
-                pv1 = dxc[i] * dyc[k - 1] * rc[k - 1]
-                pv2 = dxc[i - 1] * dyc[k] * rc[k]
-                pv3 = dxc[i] * dyc[k] * rc[k]
-                if first:
-                    pv0 = pv0 + vfx[k - 1, i] - vfx[k - 1, i - 1]
-                    pv1 = pv1 + vfx[k - 1, i + 1] - vfx[k - 1, i]
-                    pv2 = pv2 + vfx[k, i] - vfx[k, i - 1]
-                    pv3 = pv3 + vfx[k, i + 1] - vfx[k, i]
-                # summed in the transposed order of advect_mom_x (x/y symmetry to round-off)
-                mpost[k, i] = 0.25 * (rho[k - 1, i - 1] * pv0 + rho[k, i - 1] * pv2
-                                      + rho[k - 1, i] * pv1 + rho[k, i] * pv3)
-                mpre[k, i] = mpost[k, i] - nflux[k - 1, i] + nflux[k, i]
-        for i in range(i0, i1):
-            mpost[0, i] = mpost[1, i]; mpre[0, i] = mpre[1, i]
-            mpost[NN - 1, i] = mpost[NN - 2, i]; mpre[NN - 1, i] = mpre[NN - 2, i]
-        for k in range(k0 - 1, k1):
-            for i in range(i0, i1):
-                if nflux[k, i] < 0.0:
-                    don = k + 1; up = clamp(k + 2, NN); dn = k
-                    wdif = dyc[clamp(k + 1, NY)]
-                else:
-                    don = k; up = clamp(k - 1, NN); dn = k + 1
-                    wdif = dyc[clamp(k - 1, NY)]
-                ax = ux[don, i]
-                ay = uy[don, i]
-                done = False
-                if order == 3:
-                    for q in range(5):
-                        c = clamp(don - 2 + q, NN)
-                        wq[q] = mpre[c, i]
-                        xa[q] = ux[c, i]
-                        ya[q] = uy[c, i]
-                    if positive5(wq):
-                        sig = fabs(nflux[k, i]) / mpre[don, i]
-                        ax = ppm_face(xa, wq, sig, nflux[k, i] >= 0.0)
-                        ay = ppm_face(ya, wq, sig, nflux[k, i] >= 0.0)
-                        done = True
-                if not done and order >= 2 and mpre[don, i] > 0.0:
-                    sig = fabs(nflux[k, i]) / mpre[don, i]
-                    if sig > 1.0: sig = 1.0
-                    w = dyc[k]
-                    ax = ax + mom_limited(ux[up, i], ux[don, i], ux[dn, i], sig, w, wdif)
-                    ay = ay + mom_limited(uy[up, i], uy[don, i], uy[dn, i], sig, w, wdif)
-                fux[k, i] = nflux[k, i] * ax
-                fuy[k, i] = nflux[k, i] * ay
-                fke[k, i] = 0.5 * (fux[k, i] * ax + fuy[k, i] * ay)
-        for k in range(k0, k1):
-            for i in range(i0, i1):
-                if mpost[k, i] <= 0.0:
-                    ux[k, i] = 0.0
-                    uy[k, i] = 0.0
-                    if ke_fix:
-                        dk[k, i] = 0.0
-                elif mpost[k, i] > 0.0:
-                    ox = ux[k, i]
-                    oy = uy[k, i]
-                    nx_ = ox + (fux[k - 1, i] - ox * nflux[k - 1, i]
-                                - fux[k, i] + ox * nflux[k, i]) / mpost[k, i]
-                    ny_ = oy + (fuy[k - 1, i] - oy * nflux[k - 1, i]
-                                - fuy[k, i] + oy * nflux[k, i]) / mpost[k, i]
-                    if outflow_exceeds(nflux[k - 1, i], nflux[k, i], mpre[k, i]):
-                        nx_ = bounded(nx_, ox, fux[k - 1, i], nflux[k - 1, i], fux[k, i],
-                                      nflux[k, i])
-                        ny_ = bounded(ny_, oy, fuy[k - 1, i], nflux[k - 1, i], fuy[k, i],
-                                      nflux[k, i])
-                    ux[k, i] = nx_
-                    uy[k, i] = ny_
-                    if ke_fix:
-                        kpre = ox * ox + oy * oy
-                        dk[k, i] = defect_bounded(0.5 * (kpre - nx_ * nx_ - ny_ * ny_) + (
-                            fke[k - 1, i] - 0.5 * nflux[k - 1, i] * kpre
-                            - fke[k, i] + 0.5 * nflux[k, i] * kpre) / mpost[k, i],
-                            kpre, nx_ * nx_ + ny_ * ny_, fke[k - 1, i], nflux[k - 1, i],
-                            fke[k, i], nflux[k, i])
+cdef void _mom_update(bint ke_fix, bint along, Py_ssize_t c0, Py_ssize_t c1, Py_ssize_t j0,
+                      Py_ssize_t j1, double[:, :] ux, double[:, :] uy, double[:, :] dk,
+                      double[:, :, :] wk) noexcept nogil:
+    """Lines [c0, c1): the velocities of the nodes [j0, j1) (and their kinetic-energy defect)."""
+    cdef Py_ssize_t a, b, r = 0, j = 0, w
+    cdef Py_ssize_t outer = c1 - c0 if along else j1 - j0, inner = j1 - j0 if along else c1 - c0
+    cdef double mpost, fl, fr, kpre, nx_, ny_, ox, oy
+    for a in range(outer):
+        for b in range(inner):
+            walk(along, c0, a, b, &r, &j)
+            j += j0
+            w = r - c0
+            mpost = wk[MPOST, w, j]
+            if mpost <= 0.0:  # no mass around the node (void): no velocity
+                ux[r, j] = 0.0
+                uy[r, j] = 0.0
+                if ke_fix:
+                    dk[r, j] = 0.0
+            elif mpost > 0.0:
+                # u_new m_post = u m_pre + F_in - F_out with m_pre = m_post - f_in + f_out,
+                # written as an increment: exact (no round-off) for a uniform velocity
+                fl = wk[NFLUX, w, j - 1]
+                fr = wk[NFLUX, w, j]
+                ox = ux[r, j]
+                oy = uy[r, j]
+                nx_ = ox + (wk[FUX, w, j - 1] - ox * fl - wk[FUX, w, j] + ox * fr) / mpost
+                ny_ = oy + (wk[FUY, w, j - 1] - oy * fl - wk[FUY, w, j] + oy * fr) / mpost
+                if outflow_exceeds(fl, fr, wk[MPRE, w, j]):
+                    nx_ = bounded(nx_, ox, wk[FUX, w, j - 1], fl, wk[FUX, w, j], fr)
+                    ny_ = bounded(ny_, oy, wk[FUY, w, j - 1], fl, wk[FUY, w, j], fr)
+                ux[r, j] = nx_
+                uy[r, j] = ny_
+                if ke_fix:
+                    kpre = ox * ox + oy * oy
+                    dk[r, j] = defect_bounded(0.5 * (kpre - nx_ * nx_ - ny_ * ny_) + (
+                        wk[FKE, w, j - 1] - 0.5 * fl * kpre - wk[FKE, w, j] + 0.5 * fr * kpre)
+                        / mpost, kpre, nx_ * nx_ + ny_ * ny_, wk[FKE, w, j - 1], fl,
+                        wk[FKE, w, j], fr)
 
 
 def ke_to_cells(double[:, ::1] dk, double[:, ::1] e, double[:, ::1] rho, double[:, ::1] vol,
@@ -414,18 +411,3 @@ def ke_to_cells(double[:, ::1] dk, double[:, ::1] e, double[:, ::1] rho, double[
                         dk[k, i] + dk[k, i + 1] + dk[k + 1, i] + dk[k + 1, i + 1]))
                 e[k, i] += de
     return added
-
-
-def boundary_sums(double[:, ::1] fx, double[:, ::1] fy, int G, int nx, int ny):
-    """Sum of x-face fluxes on the left and right boundary faces and of y-face fluxes on the
-    bottom and top ones, over the interior: (left, right, bottom, top), positive = towards +."""
-    cdef Py_ssize_t k, i
-    cdef double l = 0.0, r = 0.0, b = 0.0, t = 0.0
-    with nogil:
-        for k in range(G, G + ny):
-            l += fx[k, G]
-            r += fx[k, G + nx]
-        for i in range(G, G + nx):
-            b += fy[G, i]
-            t += fy[G + ny, i]
-    return l, r, b, t

@@ -97,12 +97,12 @@ def test_a_checkpoint_continues_bit_for_bit_without_seeding(monkeypatch, name, e
 
 def test_the_workspace_holds_what_the_plan_needs():
     frozen = Hydro(_small("cross", method="grid"))  # pure advection: no gas dynamics
-    assert not frozen.gas and not hasattr(frozen.ws, "ux1") and not hasattr(frozen.ws, "mom_x")
+    assert not frozen.gas and not hasattr(frozen.ws, "ux1") and not hasattr(frozen.ws, "mom")
     assert hasattr(frozen.ws, "vfx")
     mesh = Hydro(_small("sod", {"remap": "false"}))
     assert not hasattr(mesh.ws, "vfx") and not hasattr(mesh.ws, "dk")
     one = Hydro(_small("sod"))
-    assert not hasattr(one.ws, "fx") and hasattr(one.ws, "mom_y")
+    assert not hasattr(one.ws, "fx") and hasattr(one.ws, "mom")
     assert not hasattr(one.state, "pband") and one.part is None
 
 

@@ -13,15 +13,15 @@ def _T(a):
 
 
 def advect_cells_x(h, dt, first):
-    s, g, ws = h.state, h.state.geom, h.ws
-    _remap.advect_cells_x(first, h.setup.order, s.rho, s.e, ws.vfx, ws.vfy, ws.mfx, ws.efx,
-                          g.dxc, g.dyc, g.rc, *h.setup.lines["x"])
+    s, ws, c = h.state, h.ws, h.setup
+    _remap.advect_cells(first, c.order, c.sweeps["x"], s.rho, s.e, ws.vfx, ws.vfy, ws.mfx,
+                        ws.efx)
 
 
 def advect_cells_y(h, dt, first):
-    s, g, ws = h.state, h.state.geom, h.ws
-    _remap.advect_cells_y(first, h.setup.order, s.rho, s.e, ws.vfx, ws.vfy, ws.mfy, ws.efy,
-                          g.dxc, g.dyc, g.rc, *h.setup.lines["y"])
+    s, ws, c = h.state, h.ws, h.setup
+    _remap.advect_cells(first, c.order, c.sweeps["y"], s.rho.T, s.e.T, ws.vfy.T, ws.vfx.T,
+                        ws.mfy.T, ws.efy.T)
 
 
 def advect_materials_x(h, dt, first):
@@ -77,15 +77,15 @@ def cell_halos(h, dt, first):
 
 
 def advect_mom_x(h, dt, first):
-    s, g, ws, c = h.state, h.state.geom, h.ws, h.setup
-    _remap.advect_mom_x(first, c.order, s.rho, ws.ux1, ws.uy1, ws.vfy, ws.mfx,
-                        g.dxc, g.dyc, g.rc, *ws.mom_x, ws.dk, c.ke_fix, *c.nodes)
+    s, ws, c = h.state, h.ws, h.setup
+    _remap.advect_mom(first, c.order, c.ke_fix, c.sweeps["x"], ws.mom, s.rho, ws.ux1, ws.uy1,
+                      ws.vfy, ws.mfx, ws.dk)
 
 
 def advect_mom_y(h, dt, first):
-    s, g, ws, c = h.state, h.state.geom, h.ws, h.setup
-    _remap.advect_mom_y(first, c.order, s.rho, ws.ux1, ws.uy1, ws.vfx, ws.mfy,
-                        g.dxc, g.dyc, g.rc, *ws.mom_y, ws.dk, c.ke_fix, *c.nodes)
+    s, ws, c = h.state, h.ws, h.setup
+    _remap.advect_mom(first, c.order, c.ke_fix, c.sweeps["y"], ws.mom, s.rho.T, ws.ux1.T,
+                      ws.uy1.T, ws.vfx.T, ws.mfy.T, ws.dk.T)
 
 
 def ke_to_cells(h, dt, first):

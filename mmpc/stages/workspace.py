@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import _lagrange, _particles
+from .. import _lagrange, _particles, _remap
 from ..history import codes as history_codes
 from ..scene import Scene, Void
 from ..state import G
@@ -44,6 +44,12 @@ class Setup:
         self.nodes = (G, G + ny + 1, G, G + nx + 1)
         # the lines a sweep advects (rows for x, columns for y), one ghost line each side
         self.lines = {"x": (G - 1, G + ny + 1), "y": (G - 1, G + nx + 1)}
+        # the single-material remap's sweep directions in their line frames (y: transposed);
+        # cell volumes (dxc dyc) rc in this order, as the sweeps have always rounded them
+        vol = geom.dxc[None, :] * geom.dyc[:, None] * geom.rc[:, None]
+        k0, k1, i0, i1 = self.nodes
+        self.sweeps = {"x": _remap.Direction(vol, geom.dxc, self.lines["x"], self.nodes),
+                       "y": _remap.Direction(vol.T, geom.dyc, self.lines["y"], (i0, i1, k0, k1))}
         if po.active:
             self.pmats = [scene.material_index(n) for n in po.materials]
             self.is_pmat = np.zeros(self.nmat, np.int32)
@@ -68,9 +74,8 @@ class Workspace:
             self.vfy, self.mfy, self.efy = (z((NY + 1, NX)) for _ in range(3))
         if "accelerate" in names:  # the node velocity at n+1 (swapped into the state)
             self.ux1, self.uy1 = z((NY + 1, NX + 1)), z((NY + 1, NX + 1))
-        if "advect_mom_x" in names:  # momentum remap: line work (x), plane work (y)
-            self.mom_x = [z(NX + 1) for _ in range(6)]
-            self.mom_y = [z((NY + 1, NX + 1)) for _ in range(6)]
+        if "advect_mom_x" in names:  # momentum remap: its work per node line (both sweeps)
+            self.mom = _remap.MomentumWork(max(NY, NX) + 1)
             self.dk = z((NY + 1, NX + 1))  # kinetic energy the remap lost, per node mass
         if setup.multi:
             self.pm = z((nm, NY, NX))  # per-material pressure
