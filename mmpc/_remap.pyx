@@ -10,9 +10,9 @@
 # every array transposed, so a line is a column (Direction holds the sweep direction's cell
 # volumes and widths in that frame, and the lines and nodes it updates). Lines are independent
 # (a line's update reads only that line of the arrays it writes), so the kernels walk them in
-# memory order: line by line where a line is contiguous, else face by face across a block of
-# LINES adjacent lines (the y sweep's transposed arrays are contiguous across lines); the result
-# does not depend on the walk.
+# memory order: line by line where a line is contiguous, else face by face across all the lines
+# (the y sweep's transposed arrays are contiguous across lines); the result does not depend on
+# the walk. The bodies are compiled for either memory order (the fused type `lines`).
 #
 # order == 1: donor cell; order == 2: donor cell plus the van Leer-type limited correction of
 # CloverLeaf (the paper's §2.1a), with Courant number sigma of volume (density) or mass (energy);
@@ -25,13 +25,13 @@ import numpy as np
 
 from libc.math cimport fabs
 
-from mmpc._inline cimport (clamp, floored, limited, positive5, ppm_face, swept_volume,
-                           walk)
+from mmpc._inline cimport clamp, floored, limited, positive5, ppm_face, walk
 
-cdef enum:
-    # lines walked together, face by face, where lines are adjacent in memory (the y sweep):
-    # 32 doubles are 4 cache lines of each array per face
-    LINES = 32
+ctypedef double[:, ::1] rows   # a line is contiguous in memory (the x sweep)
+ctypedef double[::1, :] cols   # lines are adjacent in memory (the y sweep's transposed views)
+ctypedef fused lines:          # the sweeps' bodies are compiled for either memory order
+    rows
+    cols
 
 # the momentum sweep's work per node of a line (MomentumWork)
 cdef enum:
@@ -50,11 +50,11 @@ cdef class Direction:
     widths along a line (dxc for x, dyc for y); cells = (r0, r1) the lines whose cells the sweep
     advects; nodes = (r0, r1, j0, j1) the node lines [r0, r1) and nodes [j0, j1) along them whose
     velocities it updates."""
-    cdef readonly double[:, :] vol
+    cdef readonly object vol
     cdef readonly double[::1] width
     cdef readonly Py_ssize_t c0, c1, n0, n1, j0, j1
 
-    def __init__(self, double[:, :] vol, double[::1] width, cells, nodes):
+    def __init__(self, vol, double[::1] width, cells, nodes):
         self.vol = vol
         self.width = width
         self.c0, self.c1 = cells
@@ -62,52 +62,66 @@ cdef class Direction:
 
 
 cdef class MomentumWork:
-    """advect_mom's work, allocated once for lines of up to n nodes: per node of a line the
-    NWORK quantities of the enum above. `line` (NWORK, 1, n) serves a walk line by line;
-    `block` (NWORK, LINES, n), one buffer with the lines adjacent in memory, a walk face by face
-    across LINES lines."""
-    cdef readonly double[:, :, :] line
-    cdef readonly double[:, :, :] block
+    """advect_mom's work, allocated once for lines of up to n nodes: per node j of a line the
+    NWORK quantities of the enum above. `line` (NWORK, 1, n): one line, for a walk line by line;
+    `block` (NWORK, n, n): every line of the sweep, for a walk face by face across the lines,
+    quantity q of line w at block[q, w, j], the lines adjacent in memory."""
+    cdef readonly object line, block
 
     def __init__(self, Py_ssize_t n):
-        buf = np.zeros(NWORK * n * LINES)
-        self.line = buf[:NWORK * n].reshape(NWORK, 1, n)
-        self.block = buf.reshape(NWORK, n, LINES).transpose(0, 2, 1)
+        self.line = np.zeros((NWORK, 1, n))
+        self.block = np.zeros((NWORK, n, n)).transpose(0, 2, 1)
 
 
-cdef inline bint along_lines(double[:, :] a) noexcept nogil:
-    """Whether a line (a row of a) is contiguous in memory: then the walk goes line by line."""
+cdef inline bint along_lines(a):
+    """Whether a line (a row of the array a) is contiguous in memory: then the walk goes line by
+    line (every array of a sweep is in the same memory order, or the call refuses it)."""
     return a.strides[1] <= a.strides[0]
 
 
-def advect_cells(bint first, int order, Direction d, double[:, :] rho, double[:, :] e,
-                 double[:, :] own, double[:, :] other, double[:, :] mf, double[:, :] ef):
+cdef inline double swept(bint first, lines vol, lines own, lines other, Py_ssize_t r,
+                         Py_ssize_t j) noexcept nogil:
+    """Cell j of line r's volume as the sweep starts (the Lagrangian volume): its volume and
+    this sweep's face fluxes, in the first sweep the other direction's too."""
+    cdef double v = vol[r, j] + own[r, j + 1] - own[r, j]
+    if first:
+        v = v + other[r + 1, j] - other[r, j]
+    return v
+
+
+def advect_cells(bint first, int order, Direction d, rho, e, own, other, mf, ef):
     """One sweep of cell mass and energy on the lines [d.c0, d.c1), all cells along them.
 
     rho, e (lines, cells): updated in place (Lagrangian -> remapped in this direction).
     own (lines, cells + 1), other (lines + 1, cells): the step's face volume fluxes in this
     direction and in the other one. mf, ef (lines, cells + 1): this direction's face mass and
-    energy fluxes (out).
+    energy fluxes (out). Every array of doubles, rows contiguous (x) or columns (y, transposed).
     """
-    cdef double[:, :] vol = d.vol
-    cdef double[::1] width = d.width
-    cdef bint along = along_lines(rho)
-    cdef Py_ssize_t c0 = d.c0, c1, end = d.c1
+    if along_lines(rho):
+        _cells[rows](first, order, d.c0, d.c1, d.vol, d.width, rho, e, own, other, mf, ef)
+    else:
+        _cells[cols](first, order, d.c0, d.c1, d.vol, d.width, rho, e, own, other, mf, ef)
+
+
+cdef void _cells(bint first, int order, Py_ssize_t r0, Py_ssize_t r1, lines vol,
+                 double[::1] width, lines rho, lines e, lines own, lines other, lines mf,
+                 lines ef) noexcept:
+    """advect_cells on the lines [r0, r1): fluxes, then cells, a line at a time, or of all the
+    lines together where they are adjacent in memory."""
+    cdef Py_ssize_t c0 = r0, c1
     with nogil:
-        while c0 < end:
-            c1 = c0 + (1 if along else LINES)
-            if c1 > end:
-                c1 = end
-            _cell_fluxes(first, order, along, c0, c1, vol, width, rho, e, own, other, mf, ef)
-            _cell_update(first, along, c0, c1, vol, rho, e, own, other, mf, ef)
+        while c0 < r1:
+            c1 = c0 + 1 if lines is rows else r1
+            _cell_fluxes(first, order, c0, c1, vol, width, rho, e, own, other, mf, ef)
+            _cell_update(first, c0, c1, vol, rho, e, own, other, mf, ef)
             c0 = c1
 
 
-cdef void _cell_fluxes(bint first, int order, bint along, Py_ssize_t c0, Py_ssize_t c1,
-                       double[:, :] vol, double[::1] width, double[:, :] rho, double[:, :] e,
-                       double[:, :] own, double[:, :] other, double[:, :] mf,
-                       double[:, :] ef) noexcept nogil:
+cdef void _cell_fluxes(bint first, int order, Py_ssize_t c0, Py_ssize_t c1, lines vol,
+                       double[::1] width, lines rho, lines e, lines own, lines other, lines mf,
+                       lines ef) noexcept nogil:
     """mf, ef on every face of the lines [c0, c1)."""
+    cdef bint along = lines is rows
     cdef Py_ssize_t NC = rho.shape[1], a, b, r = 0, j = 0, don, up, dn, dif, q, c
     cdef Py_ssize_t outer = c1 - c0 if along else NC + 1, inner = NC + 1 if along else c1 - c0
     cdef double f, pv, sig, lim, wr
@@ -132,13 +146,13 @@ cdef void _cell_fluxes(bint first, int order, bint along, Py_ssize_t c0, Py_ssiz
                     c = clamp(don - 2 + q, NC)
                     ra[q] = rho[r, c]
                     ea[q] = e[r, c]
-                    wv[q] = swept_volume(first, vol, own, other, r, c)
+                    wv[q] = swept(first, vol, own, other, r, c)
                     wm[q] = ra[q] * wv[q]
                 if positive5(wv) and positive5(wm):
                     mf[r, j] = f * ppm_face(ra, wv, fabs(f) / wv[2], f > 0.0)
                     ef[r, j] = mf[r, j] * ppm_face(ea, wm, fabs(mf[r, j]) / wm[2], f > 0.0)
                     continue
-            pv = swept_volume(first, vol, own, other, r, don)
+            pv = swept(first, vol, own, other, r, don)
             sig = fabs(f) / pv
             wr = width[don] / width[dif]
             lim = limited(rho[r, up], rho[r, don], rho[r, dn], sig, wr)
@@ -148,10 +162,10 @@ cdef void _cell_fluxes(bint first, int order, bint along, Py_ssize_t c0, Py_ssiz
             ef[r, j] = mf[r, j] * (e[r, don] + lim)
 
 
-cdef void _cell_update(bint first, bint along, Py_ssize_t c0, Py_ssize_t c1, double[:, :] vol,
-                       double[:, :] rho, double[:, :] e, double[:, :] own, double[:, :] other,
-                       double[:, :] mf, double[:, :] ef) noexcept nogil:
+cdef void _cell_update(bint first, Py_ssize_t c0, Py_ssize_t c1, lines vol, lines rho, lines e,
+                       lines own, lines other, lines mf, lines ef) noexcept nogil:
     """rho, e of every cell of the lines [c0, c1) from their faces' fluxes."""
+    cdef bint along = lines is rows
     cdef Py_ssize_t NC = rho.shape[1], a, b, r = 0, j = 0
     cdef Py_ssize_t outer = c1 - c0 if along else NC, inner = NC if along else c1 - c0
     cdef double pv, m_pre, m_post, v_post, dvo
@@ -228,7 +242,7 @@ cdef inline double bounded(double u, double old, double Fl, double fl, double Fr
     return u
 
 
-cdef inline double start_volume(bint first, double[:, :] vol, double[:, :] other, Py_ssize_t r,
+cdef inline double start_volume(bint first, lines vol, lines other, Py_ssize_t r,
                                 Py_ssize_t j) noexcept nogil:
     """Cell j of line r's volume once this sweep's cell advection is done: its volume, and in
     the first sweep the other direction's flux divergence on top."""
@@ -238,52 +252,61 @@ cdef inline double start_volume(bint first, double[:, :] vol, double[:, :] other
     return v
 
 
-def advect_mom(bint first, int order, bint ke_fix, Direction d, MomentumWork work,
-               double[:, :] rho, double[:, :] ux, double[:, :] uy, double[:, :] other,
-               double[:, :] mf, double[:, :] dk):
+def advect_mom(bint first, int order, bint ke_fix, Direction d, MomentumWork work, rho, ux, uy,
+               other, mf, dk):
     """One sweep of node momentum on the node lines [d.n0, d.n1), nodes [d.j0, d.j1) of each,
     on the dual grid.
 
     rho (lines, cells): cells after this sweep's cell advection (halo updated). mf (lines,
     cells + 1): this sweep's mass fluxes; other (lines + 1, cells): the other direction's face
     volume fluxes. ux, uy, dk (lines + 1, cells + 1): nodes; ux, uy stay the x and y velocity
-    in either direction. Node mass flux through the dual face at cell centre j: 1/4 of the four
-    face fluxes around it; node masses before/after from the cells' post-sweep masses; limited
-    upwind velocity. work: the per-line work (MomentumWork).
+    in either direction. Every array of doubles, rows contiguous (x) or columns (y, transposed).
+    Node mass flux through the dual face at cell centre j: 1/4 of the four face fluxes around
+    it; node masses before/after from the cells' post-sweep masses; limited upwind velocity.
+    work: the per-line work (MomentumWork).
     ke_fix: the kinetic energy the remap loses at a node, per unit node mass, goes to dk (given
     the same limited upwind velocities as the momentum flux, so the sum of kinetic and internal
     energy is conserved); ke_to_cells hands it to the cells.
     """
-    cdef double[:, :] vol = d.vol
-    cdef double[::1] width = d.width
     cdef bint along = along_lines(ux)
-    cdef double[:, :, :] wk = work.line if along else work.block
+    w = work.line if along else work.block
+    if w.shape[2] < ux.shape[1] or w.shape[1] < (1 if along else d.n1 - d.n0):
+        raise ValueError(f"MomentumWork for lines of {w.shape[2]} nodes, given {ux.shape[1]}")
+    if along:
+        _mom[rows](first, order, ke_fix, d, rho, ux, uy, other, mf, dk, *w)
+    else:
+        _mom[cols](first, order, ke_fix, d, rho, ux, uy, other, mf, dk, *w)
+
+
+cdef void _mom(bint first, int order, bint ke_fix, Direction d, lines rho, lines ux, lines uy,
+               lines other, lines mf, lines dk, lines nflux, lines mpre, lines mpost, lines fux,
+               lines fuy, lines fke) except *:
+    """advect_mom with the work of the walk (one line's, or every line's where lines are
+    adjacent in memory, work line w = r - c0): node masses, fluxes, then velocities."""
+    cdef lines vol = d.vol
+    cdef double[::1] width = d.width
     cdef Py_ssize_t c0 = d.n0, c1, end = d.n1, j0 = d.j0, j1 = d.j1
-    if wk.shape[2] < ux.shape[1]:
-        raise ValueError(f"MomentumWork for lines of {wk.shape[2]} nodes, given {ux.shape[1]}")
     with nogil:
         while c0 < end:
-            c1 = c0 + (1 if along else LINES)
-            if c1 > end:
-                c1 = end
-            _node_masses(first, along, c0, c1, vol, rho, other, mf, wk)
-            _mom_fluxes(order, along, c0, c1, j0, j1, width, ux, uy, wk)
-            _mom_update(ke_fix, along, c0, c1, j0, j1, ux, uy, dk, wk)
+            c1 = c0 + 1 if lines is rows else end
+            _node_masses(first, c0, c1, vol, rho, other, mf, nflux, mpre, mpost)
+            _mom_fluxes(order, c0, c1, j0, j1, width, ux, uy, nflux, mpre, fux, fuy, fke)
+            _mom_update(ke_fix, c0, c1, j0, j1, ux, uy, dk, nflux, mpre, mpost, fux, fuy, fke)
             c0 = c1
 
 
-cdef void _node_masses(bint first, bint along, Py_ssize_t c0, Py_ssize_t c1, double[:, :] vol,
-                       double[:, :] rho, double[:, :] other, double[:, :] mf,
-                       double[:, :, :] wk) noexcept nogil:
-    """Lines [c0, c1) (work row r - c0): the dual-face mass fluxes and the node masses before
+cdef void _node_masses(bint first, Py_ssize_t c0, Py_ssize_t c1, lines vol, lines rho,
+                       lines other, lines mf, lines nflux, lines mpre,
+                       lines mpost) noexcept nogil:
+    """Lines [c0, c1) (work line r - c0): the dual-face mass fluxes and the node masses before
     and after the sweep, on every node of the line (the end nodes copy their neighbours)."""
+    cdef bint along = lines is rows
     cdef Py_ssize_t NC = rho.shape[1], NN = NC + 1, nl = c1 - c0, a, b, r = 0, j = 0, w
     cdef Py_ssize_t outer = nl if along else NC, inner = NC if along else nl
     for a in range(outer):
         for b in range(inner):
             walk(along, c0, a, b, &r, &j)
-            wk[NFLUX, r - c0, j] = 0.25 * (mf[r - 1, j] + mf[r, j] + mf[r - 1, j + 1]
-                                           + mf[r, j + 1])
+            nflux[r - c0, j] = 0.25 * (mf[r - 1, j] + mf[r, j] + mf[r - 1, j + 1] + mf[r, j + 1])
     outer = nl if along else NC - 1
     inner = NC - 1 if along else nl
     for a in range(outer):
@@ -291,22 +314,22 @@ cdef void _node_masses(bint first, bint along, Py_ssize_t c0, Py_ssize_t c1, dou
             walk(along, c0, a, b, &r, &j)
             j += 1
             w = r - c0
-            wk[MPOST, w, j] = 0.25 * (rho[r - 1, j - 1] * start_volume(first, vol, other, r - 1,
-                                                                       j - 1)
-                                      + rho[r - 1, j] * start_volume(first, vol, other, r - 1, j)
-                                      + rho[r, j - 1] * start_volume(first, vol, other, r, j - 1)
-                                      + rho[r, j] * start_volume(first, vol, other, r, j))
-            wk[MPRE, w, j] = wk[MPOST, w, j] - wk[NFLUX, w, j - 1] + wk[NFLUX, w, j]
+            mpost[w, j] = 0.25 * (rho[r - 1, j - 1] * start_volume(first, vol, other, r - 1, j - 1)
+                                  + rho[r - 1, j] * start_volume(first, vol, other, r - 1, j)
+                                  + rho[r, j - 1] * start_volume(first, vol, other, r, j - 1)
+                                  + rho[r, j] * start_volume(first, vol, other, r, j))
+            mpre[w, j] = mpost[w, j] - nflux[w, j - 1] + nflux[w, j]
     for w in range(nl):
-        wk[MPOST, w, 0] = wk[MPOST, w, 1]; wk[MPRE, w, 0] = wk[MPRE, w, 1]
-        wk[MPOST, w, NN - 1] = wk[MPOST, w, NN - 2]; wk[MPRE, w, NN - 1] = wk[MPRE, w, NN - 2]
+        mpost[w, 0] = mpost[w, 1]; mpre[w, 0] = mpre[w, 1]
+        mpost[w, NN - 1] = mpost[w, NN - 2]; mpre[w, NN - 1] = mpre[w, NN - 2]
 
 
-cdef void _mom_fluxes(int order, bint along, Py_ssize_t c0, Py_ssize_t c1, Py_ssize_t j0,
-                      Py_ssize_t j1, double[::1] width, double[:, :] ux, double[:, :] uy,
-                      double[:, :, :] wk) noexcept nogil:
+cdef void _mom_fluxes(int order, Py_ssize_t c0, Py_ssize_t c1, Py_ssize_t j0, Py_ssize_t j1,
+                      double[::1] width, lines ux, lines uy, lines nflux, lines mpre, lines fux,
+                      lines fuy, lines fke) noexcept nogil:
     """Lines [c0, c1): the velocity and kinetic-energy fluxes through the dual faces
     [j0 - 1, j1) from the limited upwind velocity."""
+    cdef bint along = lines is rows
     cdef Py_ssize_t NN = ux.shape[1], NC = NN - 1, a, b, r = 0, j = 0, w, don, up, dn, q, c
     cdef Py_ssize_t outer = c1 - c0 if along else j1 - j0 + 1
     cdef Py_ssize_t inner = j1 - j0 + 1 if along else c1 - c0
@@ -320,7 +343,7 @@ cdef void _mom_fluxes(int order, bint along, Py_ssize_t c0, Py_ssize_t c1, Py_ss
             walk(along, c0, a, b, &r, &j)
             j += j0 - 1
             w = r - c0
-            nf = wk[NFLUX, w, j]
+            nf = nflux[w, j]
             if nf < 0.0:
                 don = j + 1; up = clamp(j + 2, NN); dn = j
                 wdif = width[clamp(j + 1, NC)]
@@ -333,63 +356,63 @@ cdef void _mom_fluxes(int order, bint along, Py_ssize_t c0, Py_ssize_t c1, Py_ss
             if order == 3:
                 for q in range(5):
                     c = clamp(don - 2 + q, NN)
-                    wq[q] = wk[MPRE, w, c]
+                    wq[q] = mpre[w, c]
                     xa[q] = ux[r, c]
                     ya[q] = uy[r, c]
                 if positive5(wq):
-                    sig = fabs(nf) / wk[MPRE, w, don]
+                    sig = fabs(nf) / mpre[w, don]
                     ax = ppm_face(xa, wq, sig, nf >= 0.0)
                     ay = ppm_face(ya, wq, sig, nf >= 0.0)
                     done = True
-            if not done and order >= 2 and wk[MPRE, w, don] > 0.0:
-                sig = fabs(nf) / wk[MPRE, w, don]
+            if not done and order >= 2 and mpre[w, don] > 0.0:
+                sig = fabs(nf) / mpre[w, don]
                 if sig > 1.0: sig = 1.0
                 wd = width[j]
                 ax = ax + mom_limited(ux[r, up], ux[r, don], ux[r, dn], sig, wd, wdif)
                 ay = ay + mom_limited(uy[r, up], uy[r, don], uy[r, dn], sig, wd, wdif)
-            wk[FUX, w, j] = nf * ax
-            wk[FUY, w, j] = nf * ay
-            wk[FKE, w, j] = 0.5 * (wk[FUX, w, j] * ax + wk[FUY, w, j] * ay)
+            fux[w, j] = nf * ax
+            fuy[w, j] = nf * ay
+            fke[w, j] = 0.5 * (fux[w, j] * ax + fuy[w, j] * ay)
 
 
-cdef void _mom_update(bint ke_fix, bint along, Py_ssize_t c0, Py_ssize_t c1, Py_ssize_t j0,
-                      Py_ssize_t j1, double[:, :] ux, double[:, :] uy, double[:, :] dk,
-                      double[:, :, :] wk) noexcept nogil:
+cdef void _mom_update(bint ke_fix, Py_ssize_t c0, Py_ssize_t c1, Py_ssize_t j0, Py_ssize_t j1,
+                      lines ux, lines uy, lines dk, lines nflux, lines mpre, lines mpost,
+                      lines fux, lines fuy, lines fke) noexcept nogil:
     """Lines [c0, c1): the velocities of the nodes [j0, j1) (and their kinetic-energy defect)."""
+    cdef bint along = lines is rows
     cdef Py_ssize_t a, b, r = 0, j = 0, w
     cdef Py_ssize_t outer = c1 - c0 if along else j1 - j0, inner = j1 - j0 if along else c1 - c0
-    cdef double mpost, fl, fr, kpre, nx_, ny_, ox, oy
+    cdef double m, fl, fr, kpre, nx_, ny_, ox, oy
     for a in range(outer):
         for b in range(inner):
             walk(along, c0, a, b, &r, &j)
             j += j0
             w = r - c0
-            mpost = wk[MPOST, w, j]
-            if mpost <= 0.0:  # no mass around the node (void): no velocity
+            m = mpost[w, j]
+            if m <= 0.0:  # no mass around the node (void): no velocity
                 ux[r, j] = 0.0
                 uy[r, j] = 0.0
                 if ke_fix:
                     dk[r, j] = 0.0
-            elif mpost > 0.0:
+            elif m > 0.0:
                 # u_new m_post = u m_pre + F_in - F_out with m_pre = m_post - f_in + f_out,
                 # written as an increment: exact (no round-off) for a uniform velocity
-                fl = wk[NFLUX, w, j - 1]
-                fr = wk[NFLUX, w, j]
+                fl = nflux[w, j - 1]
+                fr = nflux[w, j]
                 ox = ux[r, j]
                 oy = uy[r, j]
-                nx_ = ox + (wk[FUX, w, j - 1] - ox * fl - wk[FUX, w, j] + ox * fr) / mpost
-                ny_ = oy + (wk[FUY, w, j - 1] - oy * fl - wk[FUY, w, j] + oy * fr) / mpost
-                if outflow_exceeds(fl, fr, wk[MPRE, w, j]):
-                    nx_ = bounded(nx_, ox, wk[FUX, w, j - 1], fl, wk[FUX, w, j], fr)
-                    ny_ = bounded(ny_, oy, wk[FUY, w, j - 1], fl, wk[FUY, w, j], fr)
+                nx_ = ox + (fux[w, j - 1] - ox * fl - fux[w, j] + ox * fr) / m
+                ny_ = oy + (fuy[w, j - 1] - oy * fl - fuy[w, j] + oy * fr) / m
+                if outflow_exceeds(fl, fr, mpre[w, j]):
+                    nx_ = bounded(nx_, ox, fux[w, j - 1], fl, fux[w, j], fr)
+                    ny_ = bounded(ny_, oy, fuy[w, j - 1], fl, fuy[w, j], fr)
                 ux[r, j] = nx_
                 uy[r, j] = ny_
                 if ke_fix:
                     kpre = ox * ox + oy * oy
                     dk[r, j] = defect_bounded(0.5 * (kpre - nx_ * nx_ - ny_ * ny_) + (
-                        wk[FKE, w, j - 1] - 0.5 * fl * kpre - wk[FKE, w, j] + 0.5 * fr * kpre)
-                        / mpost, kpre, nx_ * nx_ + ny_ * ny_, wk[FKE, w, j - 1], fl,
-                        wk[FKE, w, j], fr)
+                        fke[w, j - 1] - 0.5 * fl * kpre - fke[w, j] + 0.5 * fr * kpre) / m,
+                        kpre, nx_ * nx_ + ny_ * ny_, fke[w, j - 1], fl, fke[w, j], fr)
 
 
 def ke_to_cells(double[:, ::1] dk, double[:, ::1] e, double[:, ::1] rho, double[:, ::1] vol,
