@@ -201,8 +201,8 @@ cdef inline double defect_bounded(double dk, double kpre, double knew, double fk
     involved can lose or gain: |dk| <= 2 max |u|^2 over the node's old and new velocity and the
     two faces' flux velocities (|a|^2 = 2 fke / f). A defect is a mixing variance, at most
     2 max |u|^2; beyond that it is the round-off of a near-massless node, which the bound keeps
-    from turning into velocities. Where the defect is a mixing variance the bound is never
-    active."""
+    from reaching the cells' energy (tests/stability/test_hard_cases.py,
+    test_shell_grid_220_near_massless_node). A mixing variance is never clipped."""
     cdef double u2 = kpre if kpre > knew else knew
     if fl != 0.0 and 2.0 * fkl / fl > u2:
         u2 = 2.0 * fkl / fl

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from conftest import run_case
-from mmpc import _multi, _particles
+from mmpc import _multi, _particles, _remap
 
 
 def other_order(a):
@@ -78,6 +78,39 @@ def test_the_walk_does_not_change_the_result(monkeypatch, method):
     got = final(run_case("cross", method=method, nx=40, ny=40, t_end=2.0))
     for a, b in zip(ref, got):
         assert a.shape == b.shape
+        assert np.array_equal(a, b)  # bit for bit: same arithmetic in the same order
+
+
+def flipped_remap(kernel):
+    """A single-material remap kernel with every array of two axes, the Direction's cell volumes
+    too, in the other memory order (the x sweep then walks across its lines, the y sweep line by
+    line); results back into the caller's arrays."""
+    def call(*args):
+        new = list(args)
+        for i, a in enumerate(args):
+            if isinstance(a, np.ndarray) and a.ndim == 2:
+                new[i] = other_order(a)
+            elif isinstance(a, _remap.Direction):
+                new[i] = _remap.Direction(other_order(a.vol), a.width, (a.c0, a.c1),
+                                          (a.n0, a.n1, a.j0, a.j1))
+        out = kernel(*new)
+        for i, a in enumerate(args):
+            if new[i] is not a and isinstance(a, np.ndarray):
+                a[...] = new[i]
+        return out
+    return call
+
+
+@pytest.mark.parametrize("order", [2, 3])
+def test_the_single_material_walk_does_not_change_the_result(monkeypatch, order):
+    # one material, r-z, not square: both sweeps, and lines of different lengths in x and y
+    params = dict(method="grid", materials=1, nx=30, ny=26, t_end=20.0, remap_order=order)
+    ref = run_case("blast", **params)
+    assert "advect_cells_x" in ref.hydro.plan.names()
+    monkeypatch.setattr(_remap, "advect_cells", flipped_remap(_remap.advect_cells))
+    monkeypatch.setattr(_remap, "advect_mom", flipped_remap(_remap.advect_mom))
+    got = run_case("blast", **params)
+    for a, b in zip(final(ref), final(got)):
         assert np.array_equal(a, b)  # bit for bit: same arithmetic in the same order
 
 

@@ -57,8 +57,9 @@ def test_shell_grid_full_resolution_small_step():
 
 def test_shell_grid_220_near_massless_node():
     # 220^2 past t = 0.043, where a shell remnant of 2e-34 of a cell beside void once took a
-    # kinetic-energy defect of 1e15 per unit mass from a near-massless node: velocities of 1e14
-    # the next step and dt = 1e-17 for ever after (the run stalled). Snapshots every 0.05 as in
+    # kinetic-energy defect of 1e15 per unit mass from a near-massless node with |u| < 1 around:
+    # velocities of 1e14 the next step and dt = 1e-17 for ever after (the run stalled). The
+    # guard: _remap.defect_bounded holds a defect within 2 max |u|^2 of the velocities mixed. Snapshots every 0.05 as in
     # the default run: the step sequence that met it. The shell moves at ~1 and its sound speed
     # is ~4: a healthy step at this cell size is ~4e-4 (about 230 steps to t = 0.1)
     steps, w = [], Watch()
