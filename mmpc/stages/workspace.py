@@ -74,7 +74,7 @@ class Workspace:
             self.vfy, self.mfy, self.efy = (z((NY + 1, NX)) for _ in range(3))
         if "accelerate" in names:  # the node velocity at n+1 (swapped into the state)
             self.ux1, self.uy1 = z((NY + 1, NX + 1)), z((NY + 1, NX + 1))
-        if "advect_mom_x" in names:  # momentum remap: its work per node line (both sweeps)
+        if "advect_mom_x" in names:  # momentum remap: its work (a line in x, planes in y)
             self.mom = _remap.MomentumWork(max(NY, NX) + 1)
             self.dk = z((NY + 1, NX + 1))  # kinetic energy the remap lost, per node mass
         if setup.multi:
