@@ -1,39 +1,48 @@
 """What the interface band saves: wall time and particle counts of grid-only, MPM everywhere and
-MPM in the band, in one run (same machine state).
+MPM in the band, in one run (same machine state). Writes its table into docs/performance.md.
 
-    .venv/bin/python bench/band.py
+    ./run bench band [--quick]
 """
 from __future__ import annotations
 
-import sys
+import argparse
 import time
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-
-from mmpc import cases, run  # noqa: E402
+import _doc
+from mmpc import cases, run
 
 CASES = (("cross", dict(nx=120, ny=120)),
          ("blast", dict(nx=100, ny=100, size=10.0, t_end=40.0)))
+QUICK = (("cross", dict(nx=30, ny=30)),
+         ("blast", dict(nx=30, ny=30, size=3.0, t_end=10.0)))
 
 
-def main():
-    print(f"{'case':7s} {'method':9s} {'wall s':>7s} {'max particles':>14s} {'L1':>8s}")
-    for name, params in CASES:
-        mod = cases.load_case(name)
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    _doc.add_options(ap, _doc.PERFORMANCE)
+    a = ap.parse_args(argv)
+    runs = QUICK if a.quick else CASES
+    rows = ["| case | method | wall s | max particles | L1(rho) |", "|---|---|---|---|---|"]
+    ratios = []
+    for name, params in runs:
         walls = {}
         for method, cov in (("grid", None), ("mpm", "all"), ("mpm", "band")):
-            sc = cases.build(mod, cases.resolve_params(mod, params), method, cov)
+            case = cases.prepare(name, params, method, cov)
             t0 = time.perf_counter()
-            r = run(sc, analyse=mod.analyse)
+            r = run(case.scene, analyse=case.analyse())
             walls[(method, cov)] = w = time.perf_counter() - t0
             e = r.summary["errors"]
             err = e.get("L1_density", e.get("L1_density_radial"))
-            label = method + (f"-{cov}" if cov else "")
-            print(f"{name:7s} {label:9s} {w:7.2f} {r.summary['particles']['max']:14d} {err:8.4f}",
-                  flush=True)
-        print(f"{name}: band / all {walls[('mpm', 'band')] / walls[('mpm', 'all')]:.2f}, "
-              f"band / grid {walls[('mpm', 'band')] / walls[('grid', None)]:.2f}")
+            rows.append(f"| {name} {params['nx']}^2 | {method + (f'-{cov}' if cov else '')} | "
+                        f"{w:.2f} | {r.summary['particles']['max']} | {err:.4f} |")
+            print(rows[-1], flush=True)
+        band = walls[("mpm", "band")]
+        ratios.append(f"{name}: band / all {band / walls[('mpm', 'all')]:.2f}, band / grid "
+                      f"{band / walls[('grid', None)]:.2f}")
+    rows += ["", "; ".join(ratios) + "."]
+    _doc.publish(a, "band", "one thread, whole runs; " + "; ".join(
+        f"{n} {p['nx']}^2" + (f" box {p['size']:g} to t = {p['t_end']:g}" if "size" in p else "")
+        for n, p in runs), rows)
 
 
 if __name__ == "__main__":

@@ -4,24 +4,22 @@ The seed's point blast (one material, r-z) at N x N cells; the loop of choose_dt
 timed after one warm-up step. Beside it, a memory-bandwidth baseline measured in the same run:
 a NumPy copy moving the bytes the step's kernels read and write (ARRAY_PASSES full-grid arrays
 of doubles, counted kernel by kernel below), so the ratio says how far the step is from
-streaming its data once.
+streaming its data once. Writes its table into docs/performance.md.
 
-    ./run bench            # 120, 480, 960
-    ./run bench 240 --steps 50
+    ./run bench grind                 # 120, 480, 960
+    ./run bench grind 240 --steps 50
+    ./run bench grind --quick         # 40, 80 (seconds)
 """
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-
-from mmpc import cases  # noqa: E402
-from mmpc.driver import Hydro  # noqa: E402
+import _doc
+from mmpc import cases
+from mmpc.driver import Hydro
 
 # arrays read + written per step, kernel by kernel (cells, nodes and faces count alike):
 ARRAY_PASSES = {
@@ -35,16 +33,14 @@ ARRAY_PASSES = {
     "ke_to_cells (x, y)": 2 * (2 + 1),
 }
 PASSES = sum(ARRAY_PASSES.values())
-
-
-def blast(n, method="grid", materials=1, ppc=1):
-    mod = cases.load_case("blast")
-    return cases.build(mod, cases.resolve_params(mod, {"nx": n, "ny": n, "materials": materials,
-                                                       "ppc": ppc}), method)
+# CloverLeaf serial (the reference Fortran code of this algorithm class), ns per cell per step:
+# a separate measurement on this kind of machine, entered by hand (no script here runs it)
+CLOVERLEAF = {120: "~95", 480: "~120", 960: "~190"}
 
 
 def grind(n, steps):
-    h = Hydro(blast(n))
+    h = Hydro(cases.prepare("blast", {"nx": n, "ny": n, "materials": 1, "ppc": 1},
+                            "grid").scene)
     h.step(h.choose_dt(1e9))  # warm-up
     h.timer = type(h.timer)()
     t0 = time.perf_counter()
@@ -70,25 +66,28 @@ def bandwidth_ns(n, repeat=5):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("sizes", nargs="*", type=int, default=[120, 480, 960])
+    ap.add_argument("sizes", nargs="*", type=int, help="cells per side (default 120 480 960)")
     ap.add_argument("--steps", type=int, default=None, help="steps per size (default ~2e7 cells)")
-    args = ap.parse_args(argv)
-    print(f"array passes per step (read + write, full grid): {PASSES}")
-    print(f"{'N':>6} {'cells':>9} {'steps':>6} {'ns/cell/step':>13} {'copy ns/cell':>13} "
-          f"{'ratio':>6}")
-    last = None
-    for n in args.sizes:
-        steps = args.steps or max(3, int(2e7 / (n * n)))
+    _doc.add_options(ap, _doc.PERFORMANCE)
+    a = ap.parse_args(argv)
+    sizes = a.sizes or ([40, 80] if a.quick else [120, 480, 960])
+    cells = 2e5 if a.quick else 2e7
+    rows = ["| cells | steps | mmpc ns/cell/step | copy baseline ns/cell | mmpc / copy | "
+            "CloverLeaf serial ns/cell/step (hand-entered) |", "|---|---|---|---|---|---|"]
+    timer = None
+    for n in sizes:
+        steps = a.steps or max(3, int(cells / (n * n)))
         ns, timer = grind(n, steps)
         bw = bandwidth_ns(n)
-        print(f"{n:>6} {n * n:>9} {steps:>6} {ns:>13.1f} {bw:>13.1f} {ns / bw:>6.2f}", flush=True)
-        last = (n, timer)
-    if last:
-        n, timer = last
-        tot = sum(timer.seconds.values())
-        print(f"\nshare of step time by stage at {n}^2:")
-        for name, sec in sorted(timer.seconds.items(), key=lambda kv: -kv[1]):
-            print(f"  {name:18s} {100 * sec / tot:5.1f} %")
+        rows.append(f"| {n}^2 | {steps} | {ns:.1f} | {bw:.1f} | {ns / bw:.2f} | "
+                    f"{CLOVERLEAF.get(n, '')} |")
+        print(rows[-1], flush=True)
+    tot = sum(timer.seconds.values())
+    share = sorted(timer.seconds.items(), key=lambda kv: -kv[1])
+    rows += ["", f"Share of the step by stage at {sizes[-1]}^2: " +
+             ", ".join(f"{name} {100 * sec / tot:.1f} %" for name, sec in share) + "."]
+    _doc.publish(a, "grind", f"blast, one material, one thread, {PASSES} array passes a step; "
+                 f"N = {', '.join(map(str, sizes))}, ~{cells:.0e} cell-steps each", rows)
 
 
 if __name__ == "__main__":

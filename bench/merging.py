@@ -8,17 +8,17 @@ E and the centroid's lag) and the shell's MPM peak against grid-only's (110^2, c
 - the paper's momentum correction on;
 - merge_distance 0.1 (the paper's closeness criterion).
 
-    .venv/bin/python bench/merging.py     (about ten minutes)
+Writes its table into docs/verification.md.
+
+    ./run bench merging [--shell-n 110] [--quick]     (about ten minutes at the defaults)
 """
 from __future__ import annotations
 
+import argparse
 import dataclasses
-import sys
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-
-from mmpc import cases, run  # noqa: E402
+import _doc
+from mmpc import cases, run
 
 VARIANTS = {"defaults": {}, "min_volume 0.02": {"min_volume": 0.02},
             "max_per_cell 32": {"max_per_cell": 32},
@@ -26,28 +26,39 @@ VARIANTS = {"defaults": {}, "min_volume 0.02": {"min_volume": 0.02},
             "merge_distance 0.1": {"merge_distance": 0.1}}
 
 
-def go(case, method, params, **part):
-    mod = cases.load_case(case)
-    sc = cases.build(mod, cases.resolve_params(mod, params), method)
+def go(name, method, params, **part):
+    case = cases.prepare(name, params, method)
+    sc = case.scene
     if part:
         sc = dataclasses.replace(sc, particles=dataclasses.replace(sc.particles, **part))
-    r = run(sc, analyse=getattr(mod, "analyse", None),
-            monitor=mod.monitor() if hasattr(mod, "monitor") else None)
-    return r.summary
+    return run(sc, method=case.method, analyse=case.analyse(), monitor=case.monitor()).summary
 
 
-def main():
-    grid = go("shell", "grid", {})["diagnostics"]["max_mean_gas_density"]
-    print(f"shell grid-only peak {grid:.3f}")
-    for name, part in VARIANTS.items():
-        row = []
-        for cfl in (0.5, 0.1):
-            e = go("vortex", "mpm", {"nx": 50, "ny": 50, "cfl": cfl}, **part)["errors"]
-            row.append(f"cfl {cfl}: E {e['E_vf']:.4f} lag {e['centroid_lag']:+.5f}")
-        s = go("shell", "mpm", {}, **part)
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--vortex-n", type=int, default=None, help="the disc's cells a side (50)")
+    ap.add_argument("--shell-n", type=int, default=None, help="the shell's cells a side (110)")
+    _doc.add_options(ap, _doc.VERIFICATION)
+    a = ap.parse_args(argv)
+    nv = a.vortex_n or (16 if a.quick else 50)
+    ns = a.shell_n or (22 if a.quick else 110)
+    shell = {"nx": ns, "ny": ns}
+    variants = dict(list(VARIANTS.items())[:2]) if a.quick else VARIANTS  # quick: two
+    grid = go("shell", "grid", shell)["diagnostics"]["max_mean_gas_density"]
+    rows = ["| rules | disc E, cfl 0.5 / 0.1 | disc centroid lag (rad), cfl 0.5 / 0.1 | shell MPM "
+            "peak | / grid-only | shell particles max |", "|---|---|---|---|---|---|"]
+    for name, part in variants.items():
+        e = [go("vortex", "mpm", {"nx": nv, "ny": nv, "cfl": cfl}, **part)["errors"]
+             for cfl in (0.5, 0.1)]
+        s = go("shell", "mpm", shell, **part)
         peak = s["diagnostics"]["max_mean_gas_density"]
-        print(f"{name:20s} vortex {'; '.join(row)}; shell {peak:.3f} ({peak / grid:.3f} of "
-              f"grid), particles max {s['particles']['max']}", flush=True)
+        rows.append(f"| {name} | {e[0]['E_vf']:.4f} / {e[1]['E_vf']:.4f} | "
+                    f"{e[0]['centroid_lag']:+.5f} / {e[1]['centroid_lag']:+.5f} | {peak:.3f} | "
+                    f"{peak / grid:.3f} | {s['particles']['max']} |")
+        print(rows[-1], flush=True)
+    rows += ["", f"Shell grid-only peak of the mean gas density: {grid:.3f}."]
+    _doc.publish(a, "merging", f"one thread; vortex {nv}^2 (4 per cell, one revolution), "
+                 f"shell {ns}^2 (cfl 0.5)", rows)
 
 
 if __name__ == "__main__":

@@ -1,49 +1,52 @@
 """Particle throughput: ns per particle per step in the particle stages, and their share of the
-step, at ppc = 1 and 4 (one run each, same machine state).
+step, at ppc = 1 and 4 (one run each, same machine state). Writes its table into
+docs/performance.md.
 
-    .venv/bin/python bench/particles.py [--n 120]
+    ./run bench particles [--n 120] [--quick]
 """
 from __future__ import annotations
 
 import argparse
-import sys
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-
-from mmpc import cases, run  # noqa: E402
+import _doc
+from mmpc import cases, run
 
 PARTICLE_STAGES = ("particles_move", "particles_thermo", "particle_sweep_x", "particle_sweep_y",
                    "particles_merge")
 
 
 def one(name, n, ppc, **extra):
-    mod = cases.load_case(name)
-    params = dict(nx=n, ny=n, ppc=ppc, **extra)
-    sc = cases.build(mod, cases.resolve_params(mod, params), "mpm")
     counts = []
-    r = run(sc, on_step=lambda h: counts.append(h.part.n))
+    r = run(cases.prepare(name, dict(nx=n, ny=n, ppc=ppc, **extra), "mpm").scene,
+            on_step=lambda h: counts.append(h.part.n))
     st = {s["name"]: s["seconds"] for s in r.summary["stages"]}
     total = sum(st.values())
     part = sum(st.get(k, 0.0) for k in PARTICLE_STAGES)
     mean_n = sum(counts) / len(counts)
-    return dict(case=name, n=n, ppc=ppc, steps=r.summary["steps"], particles=mean_n,
-                ns_per_particle_step=part / (len(counts) * mean_n) * 1e9,
-                share=part / total, total_s=total)
+    return dict(steps=r.summary["steps"], particles=mean_n,
+                ns_per_particle_step=part / (len(counts) * mean_n) * 1e9, share=part / total,
+                sweep_ns_per_cell={k[-1]: st[k] / (len(counts) * n * n) * 1e9
+                                   for k in ("particle_sweep_x", "particle_sweep_y") if k in st})
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--n", type=int, default=120)
+    ap.add_argument("--n", type=int, default=None, help="cells per side (default 120)")
+    _doc.add_options(ap, _doc.PERFORMANCE)
     a = ap.parse_args(argv)
-    print(f"{'case':8s} {'cells':>7s} {'ppc':>4s} {'steps':>6s} {'particles':>10s} "
-          f"{'ns/particle/step':>17s} {'share':>6s}")
-    for name, extra in (("cross", {}), ("blast", {"size": 20.0 * a.n / 200})):
+    n = a.n or (30 if a.quick else 120)
+    rows = ["| case | cells | ppc | steps | mean particles | ns/particle/step | share of the "
+            "step | particle sweep ns/cell (x / y) |", "|---|---|---|---|---|---|---|---|"]
+    for name, extra in (("cross", {}), ("blast", {"size": 20.0 * n / 200})):
         for ppc in (1, 4):
-            r = one(name, a.n, ppc, **extra)
-            print(f"{r['case']:8s} {r['n'] ** 2:7d} {r['ppc']:4d} {r['steps']:6d} "
-                  f"{r['particles']:10.0f} {r['ns_per_particle_step']:17.1f} "
-                  f"{100 * r['share']:5.1f}%", flush=True)
+            r = one(name, n, ppc, **extra)
+            sw = r["sweep_ns_per_cell"]
+            rows.append(f"| {name} | {n}^2 | {ppc} | {r['steps']} | {r['particles']:.0f} | "
+                        f"{r['ns_per_particle_step']:.1f} | {100 * r['share']:.1f} % | "
+                        f"{sw.get('x', 0):.0f} / {sw.get('y', 0):.0f} |")
+            print(rows[-1], flush=True)
+    _doc.publish(a, "particles", f"one thread, the particle stages' times from summary.json; "
+                 f"cross and blast (dx 0.1) at {n}^2", rows)
 
 
 if __name__ == "__main__":

@@ -1,49 +1,54 @@
-"""The README's verification table, regenerated: each number from a run against its exact
-solution (the same runs the tests bound).
+"""The grid verification table of docs/verification.md, regenerated: each number from a run
+against its exact solution (the same runs the tests bound), written as the table's block.
 
-    .venv/bin/python bench/verify.py
+    ./run bench verify [--quick]
 """
 from __future__ import annotations
 
-import sys
-from pathlib import Path
+import argparse
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+import _doc
+from mmpc import run_case
 
-from mmpc import cases, run  # noqa: E402
-
-
-def go(name, method="grid", **params):
-    mod = cases.load_case(name)
-    sc = cases.build(mod, cases.resolve_params(mod, params), method)
-    return run(sc, analyse=getattr(mod, "analyse", None), case=name).summary
+FULL = {"sod": (100, 200, 400), "blast": 200}
+QUICK = {"sod": (25, 50, 100), "blast": 40}
 
 
-def main():
+def go(name, **params):
+    return run_case(name, method="grid", **params).summary
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    _doc.add_options(ap, _doc.VERIFICATION)
+    a = ap.parse_args(argv)
+    size = QUICK if a.quick else FULL
+    ns = size["sod"]
     rows = []
     for order, label in ((1, "donor cell"), (2, "van Leer")):
-        e = [go("sod", nx=n, remap_order=order)["errors"]["L1_density"] for n in (100, 200, 400)]
+        e = [go("sod", nx=n, remap_order=order)["errors"]["L1_density"] for n in ns]
         p = np.log2(e[1] / e[2])
-        rows.append((f"Sod L1(rho), {label}, 100/200/400 cells",
+        rows.append((f"Sod L1(rho), {label}, {' / '.join(map(str, ns))} cells",
                      " / ".join(f"{v:.4f}" for v in e) + f" (order {p:.2f})",
-                     "falls; <= 0.006 at 200 (2nd order)"))
-    s = go("sod", nx=200)
+                     "falls" + ("; <= 0.006 at 200" if order == 2 else "")))
+    s = go("sod", nx=ns[1])
     drift = s["total_energy"] / s["total_energy0"] - 1
-    rows.append(("Sod closed box: mass, total energy drift",
+    rows.append((f"Sod closed box ({ns[1]} cells): mass, total energy drift",
                  f"{s['materials'][0]['mass'] / s['materials'][0]['mass0'] - 1:.1e}, {drift:.1e}",
                  "<= 1e-12"))
     e = go("shock1d")["errors"]
     rows.append(("Seed problem 2: shock position at t = 10", f"{e['shock_position']:.2f}",
-                 "40 +- 0.5"))
+                 "40 +- 0.5 (one cell)"))
     rows.append(("Seed problem 2: post-shock density", f"{e['post_shock_density_mean']:.4f}",
                  "2 +- 2 %"))
     e = go("noh")["errors"]
     rows.append(("Noh planar: post-shock density", f"{e['post_shock_density']:.4f}", "4 +- 5 %"))
-    s = go("blast", materials=1)
+    nb = size["blast"]
+    s = go("blast", materials=1, nx=nb, ny=nb, size=20.0 * nb / 200)
     e = s["errors"]
-    rows.append(("Sedov r-z (seed 3 set-up, 200^2): shock radius / exact",
+    rows.append((f"Sedov r-z (seed 3 set-up, {nb}^2): shock radius / exact",
                  f"{e['shock_radius']:.3f} / {e['shock_radius_exact']:.3f} "
                  f"({100 * e['shock_radius_rel_error']:+.1f} %)", "within 3 %"))
     rows.append(("Sedov r-z: spread of shock radius over angle (half-max / peak)",
@@ -52,10 +57,10 @@ def main():
     drift = s["total_energy"] / s["total_energy0"] - 1
     rows.append(("Sedov r-z: total energy drift (area-weighted r-z)", f"{100 * drift:.1f} %",
                  "reported, <= 8 %"))
-    print("| quantity | measured | required |")
-    print("|---|---|---|")
-    for r in rows:
-        print("| " + " | ".join(r) + " |")
+    lines = ["| quantity | measured | required |", "|---|---|---|"]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    _doc.publish(a, "verify", f"grid runs; Sod {', '.join(map(str, ns))} cells, seed 2 and Noh "
+                 f"planar at their defaults, Sedov {nb}^2", lines)
 
 
 if __name__ == "__main__":

@@ -6,8 +6,8 @@ steady shock, methods against the exact solution (Fig. 9); rho against radius fo
 the blast, a panel per method (Fig. 11), and its 45-degree section (Fig. 12) -- the paper's grid
 baseline PPM (remap_order 3) beside MPM, PIC and mmpc's default van Leer grid remap; the shell's
 mean gas density against time, methods compared (the 16.03 / 16.49 / ~25 figure); the blast's
-peak pressure on particles against the exact Sedov p_s(r0) (history, issue 10); particle counts
-against time.
+peak pressure on particles against the exact Sedov p_s(r0) (docs/verification.md, "Lagrangian
+history on particles"); particle counts against time.
 `quick` runs everything at low resolution (for tests)."""
 from __future__ import annotations
 
@@ -25,14 +25,16 @@ COMPARED = {"ppm": ("grid", 3), "mpm": ("mpm", 2), "pic": ("pic", 2), "grid": ("
 
 
 def _run(name, method, out=None, coverage=None, **params):
+    """Run a case: its Result, (t, particle count) at every step, its monitor and its module
+    (the case's own analysis functions)."""
     from mmpc import cases, run
-    mod = cases.load_case(name)
-    sc = cases.build(mod, cases.resolve_params(mod, params), method, coverage)
+    case = cases.prepare(name, params, method, coverage)
     counts = []
-    mon = mod.monitor() if hasattr(mod, "monitor") else None
-    res = run(sc, out, analyse=getattr(mod, "analyse", None), monitor=mon, case=name,
+    mon = case.monitor()
+    res = run(case.scene, out, method=case.method, analyse=case.analyse(), monitor=mon,
+              case=case.name,
               on_step=lambda h: counts.append((h.state.t, h.part.n if h.part else 0)))
-    return res, counts, mon
+    return res, counts, mon, case.module
 
 
 def _label(label):
@@ -62,7 +64,7 @@ def cross(out: Path, quick: bool):
     rows, files, counts = [], [], {}
     for method in METHODS:
         d = out / f"run_cross_{method}"
-        res, cnt, _ = _run("cross", method, d, nx=n, ny=n, outputs=1)
+        res, cnt, _, _ = _run("cross", method, d, nx=n, ny=n, outputs=1)
         counts[f"cross {method}"] = cnt
         png = out / f"cross_{method}.png"
         render_raster(d, particles=method != "grid", out=png, size=(500, 500))
@@ -82,7 +84,7 @@ def shock1d(out: Path, quick: bool):
     xs = None
     for label, style in zip(COMPARED, ("-", "--", ":", "-.")):
         method, order = COMPARED[label]
-        res, cnt, _ = _run("shock1d", method, nx=n, outputs=1, remap_order=order)
+        res, cnt, _, _ = _run("shock1d", method, nx=n, outputs=1, remap_order=order)
         counts[f"shock1d {label}"] = cnt
         s = res.state
         g = s.geom
@@ -103,14 +105,13 @@ def shock1d(out: Path, quick: bool):
 
 def blast(out: Path, quick: bool):
     plt = _plt()
-    from mmpc.cases import load_case
-    mod = load_case("blast")
     n, size = (60, 6.0) if quick else (200, 20.0)
     fig, axes = plt.subplots(1, len(COMPARED), figsize=(4 * len(COMPARED), 3.6), sharey=True)
     rows, counts, sections = [], {}, {}
     for ax, label in zip(axes, COMPARED):
         method, order = COMPARED[label]
-        res, cnt, _ = _run("blast", method, nx=n, ny=n, size=size, outputs=1, remap_order=order)
+        res, cnt, _, mod = _run("blast", method, nx=n, ny=n, size=size, outputs=1,
+                                remap_order=order)
         sections[label] = res.state
         t_end = res.state.t
         counts[f"blast {label}"] = cnt
@@ -161,7 +162,7 @@ def shell(out: Path, quick: bool):
     # as the paper: grid (EGAK) against MPM; PIC is not drawn (with void outside, the cells
     # the shell leaves empty stall its time step)
     for method, style in zip(("grid", "mpm"), ("-", "--")):
-        res, cnt, mon = _run("shell", method, nx=n, ny=n, outputs=1)
+        res, cnt, mon, _ = _run("shell", method, nx=n, ny=n, outputs=1)
         counts[f"shell {method}"] = cnt
         t, m = np.array(mon.history).T
         ax.plot(t, m, style, label=method)
@@ -179,16 +180,15 @@ def shell(out: Path, quick: bool):
 
 
 def history(out: Path, quick: bool):
-    """Issue 10: the blast's peak pressure carried by particles against their initial radius,
+    """Lagrangian history (docs/verification.md, "Lagrangian history on particles"): the blast's
+    peak pressure carried by particles against their initial radius,
     with the exact Sedov post-shock pressure, at several resolutions."""
     plt = _plt()
-    from mmpc.cases import load_case
-    mod = load_case("blast")
     fig, ax = plt.subplots(figsize=(7, 4.5))
     rows = []
     hist = "peak_pressure,peak_cell_pressure,origin_x,origin_y"
     for n, c in zip((30,) if quick else (30, 60, 120), ("C0", "C1", "C2")):
-        res, _, _ = _run("blast", "mpm", nx=n, ny=n, size=3.0, outputs=1, history=hist)
+        res, _, _, mod = _run("blast", "mpm", nx=n, ny=n, size=3.0, outputs=1, history=hist)
         pk = mod.peak_pressures(res, lo=0.05, hi=1.0)
         ax.loglog(pk["r0"], pk["peak_pressure"], ".", ms=2, color=c,
                   label=f"particles, {n} cells (dx = {3 / n:.3g})")

@@ -48,28 +48,26 @@ def one(problem, label, n, ppc, fixed):
     from mmpc import cases, run
     method, coverage, order = METHODS[label]
     case = problem.split("@")[0]
-    mod = cases.load_case(case)
+    declared = cases.prepare(case).params  # the case's parameters at their defaults
     params = dict(fixed)
-    if "nx" in mod.PARAMS:
+    if "nx" in declared:
         params["nx"] = n
     if case in ("cross", "blast", "vortex"):
         params["ny"] = n
     if problem == "shock1d":  # square cells: 50 x 4 box (a fixed 4-row strip at nx = 400 has
         params["ny"] = max(1, round(0.08 * n))  # dx/dy = 1/8, and its L1 stops converging)
-    if "remap_order" in mod.PARAMS:
+    if "remap_order" in declared:
         params["remap_order"] = order
-    if ppc is not None and "ppc" in mod.PARAMS and method != "grid":
+    if ppc is not None and "ppc" in declared and method != "grid":
         params["ppc"] = ppc
-    if "outputs" in mod.PARAMS:
+    if "outputs" in declared:
         params["outputs"] = 1
     if label == "lagrangian":
         params["remap"] = False
-    m = None if method == "grid" and not getattr(mod, "METHOD", None) else method
-    sc = cases.build(mod, cases.resolve_params(mod, params), m,
-                     coverage if m not in (None, "grid") else None)
+    c = cases.prepare(case, params, method, coverage if method != "grid" else None)
     tracemalloc.start()
     t0 = time.perf_counter()
-    r = run(sc, analyse=mod.analyse)
+    r = run(c.scene, method=c.method, analyse=c.analyse())
     wall = time.perf_counter() - t0
     peak = tracemalloc.get_traced_memory()[1] / 2 ** 20
     tracemalloc.stop()

@@ -128,10 +128,9 @@ def check_errors_fall(curve, problem, method, ppc):
         floor = {n: 1e-12 for n in c}
     if problem == "blast":
         from mmpc import cases
-        mod = cases.load_case("blast")
         fixed = S.PROBLEMS["blast"][4]
-        R = mod.exact(cases.build(mod, cases.resolve_params(mod, fixed))).shock_radius(
-            fixed["t_end"])
+        case = cases.prepare("blast", fixed)
+        R = case.module.exact(case.scene).shock_radius(fixed["t_end"])
         floor = {n: 0.5 * fixed["size"] / n / R for n in c}
     assert e[-1] < 0.5 * e[0]
     ns = list(c)

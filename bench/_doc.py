@@ -1,0 +1,82 @@
+"""What the bench scripts share: the options every one takes (`--quick`, `--doc`), the machine
+line of a block, and writing a script's block into a document of docs/.
+
+A block is the Markdown between `<!-- bench/NAME.py: begin -->` and `<!-- bench/NAME.py: end -->`;
+a script replaces its own block and keeps every other line of the file as it is (a document
+without the block gets it appended at the end).
+"""
+from __future__ import annotations
+
+import datetime
+import os
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+DOCS = ROOT / "docs"
+PERFORMANCE = DOCS / "performance.md"
+VERIFICATION = DOCS / "verification.md"
+
+
+def markers(script_name: str):
+    return (f"<!-- bench/{script_name}.py: begin -->", f"<!-- bench/{script_name}.py: end -->")
+
+
+def write_block(doc_path, script_name: str, markdown: str) -> Path:
+    """Put `markdown` between the markers of bench/`script_name`.py in `doc_path` (written
+    atomically); the text outside the markers is kept byte for byte."""
+    from mmpc.io import atomic_path
+    doc_path = Path(doc_path)
+    begin, end = markers(script_name)
+    text = doc_path.read_text() if doc_path.exists() else ""
+    block = f"{begin}\n{markdown.strip()}\n{end}"
+    i, j = text.find(begin), text.find(end)
+    if i < 0 and j < 0:
+        new = text + ("\n" if text and not text.endswith("\n") else "") + \
+            ("\n" if text else "") + block + "\n"
+    elif i < 0 or j < i or text.count(begin) > 1 or text.count(end) > 1:
+        raise ValueError(f"{doc_path}: the markers of bench/{script_name}.py are not one "
+                         f"begin followed by one end")
+    else:
+        new = text[:i] + block + text[j + len(end):]
+    with atomic_path(doc_path) as tmp:
+        Path(tmp).write_text(new)
+    return doc_path
+
+
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return "unknown CPU"
+
+
+def machine_line(sizes: str) -> str:
+    """One line: the date, the machine and the sizes the block's numbers are from."""
+    today = datetime.date.today().isoformat()
+    return (f"*Measured {today} on {cpu_model()}, os.cpu_count() = {os.cpu_count()}; "
+            f"{sizes}.*")
+
+
+def add_options(ap, default_doc: Path):
+    """--quick (small sizes, for the test) and --doc (the document the block goes to;
+    `--doc -` writes none)."""
+    ap.add_argument("--quick", action="store_true", help="small sizes (seconds)")
+    ap.add_argument("--doc", default=str(default_doc),
+                    help=f"document to write the block into (default "
+                         f"{default_doc.relative_to(ROOT)}; '-' for none)")
+
+
+def publish(args, script_name: str, sizes: str, lines) -> None:
+    """Print the block and write it into args.doc (unless '-')."""
+    md = "\n".join([machine_line(sizes), ""] + list(lines))
+    print(md, flush=True)
+    if args.doc != "-":
+        write_block(args.doc, script_name, md)
+        print(f"wrote the bench/{script_name}.py block of {args.doc}")
