@@ -7,6 +7,7 @@ without the block gets it appended at the end).
 """
 from __future__ import annotations
 
+import argparse
 import datetime
 import os
 import sys
@@ -64,18 +65,35 @@ def machine_line(sizes: str) -> str:
             f"{sizes}.*")
 
 
-def add_options(ap, default_doc: Path):
-    """--quick (small sizes, for the test) and --doc (the document the block goes to;
-    `--doc -` writes none)."""
+def parser(doc: str, default_doc: Path) -> argparse.ArgumentParser:
+    """A script's options: its docstring's first line as the description, --quick (small
+    sizes, for the test) and --doc (the document the block goes to; `--doc -` writes none)."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small sizes (seconds)")
     ap.add_argument("--doc", default=str(default_doc),
                     help=f"document to write the block into (default "
                          f"{default_doc.relative_to(ROOT)}; '-' for none)")
+    return ap
 
 
-def publish(args, script_name: str, sizes: str, lines) -> None:
-    """Print the block and write it into args.doc (unless '-')."""
-    md = "\n".join([machine_line(sizes), ""] + list(lines))
+class Table:
+    """A Markdown table, each row printed as it is measured; notes are lines after it."""
+
+    def __init__(self, *columns):
+        self.lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+
+    def row(self, *cells):
+        self.lines.append("| " + " | ".join(str(c) for c in cells) + " |")
+        print(self.lines[-1], flush=True)
+
+    def note(self, *text):
+        self.lines += [""] + list(text)
+
+
+def publish(args, script_name: str, sizes: str, table: Table) -> None:
+    """Print the block (the machine line, then the table) and write it into args.doc (unless
+    '-')."""
+    md = "\n".join([machine_line(sizes), ""] + table.lines)
     print(md, flush=True)
     if args.doc != "-":
         write_block(args.doc, script_name, md)

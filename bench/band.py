@@ -5,7 +5,6 @@ MPM in the band, in one run (same machine state). Writes its table into docs/per
 """
 from __future__ import annotations
 
-import argparse
 import time
 
 import _doc
@@ -18,11 +17,9 @@ QUICK = (("cross", dict(nx=30, ny=30)),
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    _doc.add_options(ap, _doc.PERFORMANCE)
-    a = ap.parse_args(argv)
+    a = _doc.parser(__doc__, _doc.PERFORMANCE).parse_args(argv)
     runs = QUICK if a.quick else CASES
-    rows = ["| case | method | wall s | max particles | L1(rho) |", "|---|---|---|---|---|"]
+    table = _doc.Table("case", "method", "wall s", "max particles", "L1(rho)")
     ratios = []
     for name, params in runs:
         walls = {}
@@ -33,16 +30,15 @@ def main(argv=None):
             walls[(method, cov)] = w = time.perf_counter() - t0
             e = r.summary["errors"]
             err = e.get("L1_density", e.get("L1_density_radial"))
-            rows.append(f"| {name} {params['nx']}^2 | {method + (f'-{cov}' if cov else '')} | "
-                        f"{w:.2f} | {r.summary['particles']['max']} | {err:.4f} |")
-            print(rows[-1], flush=True)
+            table.row(f"{name} {params['nx']}^2", method + (f"-{cov}" if cov else ""),
+                      f"{w:.2f}", r.summary["particles"]["max"], f"{err:.4f}")
         band = walls[("mpm", "band")]
         ratios.append(f"{name}: band / all {band / walls[('mpm', 'all')]:.2f}, band / grid "
                       f"{band / walls[('grid', None)]:.2f}")
-    rows += ["", "; ".join(ratios) + "."]
+    table.note("; ".join(ratios) + ".")
     _doc.publish(a, "band", "one thread, whole runs; " + "; ".join(
         f"{n} {p['nx']}^2" + (f" box {p['size']:g} to t = {p['t_end']:g}" if "size" in p else "")
-        for n, p in runs), rows)
+        for n, p in runs), table)
 
 
 if __name__ == "__main__":

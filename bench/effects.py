@@ -7,7 +7,6 @@ docs/performance.md.
 """
 from __future__ import annotations
 
-import argparse
 import time
 
 import _doc
@@ -25,31 +24,30 @@ def best(name, repeat, method=None, **params):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = _doc.parser(__doc__, _doc.PERFORMANCE)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--n", type=int, default=None, help="cells per side (default 240)")
-    _doc.add_options(ap, _doc.PERFORMANCE)
     a = ap.parse_args(argv)
     n = a.n or (30 if a.quick else 240)
-    rows = ["| run | inferred s | forced full s | forced / inferred | steps |",
-            "|---|---|---|---|---|"]
+    table = _doc.Table("run", "inferred s", "forced full s", "forced / inferred", "steps")
     res = {}
     for name, method in (("cross", "grid"), ("cross", "mpm"), ("translate", None)):
         off, steps = best(name, a.repeat, method, nx=n, ny=n)
         on, _ = best(name, a.repeat, method, nx=n, ny=n, gas_dynamics="on")
         res[(name, method)] = off
-        rows.append(f"| {name} {method or ''} | {off:.3f} | {on:.3f} | {on / off:.2f} | {steps} |")
-        print(rows[-1], flush=True)
+        table.row(f"{name} {method or ''}".strip(), f"{off:.3f}", f"{on:.3f}",
+                  f"{on / off:.2f}", steps)
     g, m = res[("cross", "grid")], res[("cross", "mpm")]
     nx = 4 * n
     rem, s_rem = best("sod", a.repeat, None, nx=nx)
     lag, s_lag = best("sod", a.repeat, None, nx=nx, remap="false")
-    rows += ["", f"`cross`: the particles (MPM) cost {m / g:.2f}x the grid-only run (inferred).",
-             f"Sod {nx} cells: remap {rem:.3f} s ({s_rem} steps), pure Lagrangian "
-             f"(`remap=false`) {lag:.3f} s ({s_lag} steps): {(lag / s_lag) / (rem / s_rem):.2f}x "
-             f"the remap run per step, {lag / rem:.2f}x per run."]
+    table.note(f"`cross`: the particles (MPM) cost {m / g:.2f}x the grid-only run (inferred).",
+               f"Sod {nx} cells: remap {rem:.3f} s ({s_rem} steps), pure Lagrangian "
+               f"(`remap=false`) {lag:.3f} s ({s_lag} steps): "
+               f"{(lag / s_lag) / (rem / s_rem):.2f}x the remap run per step, {lag / rem:.2f}x "
+               f"per run.")
     _doc.publish(a, "effects", f"whole runs, best of {a.repeat}, one thread; cross and "
-                 f"translate {n}^2, Sod {nx} cells", rows)
+                 f"translate {n}^2, Sod {nx} cells", table)
 
 
 if __name__ == "__main__":

@@ -12,7 +12,6 @@ streaming its data once. Writes its table into docs/performance.md.
 """
 from __future__ import annotations
 
-import argparse
 import time
 
 import numpy as np
@@ -65,29 +64,27 @@ def bandwidth_ns(n, repeat=5):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = _doc.parser(__doc__, _doc.PERFORMANCE)
     ap.add_argument("sizes", nargs="*", type=int, help="cells per side (default 120 480 960)")
     ap.add_argument("--steps", type=int, default=None, help="steps per size (default ~2e7 cells)")
-    _doc.add_options(ap, _doc.PERFORMANCE)
     a = ap.parse_args(argv)
     sizes = a.sizes or ([40, 80] if a.quick else [120, 480, 960])
     cells = 2e5 if a.quick else 2e7
-    rows = ["| cells | steps | mmpc ns/cell/step | copy baseline ns/cell | mmpc / copy | "
-            "CloverLeaf serial ns/cell/step (hand-entered) |", "|---|---|---|---|---|---|"]
+    table = _doc.Table("cells", "steps", "mmpc ns/cell/step", "copy baseline ns/cell",
+                       "mmpc / copy", "CloverLeaf serial ns/cell/step (hand-entered)")
     timer = None
     for n in sizes:
         steps = a.steps or max(3, int(cells / (n * n)))
         ns, timer = grind(n, steps)
         bw = bandwidth_ns(n)
-        rows.append(f"| {n}^2 | {steps} | {ns:.1f} | {bw:.1f} | {ns / bw:.2f} | "
-                    f"{CLOVERLEAF.get(n, '')} |")
-        print(rows[-1], flush=True)
+        table.row(f"{n}^2", steps, f"{ns:.1f}", f"{bw:.1f}", f"{ns / bw:.2f}",
+                  CLOVERLEAF.get(n, ""))
     tot = sum(timer.seconds.values())
     share = sorted(timer.seconds.items(), key=lambda kv: -kv[1])
-    rows += ["", f"Share of the step by stage at {sizes[-1]}^2: " +
-             ", ".join(f"{name} {100 * sec / tot:.1f} %" for name, sec in share) + "."]
+    table.note(f"Share of the step by stage at {sizes[-1]}^2: " +
+               ", ".join(f"{name} {100 * sec / tot:.1f} %" for name, sec in share) + ".")
     _doc.publish(a, "grind", f"blast, one material, one thread, {PASSES} array passes a step; "
-                 f"N = {', '.join(map(str, sizes))}, ~{cells:.0e} cell-steps each", rows)
+                 f"N = {', '.join(map(str, sizes))}, ~{cells:.0e} cell-steps each", table)
 
 
 if __name__ == "__main__":

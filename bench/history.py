@@ -8,7 +8,6 @@ docs/performance.md (the peak pressures against Sedov's: bench/peaks.py).
 """
 from __future__ import annotations
 
-import argparse
 import time
 
 import _doc
@@ -22,12 +21,9 @@ SETS = {"none": None, "1 variable": "peak_pressure",
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    _doc.add_options(ap, _doc.PERFORMANCE)
-    a = ap.parse_args(argv)
+    a = _doc.parser(__doc__, _doc.PERFORMANCE).parse_args(argv)
     params = QUICK if a.quick else PARAMS
-    rows = ["| coverage | history | wall s | / none | particles_history s |",
-            "|---|---|---|---|---|"]
+    table = _doc.Table("coverage", "history", "wall s", "/ none", "particles_history s")
     for cov in ("all", "band"):
         base = None
         for label, hist in SETS.items():
@@ -38,11 +34,10 @@ def main(argv=None):
             w = time.perf_counter() - t0
             base = base or w
             st = {s["name"]: s["seconds"] for s in r.summary["stages"]}
-            rows.append(f"| {cov} | {label} | {w:.2f} | {w / base:.2f} | "
-                        f"{st.get('particles_history', 0.0):.3f} |")
-            print(rows[-1], flush=True)
+            table.row(cov, label, f"{w:.2f}", f"{w / base:.2f}",
+                      f"{st.get('particles_history', 0.0):.3f}")
     _doc.publish(a, "history", f"one thread, whole runs; blast MPM {params['nx']}^2, box "
-                 f"{params['size']:g}, to t = {params['t_end']:g}", rows)
+                 f"{params['size']:g}, to t = {params['t_end']:g}", table)
 
 
 if __name__ == "__main__":

@@ -14,7 +14,6 @@ Writes its table into docs/verification.md.
 """
 from __future__ import annotations
 
-import argparse
 import dataclasses
 
 import _doc
@@ -35,30 +34,28 @@ def go(name, method, params, **part):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = _doc.parser(__doc__, _doc.VERIFICATION)
     ap.add_argument("--vortex-n", type=int, default=None, help="the disc's cells a side (50)")
     ap.add_argument("--shell-n", type=int, default=None, help="the shell's cells a side (110)")
-    _doc.add_options(ap, _doc.VERIFICATION)
     a = ap.parse_args(argv)
     nv = a.vortex_n or (16 if a.quick else 50)
     ns = a.shell_n or (22 if a.quick else 110)
     shell = {"nx": ns, "ny": ns}
     variants = dict(list(VARIANTS.items())[:2]) if a.quick else VARIANTS  # quick: two
     grid = go("shell", "grid", shell)["diagnostics"]["max_mean_gas_density"]
-    rows = ["| rules | disc E, cfl 0.5 / 0.1 | disc centroid lag (rad), cfl 0.5 / 0.1 | shell MPM "
-            "peak | / grid-only | shell particles max |", "|---|---|---|---|---|---|"]
+    table = _doc.Table("rules", "disc E, cfl 0.5 / 0.1", "disc centroid lag (rad), cfl 0.5 / 0.1",
+                       "shell MPM peak", "/ grid-only", "shell particles max")
     for name, part in variants.items():
         e = [go("vortex", "mpm", {"nx": nv, "ny": nv, "cfl": cfl}, **part)["errors"]
              for cfl in (0.5, 0.1)]
         s = go("shell", "mpm", shell, **part)
         peak = s["diagnostics"]["max_mean_gas_density"]
-        rows.append(f"| {name} | {e[0]['E_vf']:.4f} / {e[1]['E_vf']:.4f} | "
-                    f"{e[0]['centroid_lag']:+.5f} / {e[1]['centroid_lag']:+.5f} | {peak:.3f} | "
-                    f"{peak / grid:.3f} | {s['particles']['max']} |")
-        print(rows[-1], flush=True)
-    rows += ["", f"Shell grid-only peak of the mean gas density: {grid:.3f}."]
+        table.row(name, f"{e[0]['E_vf']:.4f} / {e[1]['E_vf']:.4f}",
+                  f"{e[0]['centroid_lag']:+.5f} / {e[1]['centroid_lag']:+.5f}", f"{peak:.3f}",
+                  f"{peak / grid:.3f}", s["particles"]["max"])
+    table.note(f"Shell grid-only peak of the mean gas density: {grid:.3f}.")
     _doc.publish(a, "merging", f"one thread; vortex {nv}^2 (4 per cell, one revolution), "
-                 f"shell {ns}^2 (cfl 0.5)", rows)
+                 f"shell {ns}^2 (cfl 0.5)", table)
 
 
 if __name__ == "__main__":

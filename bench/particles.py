@@ -6,7 +6,6 @@ docs/performance.md.
 """
 from __future__ import annotations
 
-import argparse
 
 import _doc
 from mmpc import cases, run
@@ -30,23 +29,21 @@ def one(name, n, ppc, **extra):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = _doc.parser(__doc__, _doc.PERFORMANCE)
     ap.add_argument("--n", type=int, default=None, help="cells per side (default 120)")
-    _doc.add_options(ap, _doc.PERFORMANCE)
     a = ap.parse_args(argv)
     n = a.n or (30 if a.quick else 120)
-    rows = ["| case | cells | ppc | steps | mean particles | ns/particle/step | share of the "
-            "step | particle sweep ns/cell (x / y) |", "|---|---|---|---|---|---|---|---|"]
+    table = _doc.Table("case", "cells", "ppc", "steps", "mean particles", "ns/particle/step",
+                       "share of the step", "particle sweep ns/cell (x / y)")
     for name, extra in (("cross", {}), ("blast", {"size": 20.0 * n / 200})):
         for ppc in (1, 4):
             r = one(name, n, ppc, **extra)
             sw = r["sweep_ns_per_cell"]
-            rows.append(f"| {name} | {n}^2 | {ppc} | {r['steps']} | {r['particles']:.0f} | "
-                        f"{r['ns_per_particle_step']:.1f} | {100 * r['share']:.1f} % | "
-                        f"{sw.get('x', 0):.0f} / {sw.get('y', 0):.0f} |")
-            print(rows[-1], flush=True)
+            table.row(name, f"{n}^2", ppc, r["steps"], f"{r['particles']:.0f}",
+                      f"{r['ns_per_particle_step']:.1f}", f"{100 * r['share']:.1f} %",
+                      f"{sw.get('x', 0):.0f} / {sw.get('y', 0):.0f}")
     _doc.publish(a, "particles", f"one thread, the particle stages' times from summary.json; "
-                 f"cross and blast (dx 0.1) at {n}^2", rows)
+                 f"cross and blast (dx 0.1) at {n}^2", table)
 
 
 if __name__ == "__main__":

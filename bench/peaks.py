@@ -7,7 +7,6 @@ docs/verification.md ("Lagrangian history on particles").
 """
 from __future__ import annotations
 
-import argparse
 
 import numpy as np
 
@@ -38,23 +37,20 @@ def fixed_cells(base, R):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    _doc.add_options(ap, _doc.VERIFICATION)
-    a = ap.parse_args(argv)
+    a = _doc.parser(__doc__, _doc.VERIFICATION).parse_args(argv)
     sizes = (15, 30) if a.quick else (30, 60, 120)
-    rows = ["| cells (dx) | particles' own peak | grid cells along the path | grid, fixed cells "
-            "(Eulerian) |", "|---|---|---|---|"]
+    table = _doc.Table("cells (dx)", "particles' own peak", "grid cells along the path",
+                       "grid, fixed cells (Eulerian)")
     for n in sizes:
         base = {"nx": n, "ny": n, "size": 3.0, "outputs": 1}
         case = cases.prepare("blast", dict(base, history=HISTORY))
         pk = case.module.peak_pressures(run(case.scene, method=case.method))
         own = np.median(pk["peak_pressure"] / pk["p_s"])
         path = np.median(pk["peak_cell_pressure"] / pk["p_s"])
-        rows.append(f"| {n} ({3 / n:.3g}) | {own:.2f} | {path:.2f} | "
-                    f"{fixed_cells(base, pk['R']):.2f} |")
-        print(rows[-1], flush=True)
+        table.row(f"{n} ({3 / n:.3g})", f"{own:.2f}", f"{path:.2f}",
+                  f"{fixed_cells(base, pk['R']):.2f}")
     _doc.publish(a, "peaks", f"blast on a 3 x 3 box to t = 100, MPM (the case's own) and "
-                 f"grid-only; {', '.join(map(str, sizes))} cells", rows)
+                 f"grid-only; {', '.join(map(str, sizes))} cells", table)
 
 
 if __name__ == "__main__":

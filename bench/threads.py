@@ -7,7 +7,6 @@ into docs/performance.md.
 """
 from __future__ import annotations
 
-import argparse
 
 import _doc
 from mmpc import cases, run
@@ -30,15 +29,14 @@ def label(name, params):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = _doc.parser(__doc__, _doc.PERFORMANCE)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--threads", type=int, default=2)
-    _doc.add_options(ap, _doc.PERFORMANCE)
     a = ap.parse_args(argv)
     nt = a.threads
     runs = QUICK if a.quick else RUNS
-    rows = [f"| run | 1 thread s | {nt} threads s | speed-up | sweep speed-up (x / y) |",
-            "|---|---|---|---|---|"]
+    table = _doc.Table("run", "1 thread s", f"{nt} threads s", "speed-up",
+                       "sweep speed-up (x / y)")
     for name, method, params in runs:
         scene = cases.prepare(name, params, method).scene
         best = {}
@@ -52,12 +50,11 @@ def main(argv=None):
         one, many = best[1], best[nt]
         sw = [f"{k.replace('_x', ' x').replace('_y', ' y')} {one[1][k] / many[1][k]:.2f}"
               for k in SWEEPS if k in one[1]]
-        rows.append(f"| {label(name, params)} {method} | {one[0]:.2f} | {many[0]:.2f} | "
-                    f"{one[0] / many[0]:.2f} | {', '.join(sw)} |")
-        print(rows[-1], flush=True)
+        table.row(f"{label(name, params)} {method}", f"{one[0]:.2f}", f"{many[0]:.2f}",
+                  f"{one[0] / many[0]:.2f}", ", ".join(sw))
     _doc.publish(a, "threads", f"sum of the stage times of whole runs, best of {a.repeat}, "
                  f"1 and {nt} threads alternated; " +
-                 "; ".join(f"{label(n, p)} {m}" for n, m, p in runs), rows)
+                 "; ".join(f"{label(n, p)} {m}" for n, m, p in runs), table)
 
 
 if __name__ == "__main__":
