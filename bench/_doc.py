@@ -59,10 +59,12 @@ def cpu_model() -> str:
 
 
 def machine_line(sizes: str) -> str:
-    """One line: the date, the machine and the sizes the block's numbers are from."""
+    """One line: the date, the machine, its load when the block is written (the cores are
+    shared: a load above os.cpu_count() slows every timing) and the sizes the numbers are
+    from."""
     today = datetime.date.today().isoformat()
-    return (f"*Measured {today} on {cpu_model()}, os.cpu_count() = {os.cpu_count()}; "
-            f"{sizes}.*")
+    return (f"*Measured {today} on {cpu_model()}, os.cpu_count() = {os.cpu_count()}, load "
+            f"average {os.getloadavg()[0]:.1f}; {sizes}.*")
 
 
 def parser(doc: str, default_doc: Path) -> argparse.ArgumentParser:
