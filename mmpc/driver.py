@@ -84,8 +84,8 @@ def resolve_effects(scene: Scene):
 def check_threads(n) -> int:
     """Threads for the line-parallel sweeps: an integer in [1, MAX_THREADS]. Results do not
     depend on it (the lines are independent and particles made in a sweep are put in line
-    order). One by default: on this 2-core machine two threads made grid-only runs 1.2-1.4x
-    faster but particle runs 0.85-1.04x (bench/threads.py)."""
+    order). One by default: the measured gain of a second thread is in docs/performance.md
+    (bench/threads.py)."""
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= MAX_THREADS:
         raise SceneError(f"threads: got {n!r}, allowed an integer in [1, {MAX_THREADS}]")
     return int(n)
