@@ -83,8 +83,8 @@ def test_a_checkpoint_continues_bit_for_bit_without_seeding(monkeypatch, name, e
         full.step(full.choose_dt(sc.control.t_end))
     for _ in range(3):
         part.step(part.choose_dt(sc.control.t_end))
-    import mmpc.particles
-    monkeypatch.setattr(mmpc.particles, "seed", lambda *a, **k: pytest.fail("seeded"))
+    import mmpc.seeding
+    monkeypatch.setattr(mmpc.seeding, "seed", lambda *a, **k: pytest.fail("seeded"))
     monkeypatch.setattr(mmpc.state.State, "paint", lambda *a, **k: pytest.fail("painted"))
     again = Hydro.from_checkpoint(sc, part.checkpoint())
     for _ in range(3):
