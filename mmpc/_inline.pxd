@@ -178,9 +178,8 @@ cdef inline void remnant_bounds(double* b, double[:, :, ::1] prev, double[:, :, 
     """The bounds b of settle() for material m in cell (r, j) of a sweep's line: the old states
     of j - 1 (kept in prev[:, m, r] by the caller's cell loop), j and j + 1 where they held it as more
     than a remnant (1e-9 of the cell); if none did, where they held any (a remnant's state was
-    bounded when it was made). Without this fallback a remnant of 4e-18 of a cell, between
-    cells without the material in the other sweep, took the raw quotient of two cancelled
-    energy sums: e = 6e12 in the grid-only shell at cfl 0.45, NaN two steps later."""
+    bounded when it was made), so that a remnant between cells without the material is bounded
+    too (tests/stability/test_hard_cases.py, test_shell_grid_full_resolution_small_step)."""
     cdef double thr = 1e-9
     while True:  # with the remnant threshold, then (if no neighbour passed it) without
         b[0] = 1e300
@@ -202,9 +201,8 @@ cdef inline void settle(double V0, double M0, double through_v, double through_m
     """A material's density rn and specific energy en in a cell after a sweep from its volume
     vm, mass mm and energy em (V0, M0: before; through_*: the absolute face fluxes; vcell: the
     cell's volume). A remnant -- below REMNANT of what passed through, or below 1e-12 of the
-    cell, where the quotients are noise (a water remnant of 1e-321 of a cell reached a density
-    of 1e308 in the particle storm) -- gets rn, en bounded by b (widen) and the volume mm / rn:
-    mass exact, the energy changed by the remnant's mass times the correction. No mass:
+    cell, where the quotients are noise -- gets rn, en bounded by b (widen) and the volume
+    mm / rn: mass exact, the energy changed by the remnant's mass times the correction. No mass:
     rn = en = 0."""
     cdef double r
     if vm[0] < 0.0:
@@ -228,6 +226,93 @@ cdef inline void settle(double V0, double M0, double through_v, double through_m
     en[0] = b[2] if r < b[2] else (b[3] if r > b[3] else r)
     vm[0] = mm[0] / rn[0]
     em[0] = mm[0] * en[0]
+
+
+# ---- the grid-form cell update of a sweep, shared by _multi and _particles ----------------------
+# After a sweep's face fluxes, its cell update walks the cells of its lines in memory order
+# (walk()); on each line, prev[:, m, r] holds the old state of the cell before (remnant_bounds).
+
+ctypedef struct CellSums:
+    # what a cell's materials hold after the sweep: volume, mass, energy (mass from materials
+    # with mass only)
+    double v
+    double m
+    double e
+
+
+cdef inline Py_ssize_t cell_walk(double[:, :, ::1] prev, Py_ssize_t nm, Py_ssize_t r0,
+                                 Py_ssize_t r1, Py_ssize_t NC, bint along,
+                                 Py_ssize_t* inner) noexcept nogil:
+    """Start the cell update of the lines [r0, r1) of NC cells: no cell before the first on any
+    line (prev[0] = 0). Returns the walk's outer extent; inner <- its inner one (walk())."""
+    cdef Py_ssize_t r, m
+    for r in range(r0, r1):
+        for m in range(nm):
+            prev[0, m, r] = 0.0
+    inner[0] = NC if along else r1 - r0
+    return r1 - r0 if along else NC
+
+
+cdef inline void sweep_cell(bint along, Py_ssize_t r0, Py_ssize_t a, Py_ssize_t b, bint first,
+                            double[:, :] vol, double[:, :] own, double[:, :] other,
+                            Py_ssize_t* r, Py_ssize_t* j, double* pv, double* vpost,
+                            CellSums* tot) noexcept nogil:
+    """Cell (r, j) of step (a, b) of the cell walk (walk()): pv its volume as the sweep starts
+    (swept_volume), vpost after the sweep's fluxes own; its sums tot start at 0
+    (add_material())."""
+    walk(along, r0, a, b, r, j)
+    pv[0] = swept_volume(first, vol, own, other, r[0], j[0])
+    vpost[0] = pv[0] + own[r[0], j[0]] - own[r[0], j[0] + 1]
+    tot.v = 0.0
+    tot.m = 0.0
+    tot.e = 0.0
+
+
+cdef inline void add_material(CellSums* tot, double vm, double mm, double em) noexcept nogil:
+    """A material's volume vm, mass mm and energy em after the sweep into its cell's sums."""
+    tot.v += vm
+    if mm > 0.0:
+        tot.m += mm
+        tot.e += em
+
+
+cdef inline double grid_material(double pv, double vpost, double dv, double dm, double de,
+                                 double[:, :, ::1] prev, double[:, :, :] vf,
+                                 double[:, :, :] rho_m, double[:, :, :] e_m,
+                                 double[:, :, :] fv, double[:, :, :] fm, double[:, :, :] fe,
+                                 Py_ssize_t m, Py_ssize_t r, Py_ssize_t j, double* vm,
+                                 double* mm, double* em) noexcept nogil:
+    """Material m's grid form in cell (r, j) after a sweep (pv, vpost: the cell's volume before
+    and after it): its old content, plus the face fluxes fv, fm, fe in at face j and out at
+    j + 1, plus, where dv > 0, the volume dv, mass dm and energy de of particles deleted into
+    it; then settle() within remnant_bounds(). vm, mm, em <- its volume, mass and energy;
+    rho_m, e_m <- its density and specific energy, vf <- its volume (the caller normalises);
+    prev[:, m, r] <- the cell's old state (for the next cell). Returns the old mass."""
+    cdef double vf_old = vf[m, r, j], rho_old = rho_m[m, r, j], e_old = e_m[m, r, j]
+    cdef double V0 = vf[m, r, j] * pv
+    cdef double M0 = rho_m[m, r, j] * V0
+    cdef double thv = fabs(fv[m, r, j]) + fabs(fv[m, r, j + 1])
+    cdef double thm = fabs(fm[m, r, j]) + fabs(fm[m, r, j + 1])
+    cdef double rn = 0.0, en = 0.0  # (settle() sets both)
+    cdef double bnd[4]
+    vm[0] = V0 + fv[m, r, j] - fv[m, r, j + 1]
+    mm[0] = M0 + fm[m, r, j] - fm[m, r, j + 1]
+    em[0] = M0 * e_m[m, r, j] + fe[m, r, j] - fe[m, r, j + 1]
+    if dv > 0.0:
+        vm[0] += dv
+        mm[0] += dm
+        em[0] += de
+        thv += dv
+        thm += dm
+    remnant_bounds(bnd, prev, vf, rho_m, e_m, m, r, j)
+    settle(V0, M0, thv, thm, vpost, vm, mm, em, bnd, &rn, &en)
+    prev[0, m, r] = vf_old
+    prev[1, m, r] = rho_old
+    prev[2, m, r] = e_old
+    rho_m[m, r, j] = rn
+    e_m[m, r, j] = en
+    vf[m, r, j] = vm[0]
+    return M0
 
 
 # ---- PPM (Colella & Woodward 1984; docs/method.md, "PPM remap") --------------------------------

@@ -5,17 +5,100 @@
 # energy (cells, ghost layers as in _lagrange.pyx). eosp: (nmat, 5) rows (gamma, rho0, c0, n,
 # is_void). Cell totals rho (mass / volume) and e (energy / mass) are kept consistent with them.
 # A single-material scene never calls these kernels.
+# The kernels take their arrays grouped by role (docs/decisions.md, "Multi-material kernels:
+# arrays by role"): Materials (the state's material and cell arrays), MaterialEOS (the EOS
+# parameters, the material pressures, the PdV's scratch), SweepFaces (one sweep direction's
+# face arrays), SweepWork (the sweeps' per-thread scratch) and _lagrange.GridAxes.
 
 from libc.math cimport sqrt, fabs
 
 from cython.parallel cimport prange
 
-from mmpc._inline cimport (clamp, conc_class, conc_fill, cut, eos_c2, eos_p, floored,
-                            material_flux, positive5, ppm_face, remnant_bounds, settle,
-                            swept_volume, walk)
+import numpy as np
+
+from mmpc._inline cimport (CellSums, add_material, cell_walk, clamp, conc_class, conc_fill, cut,
+                            eos_c2, eos_p, floored, grid_material, material_flux, positive5,
+                            ppm_face, swept_volume, sweep_cell, walk)
+from mmpc._lagrange cimport GridAxes
 
 cdef double VF_SOUND = 1e-4   # fractions below this do not limit the time step (they carry
 #                              less than 1e-4 of the cell pressure)
+
+
+cdef class Materials:
+    """A multi-material state's cell arrays as the kernels take them: per material vf, rho_m,
+    e_m (nmat, lines, cells) and the cell totals rho, e (lines, cells) kept consistent with
+    them. Materials.of(state): the state's (C-contiguous, what the PdV takes); transposed():
+    the same arrays with the cells' two axes swapped (the y sweep's lines are the columns).
+    `arrays` keeps what was given, by name."""
+    cdef readonly dict arrays
+    cdef double[:, :, :] vf, rho_m, e_m
+    cdef double[:, :] rho, e
+
+    def __init__(self, vf, rho_m, e_m, rho, e):
+        self.arrays = dict(vf=vf, rho_m=rho_m, e_m=e_m, rho=rho, e=e)
+        self.vf = vf
+        self.rho_m = rho_m
+        self.e_m = e_m
+        self.rho = rho
+        self.e = e
+
+    @staticmethod
+    def of(state):
+        return Materials(state.vf, state.rho_m, state.e_m, state.rho, state.e)
+
+    def transposed(self):
+        return Materials(**{k: a.swapaxes(-1, -2) for k, a in self.arrays.items()})
+
+
+cdef class MaterialEOS:
+    """The materials' equations of state as the PdV takes them: eosp (nmat, 5) rows (gamma,
+    rho0, c0, n, is_void), pm (nmat, NY, NX) each material's pressure; dvm (nmat), its own
+    scratch (split_dv)."""
+    cdef double[:, ::1] eosp
+    cdef double[:, :, ::1] pm
+    cdef double[::1] dvm
+
+    def __init__(self, double[:, ::1] eosp, double[:, :, ::1] pm):
+        self.eosp = eosp
+        self.pm = pm
+        self.dvm = np.zeros(eosp.shape[0])
+
+
+cdef class SweepFaces:
+    """One sweep direction's face arrays, indexed [line, face along the sweep] (the y sweep's
+    are the transposed views): own (lines, cells+1) the step's face volume fluxes along the
+    sweep, other (lines+1, cells) those across (the first sweep's pre-sweep volume,
+    _inline.swept_volume); out: fv, fm, fe (nmat, lines, cells+1) each material's volume, mass
+    and energy flux, mf, ef (lines, cells+1) their sums. `arrays` keeps what was given."""
+    cdef readonly dict arrays
+    cdef double[:, :] own, other, mf, ef
+    cdef double[:, :, :] fv, fm, fe
+
+    def __init__(self, own, other, mf, ef, fv, fm, fe):
+        self.arrays = dict(own=own, other=other, mf=mf, ef=ef, fv=fv, fm=fm, fe=fe)
+        self.own = own
+        self.other = other
+        self.mf = mf
+        self.ef = ef
+        self.fv = fv
+        self.fm = fm
+        self.fe = fe
+
+
+cdef class SweepWork:
+    """The multi-material sweeps' scratch, allocated once: avail, cls (threads, >= nmat) one row
+    per block of lines (rows of at least 128 bytes, so that two threads never write one cache
+    line); prev (3, nmat, lines) the previous cell's old vf, rho_m, e_m on each line
+    (_inline.grid_material)."""
+    cdef double[:, ::1] avail
+    cdef int[:, ::1] cls
+    cdef double[:, :, ::1] prev
+
+    def __init__(self, int threads, int nmat, shape):
+        self.avail = np.zeros((threads, max(16, nmat)))
+        self.cls = np.zeros((threads, max(32, nmat)), np.int32)
+        self.prev = np.zeros((3, nmat, max(shape[0], shape[1])))
 
 
 def eos_mm(double[:, :, ::1] vf, double[:, :, ::1] rho_m, double[:, :, ::1] e_m,
@@ -75,21 +158,36 @@ cdef inline void split_dv(double dV, double vol, Py_ssize_t k, Py_ssize_t i,
             dvm[m] = dV * vf[m, k, i]
 
 
-def pdv_mm(bint predict, double dt, double[:, :, ::1] vf, double[:, :, ::1] rho_m,
-           double[:, :, ::1] e_m, double[:, ::1] eosp, double[:, :, ::1] pm,
-           double[:, ::1] q, double[:, ::1] ux0, double[:, ::1] uy0,
-           double[:, ::1] vfx, double[:, ::1] vfy,
-           double[::1] dxc, double[::1] dyc, double[::1] rc, double[::1] ry,
-           double[:, ::1] p, double[:, ::1] rho, double[:, ::1] e, double[::1] dvm,
-           int k0, int k1, int i0, int i1):
-    """Equal-divergence PdV in mixed cells; each material works with its own pressure.
+def pdv_mm_predict(double dt, Materials mats, MaterialEOS eos, double[:, ::1] q,
+                   double[:, ::1] ux0, double[:, ::1] uy0, GridAxes axes, double[:, ::1] p,
+                   int k0, int k1, int i0, int i1):
+    """The PdV predictor in mixed cells (equal divergence; each material works with its own
+    pressure): the half-step volume change from the node velocities ux0, uy0 at n;
+    eos.pm <- the material pressures at n+1/2 and p <- the sum of their fractions times them
+    (nothing else written)."""
+    _pdv_mm(True, dt, mats, eos, q, ux0, uy0, None, None, axes, p, k0, k1, i0, i1)
 
-    predict: the half-step volume change from u0; pm <- material pressures at n+1/2 and
-    p <- sum of their fractions times them (nothing else written).
-    corrector (predict false): the full step with the face fluxes vfx, vfy and pm(n+1/2):
-    vf, rho_m, e_m, rho, e <- the Lagrangian state (fractions change only where void closes).
-    dvm: work array of length nmat.
-    """
+
+def pdv_mm_correct(Materials mats, MaterialEOS eos, double[:, ::1] q, double[:, ::1] vfx,
+                   double[:, ::1] vfy, GridAxes axes, int k0, int k1, int i0, int i1):
+    """The PdV corrector in mixed cells: the full step with the face fluxes vfx, vfy and
+    eos.pm(n+1/2): mats' vf, rho_m, e_m, rho, e <- the Lagrangian state (fractions change only
+    where void closes)."""
+    _pdv_mm(False, 0.0, mats, eos, q, None, None, vfx, vfy, axes, None, k0, k1, i0, i1)
+
+
+cdef int _pdv_mm(bint predict, double dt, Materials mats, MaterialEOS eos, double[:, ::1] q,
+                 double[:, ::1] ux0, double[:, ::1] uy0, double[:, ::1] vfx,
+                 double[:, ::1] vfy, GridAxes axes, double[:, ::1] p, int k0, int k1, int i0,
+                 int i1) except -1:
+    """pdv_mm_predict (predict: ux0, uy0, p given) or pdv_mm_correct (vfx, vfy given)."""
+    cdef double[:, :, ::1] vf = <object> mats.vf, rho_m = <object> mats.rho_m
+    cdef double[:, :, ::1] e_m = <object> mats.e_m
+    cdef double[:, ::1] rho = <object> mats.rho, e = <object> mats.e
+    cdef double[:, ::1] eosp = eos.eosp
+    cdef double[:, :, ::1] pm = eos.pm
+    cdef double[::1] dvm = eos.dvm
+    cdef double[::1] dxc = axes.dxc, dyc = axes.dyc, rc = axes.rc, ry = axes.ry
     cdef Py_ssize_t m, k, i, nm = vf.shape[0]
     cdef double vol, dV, vm, mm, r1, e1, pc, mtot, etot, vnew
     with nogil:
@@ -136,18 +234,17 @@ def pdv_mm(bint predict, double dt, double[:, :, ::1] vf, double[:, :, ::1] rho_
                 else:
                     rho[k, i] = mtot / vnew
                     e[k, i] = etot / mtot if mtot > 0.0 else 0.0
+    return 0
 
 
-def advect_mm(bint first, int order, double[:, :, :] vf, double[:, :, :] rho_m,
-              double[:, :, :] e_m, double[:, :] own, double[:, :] other, double[:, :] vol,
-              double[:, :] mf, double[:, :] ef, double[:, :, :] fv, double[:, :, :] fm,
-              double[:, :, :] fe, double[:, :] rho, double[:, :] e, double[:, ::1] avail,
-              int[:, ::1] cls, int r0, int r1, double[:, :, ::1] prev):
+def advect_mm(bint first, int order, Materials mats, double[:, :] vol, SweepFaces faces,
+              SweepWork work, int r0, int r1):
     """One directional sweep of every material, on lines r in [r0, r1) (rows for the x sweep;
-    the y sweep passes every array transposed, so a line is a column).
+    the y sweep passes every array transposed, so a line is a column: mats.transposed(), the
+    y SweepFaces, vol.T).
 
-    own (lines, cells+1): this sweep's face volume fluxes; other (lines+1, cells): the other
-    direction's, for the pre-sweep volume of the first sweep; vol: cell volumes.
+    faces: this sweep's face volume fluxes own (lines, cells+1), the other direction's other
+    (lines+1, cells) for the pre-sweep volume of the first sweep; vol: cell volumes.
     Each face's flux is filled from the donor's materials by the concentration method: first
     those also in the acceptor, then the others, last those only on the donor's far side; never
     more of a material than the donor holds; materials of one class share pro rata. Within the
@@ -156,31 +253,29 @@ def advect_mm(bint first, int order, double[:, :, :] vf, double[:, :, :] rho_m,
     Each material's mass and energy flux: its donor state plus, for order 2, the limited
     correction (material_flux); order 3, PPM where the five cells around the donor hold it
     (ppm_material), else as order 2.
-    Out: fv, fm, fe (nmat, lines, cells+1) material volume, mass, energy fluxes; mf, ef their
-    sums; vf, rho_m, e_m, rho, e updated in place. avail, cls (blocks, nmat): work, one row per
-    block of lines; the lines are cut into that many blocks, run on as many threads (the
-    lines are independent: the result does not depend on the blocks);
-    prev (3, nmat, lines): work (the previous cell's old vf, rho_m, e_m, per line).
+    Out: faces.fv, fm, fe (nmat, lines, cells+1) material volume, mass, energy fluxes; mf, ef
+    their sums; mats' vf, rho_m, e_m, rho, e updated in place. work (SweepWork): one row of
+    avail, cls per block of lines; the lines are cut into that many blocks, run on as many
+    threads (the lines are independent: the result does not depend on the blocks).
     A material whose remaining mass or volume is a round-off remnant of what passed through the
     cell (below REMNANT of it: it has just left) gets its density and specific energy bounded by
-    the old values of the cell and its two neighbours, its volume following from the mass: the
-    quotient of two cancelled sums is otherwise noise (an e of 1e12 blew up the shell at the
-    symmetry plane, seen at 110^2 to t = 0.6). Mass is exact; the energy changes by the
+    the old values of the cell and its two neighbours, its volume following from the mass
+    (_inline.grid_material): the quotient of two cancelled sums is noise, so a remnant's
+    state never leaves the range its neighbours held. Mass is exact; the energy changes by the
     remnant's mass times the correction.
     """
-    cdef Py_ssize_t blk, nb = avail.shape[0]
+    cdef Py_ssize_t blk, nb = work.avail.shape[0]
     if nb > r1 - r0:
         nb = r1 - r0
     if nb <= 1:
         with nogil:
-            _mm_lines(first, order, vf, rho_m, e_m, own, other, vol, mf, ef, fv, fm, fe, rho, e,
-                      &avail[0, 0], &cls[0, 0], r0, r1, prev)
+            _mm_lines(first, order, mats, vol, faces, &work.avail[0, 0], &work.cls[0, 0], r0,
+                      r1, work.prev)
         return
     with nogil:
         for blk in prange(nb, num_threads=nb, schedule="static"):
-            _mm_lines(first, order, vf, rho_m, e_m, own, other, vol, mf, ef, fv, fm, fe, rho, e,
-                      &avail[blk, 0], &cls[blk, 0], cut(r0, r1, blk, nb),
-                      cut(r0, r1, blk + 1, nb), prev)
+            _mm_lines(first, order, mats, vol, faces, &work.avail[blk, 0], &work.cls[blk, 0],
+                      cut(r0, r1, blk, nb), cut(r0, r1, blk + 1, nb), work.prev)
 
 
 cdef inline bint ppm_material(double fvol, double sgn, double vD, double[:, :, :] vf,
@@ -214,17 +309,20 @@ cdef inline bint ppm_material(double fvol, double sgn, double vD, double[:, :, :
     return True
 
 
-cdef void _mm_lines(bint first, int order, double[:, :, :] vf, double[:, :, :] rho_m,
-                    double[:, :, :] e_m, double[:, :] own, double[:, :] other, double[:, :] vol,
-                    double[:, :] mf, double[:, :] ef, double[:, :, :] fv, double[:, :, :] fm,
-                    double[:, :, :] fe, double[:, :] rho, double[:, :] e, double* av, int* cl,
-                    Py_ssize_t rb0, Py_ssize_t rb1, double[:, :, ::1] prev) noexcept nogil:
+cdef void _mm_lines(bint first, int order, Materials mats, double[:, :] vol, SweepFaces faces,
+                    double* av, int* cl, Py_ssize_t rb0, Py_ssize_t rb1,
+                    double[:, :, ::1] prev) noexcept nogil:
     """advect_mm on the lines [rb0, rb1) (one block), av, cl its work."""
-    cdef Py_ssize_t nm = vf.shape[0], NC = vf.shape[2], r = 0, j = 0, m, D, A, U, c, a, b
-    cdef Py_ssize_t outer, inner
-    cdef double f, sgn, pvD, pv, vpost, vm, mm, em, vsum, msum, esum
-    cdef double M0, V0, rn = 0.0, en = 0.0  # set by walk() / settle() before they are read
-    cdef double bnd[4]
+    cdef double[:, :, :] vf = mats.vf, rho_m = mats.rho_m, e_m = mats.e_m
+    cdef double[:, :] rho = mats.rho, e = mats.e
+    cdef double[:, :] own = faces.own, other = faces.other, mf = faces.mf, ef = faces.ef
+    cdef double[:, :, :] fv = faces.fv, fm = faces.fm, fe = faces.fe
+    cdef Py_ssize_t nm = vf.shape[0], NC = vf.shape[2], m, D, A, U, c, a, b, outer, inner
+    cdef Py_ssize_t r = 0, j = 0  # set by walk() / sweep_cell() before they are read
+    cdef double f, sgn, pvD
+    cdef CellSums tot
+    cdef double pv = 0.0, vpost = 0.0, vm = 0.0, mm = 0.0, em = 0.0  # set by sweep_cell() and
+    #                                                                 grid_material() likewise
     cdef double pv5[5]
     # lines are independent: walk them in memory order (the y sweep's transposed arrays are
     # contiguous across lines, so there the faces and cells go line-interleaved)
@@ -263,45 +361,21 @@ cdef void _mm_lines(bint first, int order, double[:, :, :] vf, double[:, :, :] r
                                   &fm[m, r, j], &fe[m, r, j])
                 mf[r, j] += fm[m, r, j]
                 ef[r, j] += fe[m, r, j]
-    for r in range(rb0, rb1):
-        for m in range(nm):
-            prev[0, m, r] = 0.0
-    outer = rb1 - rb0 if along else NC
-    inner = NC if along else rb1 - rb0
+    # the cells: every material in grid form
+    outer = cell_walk(prev, nm, rb0, rb1, NC, along, &inner)
     for a in range(outer):
         for b in range(inner):
-            walk(along, rb0, a, b, &r, &j)
-            pv = swept_volume(first, vol, own, other, r, j)
-            vpost = pv + own[r, j] - own[r, j + 1]
-            vsum = 0.0
-            msum = 0.0
-            esum = 0.0
+            sweep_cell(along, rb0, a, b, first, vol, own, other, &r, &j, &pv, &vpost, &tot)
             for m in range(nm):
-                V0 = vf[m, r, j] * pv
-                M0 = rho_m[m, r, j] * V0
-                vm = V0 + fv[m, r, j] - fv[m, r, j + 1]
-                mm = M0 + fm[m, r, j] - fm[m, r, j + 1]
-                em = M0 * e_m[m, r, j] + fe[m, r, j] - fe[m, r, j + 1]
-                remnant_bounds(bnd, prev, vf, rho_m, e_m, m, r, j)
-                prev[0, m, r] = vf[m, r, j]
-                prev[1, m, r] = rho_m[m, r, j]
-                prev[2, m, r] = e_m[m, r, j]
-                settle(V0, M0, fabs(fv[m, r, j]) + fabs(fv[m, r, j + 1]),
-                       fabs(fm[m, r, j]) + fabs(fm[m, r, j + 1]), vpost, &vm, &mm, &em,
-                       bnd, &rn, &en)
-                rho_m[m, r, j] = rn
-                e_m[m, r, j] = en
-                vf[m, r, j] = vm  # volume for now; normalised below
-                vsum += vm
-                if mm > 0.0:
-                    msum += mm
-                    esum += em
+                grid_material(pv, vpost, 0.0, 0.0, 0.0, prev, vf, rho_m, e_m, fv, fm, fe, m, r,
+                              j, &vm, &mm, &em)  # vf <- the volume for now; normalised below
+                add_material(&tot, vm, mm, em)
             for m in range(nm):
-                vf[m, r, j] = vf[m, r, j] / vsum if vsum > 0.0 else 0.0
-                if vsum > 0.0 and vsum != vpost:  # keep the mass in the final volume
-                    rho_m[m, r, j] *= vsum / vpost
-            rho[r, j] = msum / vpost
-            e[r, j] = esum / msum if msum > 0.0 else 0.0
+                vf[m, r, j] = vf[m, r, j] / tot.v if tot.v > 0.0 else 0.0
+                if tot.v > 0.0 and tot.v != vpost:  # keep the mass in the final volume
+                    rho_m[m, r, j] *= tot.v / vpost
+            rho[r, j] = tot.m / vpost
+            e[r, j] = tot.e / tot.m if tot.m > 0.0 else 0.0
 
 
 def ke_to_materials(double[:, ::1] dk, double[:, :, ::1] vf, double[:, :, ::1] rho_m,

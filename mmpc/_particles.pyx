@@ -20,8 +20,9 @@ from cython.parallel cimport prange
 import numpy as np
 
 from mmpc._boxes cimport box_cut, box_measure
-from mmpc._inline cimport (clamp, conc_class, conc_fill, conc_fill_class, cut, material_flux,
-                            remnant_bounds, settle, swept_volume, walk)
+from mmpc._inline cimport (CellSums, add_material, cell_walk, clamp, conc_class, conc_fill,
+                            conc_fill_class, cut, grid_material, material_flux, swept_volume,
+                            sweep_cell, walk)
 
 
 # "no value yet" of a max-combined history variable, below any value one takes (the combine by
@@ -811,33 +812,24 @@ cdef void _cells(SweepGrid g, double[:, :, ::1] prev, bint first, int method, Py
     cdef int[::1] is_pmat = g.is_pmat, hmax = g.hmax
     cdef int[:, :] has_p = g.has_p, pband = g.pband
     cdef Py_ssize_t nm = vf.shape[0], NC = vf.shape[2], nh = hg.shape[0], ng = g.ng
-    cdef Py_ssize_t m, outer, inner, a, b, r = 0, j = 0  # r, j: set by walk()
-    cdef double pv, vpost, take
-    cdef double vsum, msum, esum, vmm, mmm, emm, vgrid, vpart, scale
-    cdef double M0, V0, thv, thm, vf_old, rho_old, e_old, rn = 0.0, en = 0.0  # rn, en: settle()
-    cdef double bnd[4]
+    cdef Py_ssize_t m, outer, inner = 0, a, b, r = 0, j = 0  # set by cell_walk(), walk()
+    cdef double take, vgrid, vpart, scale, M0
+    cdef CellSums tot
+    cdef double pv = 0.0, vpost = 0.0, vmm = 0.0, mmm = 0.0, emm = 0.0  # set by sweep_cell(),
+    #                                                                  grid_material()
     # cell update
-    for r in range(r0, r1):
-        for m in range(nm):
-            prev[0, m, r] = 0.0
-    outer = r1 - r0 if along else NC
-    inner = NC if along else r1 - r0
+    outer = cell_walk(prev, nm, r0, r1, NC, along, &inner)
     for a in range(outer):
         for b in range(inner):
-            walk(along, r0, a, b, &r, &j)
-            pv = swept_volume(first, vol, own, other, r, j)
-            vpost = pv + own[r, j] - own[r, j + 1]
-            vsum = 0.0
-            msum = 0.0
-            esum = 0.0
+            sweep_cell(along, r0, a, b, first, vol, own, other, &r, &j, &pv, &vpost, &tot)
             vgrid = 0.0
             vpart = 0.0
             for m in range(nm):
-                vf_old = vf[m, r, j]
-                rho_old = rho_m[m, r, j]
-                e_old = e_m[m, r, j]
                 if is_pmat[m] and (pband[r, j] >> m) & 1:
                     # on particles here: the particles' sums (§8)
+                    prev[0, m, r] = vf[m, r, j]
+                    prev[1, m, r] = rho_m[m, r, j]
+                    prev[2, m, r] = e_m[m, r, j]
                     vmm = pV[m, r, j]
                     mmm = pM[m, r, j]
                     emm = pE[m, r, j]
@@ -848,39 +840,20 @@ cdef void _cells(SweepGrid g, double[:, :, ::1] prev, bint first, int method, Py
                     else:
                         rho_m[m, r, j] = 0.0
                         e_m[m, r, j] = 0.0
+                    vf[m, r, j] = vmm
                 else:
-                    V0 = vf[m, r, j] * pv
-                    M0 = rho_m[m, r, j] * V0
-                    vmm = V0 + fv[m, r, j] - fv[m, r, j + 1]
-                    mmm = M0 + fm[m, r, j] - fm[m, r, j + 1]
-                    emm = M0 * e_m[m, r, j] + fe[m, r, j] - fe[m, r, j + 1]
-                    thv = fabs(fv[m, r, j]) + fabs(fv[m, r, j + 1])
-                    thm = fabs(fm[m, r, j]) + fabs(fm[m, r, j + 1])
+                    # grid form; where particles came over, conflict (a): they are deleted into
+                    # it (their sums join its content)
+                    M0 = grid_material(pv, vpost, pV[m, r, j], pM[m, r, j], pE[m, r, j], prev,
+                                       vf, rho_m, e_m, fv, fm, fe, m, r, j, &vmm, &mmm, &emm)
                     if pV[m, r, j] > 0.0:
-                        # conflict (a): particles that came over are deleted into the grid
-                        vmm += pV[m, r, j]
-                        mmm += pM[m, r, j]
-                        emm += pE[m, r, j]
-                        thv += pV[m, r, j]
-                        thm += pM[m, r, j]
                         gone[m, r, j] = 1  # (0 from the sums above)
                     if is_pmat[m] and ng <= j < NC - ng and mmm > 0.0:
                         _grid_history(hg, hf, hp, hmax, nh, m, r, j, M0, mmm,
                                       fm[m, r, j] > 0.0, fm[m, r, j + 1] < 0.0,
                                       pV[m, r, j] > 0.0)
-                    remnant_bounds(bnd, prev, vf, rho_m, e_m, m, r, j)
-                    settle(V0, M0, thv, thm, vpost, &vmm, &mmm, &emm, bnd, &rn, &en)
-                    rho_m[m, r, j] = rn
-                    e_m[m, r, j] = en
                     vgrid += vmm
-                prev[0, m, r] = vf_old
-                prev[1, m, r] = rho_old
-                prev[2, m, r] = e_old
-                vf[m, r, j] = vmm
-                vsum += vmm
-                if mmm > 0.0:
-                    msum += mmm
-                    esum += emm
+                add_material(&tot, vmm, mmm, emm)
             if method == PIC and vpart > 0.0:
                 # the particles keep their volumes (so pure advection keeps every material's)
                 # and the grid materials take the rest of the cell, their masses kept; only
@@ -901,9 +874,9 @@ cdef void _cells(SweepGrid g, double[:, :, ::1] prev, bint first, int method, Py
                 for m in range(nm):
                     if pV[m, r, j] > 0.0 and not gone[m, r, j]:
                         vf[m, r, j] *= scale
-                vsum = vpost
+                tot.v = vpost
             for m in range(nm):
-                vf[m, r, j] = vf[m, r, j] / vsum if vsum > 0.0 else 0.0
+                vf[m, r, j] = vf[m, r, j] / tot.v if tot.v > 0.0 else 0.0
                 # the density that keeps the material's mass in its final volume
                 vmm = vf[m, r, j] * vpost
                 if pV[m, r, j] > 0.0:
@@ -912,10 +885,10 @@ cdef void _cells(SweepGrid g, double[:, :, ::1] prev, bint first, int method, Py
                     else:
                         rho_m[m, r, j] = pM[m, r, j] / vmm if vmm > 0.0 else 0.0
                         ratio[m, r, j] = vmm / pV[m, r, j]
-                elif vmm > 0.0 and vsum != vpost:
-                    rho_m[m, r, j] *= vsum / vpost
-            rho[r, j] = msum / vpost
-            e[r, j] = esum / msum if msum > 0.0 else 0.0
+                elif vmm > 0.0 and tot.v != vpost:
+                    rho_m[m, r, j] *= tot.v / vpost
+            rho[r, j] = tot.m / vpost
+            e[r, j] = tot.e / tot.m if tot.m > 0.0 else 0.0
 
 
 cdef void _move(Parts P, Py_ssize_t src, Py_ssize_t dst, Py_ssize_t cnt) noexcept nogil:

@@ -5,8 +5,6 @@ ids. The result must not depend on the walk or the threads: here every grid arra
 is handed over in the other memory order (same values), which makes the x sweep walk
 interleaved and the y sweep line by line, or the run takes 1 or 3 threads, and the runs must
 agree bit for bit."""
-import inspect
-
 import numpy as np
 import pytest
 
@@ -36,20 +34,18 @@ def flipped_sweep(kernel):
     return call
 
 
-def flipped(kernel, keep):
-    """kernel with every array argument of two or more axes in the other memory order but the
-    arguments named in keep (those typed C-contiguous); results back into the caller's arrays."""
-    names = list(inspect.signature(kernel).parameters)
-
-    def call(*args):
-        new = list(args)
-        for i, a in enumerate(args):
-            if isinstance(a, np.ndarray) and a.ndim >= 2 and names[i] not in keep:
-                new[i] = other_order(a)
-        out = kernel(*new)
-        for i, a in enumerate(args):
-            if new[i] is not a:
-                a[...] = new[i]
+def flipped_mm(kernel):
+    """advect_mm with every array of its Materials and SweepFaces and its cell volumes in the
+    other memory order (its SweepWork is its own, C-contiguous); the results go back into the
+    caller's arrays."""
+    def call(first, order, mats, vol, faces, work, r0, r1):
+        m = {k: other_order(a) for k, a in mats.arrays.items()}
+        f = {k: other_order(a) for k, a in faces.arrays.items()}
+        out = kernel(first, order, _multi.Materials(**m), other_order(vol),
+                     _multi.SweepFaces(**f), work, r0, r1)
+        for given, new in ((mats.arrays, m), (faces.arrays, f)):
+            for k, a in given.items():
+                a[...] = new[k]
         return out
     return call
 
@@ -64,17 +60,15 @@ def final(res):
     return arrays
 
 
-# advect_mm's arguments typed C-contiguous (::1) in their last axis, which keep their order (see
-# mmpc/_multi.pyx). A wrong name shows as the kernel refusing a non-contiguous array, not as a
-# pass. particle_sweep's grid-side arrays are all strided (its C-contiguous work is its own).
-MULTI_KEEP = {"avail", "cls", "prev"}
+# advect_mm's Materials, SweepFaces and cell volumes and particle_sweep's grid-side arrays are
+# all typed strided (their C-contiguous work is their own: SweepWork, ParticleWork).
 
 
 @pytest.mark.parametrize("method", ["grid", "mpm", "pic"])
 def test_the_walk_does_not_change_the_result(monkeypatch, method):
     ref = final(run_case("cross", method=method, nx=40, ny=40, t_end=2.0))
     monkeypatch.setattr(_particles, "particle_sweep", flipped_sweep(_particles.particle_sweep))
-    monkeypatch.setattr(_multi, "advect_mm", flipped(_multi.advect_mm, MULTI_KEEP))
+    monkeypatch.setattr(_multi, "advect_mm", flipped_mm(_multi.advect_mm))
     got = final(run_case("cross", method=method, nx=40, ny=40, t_end=2.0))
     for a, b in zip(ref, got):
         assert a.shape == b.shape

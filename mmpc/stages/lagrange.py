@@ -28,17 +28,11 @@ def eos_viscosity_dt(h, dt=None, first=False):
     return dt
 
 
-def _pdv_materials(h, dt, predict):
-    """The multi-material PdV (equal-divergence closure): predictor or corrector."""
-    s, g, c, ws = h.state, h.state.geom, h.setup, h.ws
-    _multi.pdv_mm(predict, dt, s.vf, s.rho_m, s.e_m, c.eosp, ws.pm, s.q, s.ux, s.uy, ws.vfx,
-                  ws.vfy, g.dxc, g.dyc, g.rc, g.ry, s.p, s.rho, s.e, ws.dvm, *c.cells)
-
-
 def pdv_predict(h, dt, first):
     s, c = h.state, h.setup
-    if c.multi:
-        _pdv_materials(h, dt, True)
+    if c.multi:  # the equal-divergence closure
+        _multi.pdv_mm_predict(dt, _multi.Materials.of(s), h.ws.eos_mm, s.q, s.ux, s.uy, c.axes,
+                              s.p, *c.cells)
     else:
         _lagrange.pdv_predict(dt, s.rho, s.e, s.p, s.q, s.ux, s.uy, c.axes, c.eos, *c.cells)
     h.halos.cells("p")
@@ -67,7 +61,8 @@ def save_materials(h, dt, first):
 def pdv_correct(h, dt, first):
     s, c, ws = h.state, h.setup, h.ws
     if c.multi:
-        _pdv_materials(h, dt, False)
+        _multi.pdv_mm_correct(_multi.Materials.of(s), ws.eos_mm, s.q, ws.vfx, ws.vfy, c.axes,
+                              *c.cells)
     else:
         _lagrange.pdv_correct(s.rho, s.e, s.p, s.q, ws.vfx, ws.vfy, c.axes, s.rho, s.e, *c.cells)
 

@@ -25,17 +25,15 @@ def advect_cells_y(h, dt, first):
 
 
 def advect_materials_x(h, dt, first):
-    s, g, ws = h.state, h.state.geom, h.ws
-    _multi.advect_mm(first, h.setup.order, s.vf, s.rho_m, s.e_m, ws.vfx, ws.vfy, g.vol,
-                     ws.mfx, ws.efx, *ws.fx, s.rho, s.e, ws.avail_t, ws.cls_t,
-                     *h.setup.lines["x"], ws.prev)
+    s, ws = h.state, h.ws
+    _multi.advect_mm(first, h.setup.order, _multi.Materials.of(s), s.geom.vol, ws.mm_faces["x"],
+                     ws.mm_work, *h.setup.lines["x"])
 
 
 def advect_materials_y(h, dt, first):
-    s, g, ws = h.state, h.state.geom, h.ws
-    _multi.advect_mm(first, h.setup.order, _T(s.vf), _T(s.rho_m), _T(s.e_m), ws.vfy.T,
-                     ws.vfx.T, g.vol.T, ws.mfy.T, ws.efy.T, *[_T(a) for a in ws.fy],
-                     s.rho.T, s.e.T, ws.avail_t, ws.cls_t, *h.setup.lines["y"], ws.prev)
+    s, ws = h.state, h.ws
+    _multi.advect_mm(first, h.setup.order, _multi.Materials.of(s).transposed(), s.geom.vol.T,
+                     ws.mm_faces["y"], ws.mm_work, *h.setup.lines["y"])
 
 
 def book_x(h, dt, first):

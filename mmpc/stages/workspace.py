@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import _lagrange, _particles
+from .. import _lagrange, _multi, _particles
 from ..history import codes as history_codes
 from ..scene import Scene, Void
 from ..state import G
@@ -74,14 +74,16 @@ class Workspace:
             self.dk = z((NY + 1, NX + 1))  # kinetic energy the remap lost, per node mass
         if setup.multi:
             self.pm = z((nm, NY, NX))  # per-material pressure
-            self.dvm = z(nm)
-            # per-thread work of the line-parallel sweeps (one row a block of lines; rows of
-            # at least 128 bytes, so that two threads never write one cache line)
-            self.avail_t = z((threads, max(16, nm)))
-            self.cls_t = z((threads, max(32, nm)), np.int32)
-            self.prev = z((3, nm, max(NY, NX)))  # per line
+            self.eos_mm = _multi.MaterialEOS(setup.eosp, self.pm)  # the multi-material PdV's
             self.fx = [z((nm, NY, NX + 1)) for _ in range(3)]  # material volume, mass, energy
             self.fy = [z((nm, NY + 1, NX)) for _ in range(3)]
+        if "advect_materials_x" in names:  # the multi-material sweeps' face arrays and work
+            T = lambda a: a.swapaxes(-1, -2)
+            self.mm_faces = {
+                "x": _multi.SweepFaces(self.vfx, self.vfy, self.mfx, self.efx, *self.fx),
+                "y": _multi.SweepFaces(self.vfy.T, self.vfx.T, self.mfy.T, self.efy.T,
+                                       *map(T, self.fy))}
+            self.mm_work = _multi.SweepWork(threads, nm, shape)
         if scene.particles.active:
             nh = len(scene.particles.history)
             self.pwork = _particles.ParticleWork(threads, nm, (NY, NX))  # per thread and cell
