@@ -54,53 +54,37 @@ def halo_cells(double[:, ::1] a, int[::1] mode, double[::1] val, int G):
                     a[G + ny + j, i] = val[3]
 
 
-cdef inline void _node_side_x(double[:, ::1] u, int mode, double val, Py_ssize_t k,
-                              Py_ssize_t b, Py_ssize_t s, int G) noexcept nogil:
-    """Ghost nodes b + s*(j+1), j < G, of node row k; boundary node b; s = -1 left, +1 right."""
+cdef inline void _node_side(double* u, Py_ssize_t st, int mode, double val, Py_ssize_t b,
+                            Py_ssize_t s, int G) noexcept nogil:
+    """One side of a line of nodes u[0], u[st], u[2 st], ... (a node row: st = 1; a node
+    column: st = the rows' stride): ghost nodes b + s*(j+1), j < G; boundary node b; s = -1
+    the low side (left, bottom), +1 the high side (right, top)."""
     cdef Py_ssize_t j
     if mode == NODE_ODD:
-        u[k, b] = 0.0
+        u[b * st] = 0.0
         for j in range(G):
-            u[k, b + s * (j + 1)] = -u[k, b - s * (j + 1)]
+            u[(b + s * (j + 1)) * st] = -u[(b - s * (j + 1)) * st]
     elif mode == NODE_EVEN:
         for j in range(G):
-            u[k, b + s * (j + 1)] = u[k, b - s * (j + 1)]
+            u[(b + s * (j + 1)) * st] = u[(b - s * (j + 1)) * st]
     elif mode == NODE_COPY:
         for j in range(G):
-            u[k, b + s * (j + 1)] = u[k, b]
+            u[(b + s * (j + 1)) * st] = u[b * st]
     else:  # NODE_FIXED
-        u[k, b] = val
+        u[b * st] = val
         for j in range(G):
-            u[k, b + s * (j + 1)] = val
-
-
-cdef inline void _node_side_y(double[:, ::1] u, int mode, double val, Py_ssize_t i,
-                              Py_ssize_t b, Py_ssize_t s, int G) noexcept nogil:
-    cdef Py_ssize_t j
-    if mode == NODE_ODD:
-        u[b, i] = 0.0
-        for j in range(G):
-            u[b + s * (j + 1), i] = -u[b - s * (j + 1), i]
-    elif mode == NODE_EVEN:
-        for j in range(G):
-            u[b + s * (j + 1), i] = u[b - s * (j + 1), i]
-    elif mode == NODE_COPY:
-        for j in range(G):
-            u[b + s * (j + 1), i] = u[b, i]
-    else:  # NODE_FIXED
-        u[b, i] = val
-        for j in range(G):
-            u[b + s * (j + 1), i] = val
+            u[(b + s * (j + 1)) * st] = val
 
 
 def halo_nodes(double[:, ::1] u, int[::1] mode, double[::1] val, int G):
     """One velocity component on the nodes (NY+1, NX+1)."""
     cdef Py_ssize_t NY = u.shape[0] - 1, NX = u.shape[1] - 1, k, i
     cdef Py_ssize_t nx = NX - 2 * G, ny = NY - 2 * G
+    cdef Py_ssize_t row = u.strides[0] // sizeof(double)  # a node column's stride
     with nogil:
         for k in range(G, G + ny + 1):
-            _node_side_x(u, mode[0], val[0], k, G, -1, G)
-            _node_side_x(u, mode[1], val[1], k, G + nx, 1, G)
+            _node_side(&u[k, 0], 1, mode[0], val[0], G, -1, G)
+            _node_side(&u[k, 0], 1, mode[1], val[1], G + nx, 1, G)
         for i in range(NX + 1):
-            _node_side_y(u, mode[2], val[2], i, G, -1, G)
-            _node_side_y(u, mode[3], val[3], i, G + ny, 1, G)
+            _node_side(&u[0, i], row, mode[2], val[2], G, -1, G)
+            _node_side(&u[0, i], row, mode[3], val[3], G + ny, 1, G)

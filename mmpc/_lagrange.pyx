@@ -33,6 +33,18 @@ cdef class GridAxes:
         self.ry = ry
 
 
+cdef inline double corner_max(double[:, ::1] u, Py_ssize_t k, Py_ssize_t i) noexcept nogil:
+    """The largest |u| over the four nodes of cell (k, i)."""
+    cdef double m = fabs(u[k, i]), t
+    t = fabs(u[k, i + 1])
+    if t > m: m = t
+    t = fabs(u[k + 1, i])
+    if t > m: m = t
+    t = fabs(u[k + 1, i + 1])
+    if t > m: m = t
+    return m
+
+
 def eos_visc_dt(double[:, ::1] rho, double[:, ::1] e, double[:, ::1] p, double[:, ::1] cs,
                 double[:, ::1] q, double[:, ::1] ux, double[:, ::1] uy, GridAxes axes,
                 double[::1] eos, DtParams prm, int k0, int k1, int i0, int i1,
@@ -49,7 +61,7 @@ def eos_visc_dt(double[:, ::1] rho, double[:, ::1] e, double[:, ::1] p, double[:
     at least the flow speed is DT_SOUND, else DT_VELOCITY; the volume change DT_DIVERGENCE).
     """
     cdef Py_ssize_t k, i
-    cdef double dt = 1e300, dtc, du, dv, div, dvt, J, L, r, c2, ceff, uxm, uym, t
+    cdef double dt = 1e300, dtc, du, dv, div, dvt, J, L, r, c2, ceff, uxm, uym
     cdef double dx, dy, vol
     cdef double gam = eos[0], rho0 = eos[1], c0 = eos[2], nexp = eos[3]
     cdef double cq = prm.q_quad, cl = prm.q_lin, cfl = prm.cfl, dvmax = prm.dvol_max
@@ -82,20 +94,8 @@ def eos_visc_dt(double[:, ::1] rho, double[:, ::1] e, double[:, ::1] p, double[:
                 else:
                     q[k, i] = 0.0
                 ceff = sqrt(c2 + 2.0 * q[k, i] / r) if r > 0.0 else 0.0
-                uxm = fabs(ux[k, i])
-                t = fabs(ux[k, i + 1])
-                if t > uxm: uxm = t
-                t = fabs(ux[k + 1, i])
-                if t > uxm: uxm = t
-                t = fabs(ux[k + 1, i + 1])
-                if t > uxm: uxm = t
-                uym = fabs(uy[k, i])
-                t = fabs(uy[k, i + 1])
-                if t > uym: uym = t
-                t = fabs(uy[k + 1, i])
-                if t > uym: uym = t
-                t = fabs(uy[k + 1, i + 1])
-                if t > uym: uym = t
+                uxm = corner_max(ux, k, i)
+                uym = corner_max(uy, k, i)
                 if ceff + uxm > 0.0:
                     dtc = cfl * dx / (ceff + uxm)
                     if dtc < dt:
