@@ -103,6 +103,10 @@ LONG = [
                          ids=[f"{c}-{m or 'grid'}-{v or ''}-{'-'.join(map(str, p.values()))}"
                               for c, m, v, p in LONG])
 def test_long(case, method, coverage, params):
+    # the grid shell at 110^2 to t = 0.6 guards the remnant bounds of the multi-material sweep
+    # (_inline.grid_material): a round-off remnant of shell material leaving a cell at the
+    # symmetry plane once took e = 1.7e12 from the quotient of two cancelled sums, NaN past
+    # t = 0.25
     r, w = hard(case, method, coverage, **params)
     assert r.summary["complete"] and w.rho_min > 0 and w.mass_err <= MASS_TOL
 
@@ -136,6 +140,8 @@ def test_particle_storm(coverage):
 
 @pytest.mark.slow
 def test_particle_storm_long():
+    # 10^4 steps guard the remnant rule of _inline.settle below 1e-12 of the cell: a water
+    # remnant of 1e-321 of a cell once reached a density of 1e308 here
     w = Watch()
     r = run_case("vortex", method="mpm", on_step=w, t_end=40.0, outputs=1)
     assert r.summary["steps"] >= 10_000 and w.pmax <= 4 * 4 * 1600
