@@ -28,9 +28,9 @@ cdef double VF_SOUND = 1e-4   # fractions below this do not limit the time step 
 cdef class Materials:
     """A multi-material state's cell arrays as the kernels take them: per material vf, rho_m,
     e_m (nmat, lines, cells) and the cell totals rho, e (lines, cells) kept consistent with
-    them. Materials.of(state): the state's (C-contiguous, what the PdV takes); transposed():
-    the same arrays with the cells' two axes swapped (the y sweep's lines are the columns).
-    `arrays` keeps what was given, by name."""
+    them. Materials.of(state): the state's; transposed(): the same arrays with the cells' two
+    axes swapped (the y sweep's lines are the columns). `arrays` keeps what was given, by
+    name."""
     cdef readonly dict arrays
     cdef double[:, :, :] vf, rho_m, e_m
     cdef double[:, :] rho, e
@@ -131,7 +131,7 @@ def eos_mm(double[:, :, ::1] vf, double[:, :, ::1] rho_m, double[:, :, ::1] e_m,
 
 
 cdef inline void split_dv(double dV, double vol, Py_ssize_t k, Py_ssize_t i,
-                          double[:, :, ::1] vf, double[:, ::1] eosp, double* dvm,
+                          double[:, :, :] vf, double[:, ::1] eosp, double* dvm,
                           Py_ssize_t nm) noexcept nogil:
     """Share the cell's Lagrangian volume change dV among its materials: equal divergence
     (dV_m = vf_m dV), except that compression is taken by the void first."""
@@ -176,14 +176,13 @@ def pdv_mm_correct(Materials mats, MaterialEOS eos, double[:, ::1] q, double[:, 
     _pdv_mm(False, 0.0, mats, eos, q, None, None, vfx, vfy, axes, None, k0, k1, i0, i1)
 
 
-cdef int _pdv_mm(bint predict, double dt, Materials mats, MaterialEOS eos, double[:, ::1] q,
-                 double[:, ::1] ux0, double[:, ::1] uy0, double[:, ::1] vfx,
-                 double[:, ::1] vfy, GridAxes axes, double[:, ::1] p, int k0, int k1, int i0,
-                 int i1) except -1:
+cdef void _pdv_mm(bint predict, double dt, Materials mats, MaterialEOS eos, double[:, ::1] q,
+                  double[:, ::1] ux0, double[:, ::1] uy0, double[:, ::1] vfx,
+                  double[:, ::1] vfy, GridAxes axes, double[:, ::1] p, int k0, int k1, int i0,
+                  int i1) noexcept:
     """pdv_mm_predict (predict: ux0, uy0, p given) or pdv_mm_correct (vfx, vfy given)."""
-    cdef double[:, :, ::1] vf = <object> mats.vf, rho_m = <object> mats.rho_m
-    cdef double[:, :, ::1] e_m = <object> mats.e_m
-    cdef double[:, ::1] rho = <object> mats.rho, e = <object> mats.e
+    cdef double[:, :, :] vf = mats.vf, rho_m = mats.rho_m, e_m = mats.e_m
+    cdef double[:, :] rho = mats.rho, e = mats.e
     cdef double[:, ::1] eosp = eos.eosp
     cdef double[:, :, ::1] pm = eos.pm
     cdef double[::1] dvm = eos.dvm
@@ -234,7 +233,6 @@ cdef int _pdv_mm(bint predict, double dt, Materials mats, MaterialEOS eos, doubl
                 else:
                     rho[k, i] = mtot / vnew
                     e[k, i] = etot / mtot if mtot > 0.0 else 0.0
-    return 0
 
 
 def advect_mm(bint first, int order, Materials mats, double[:, :] vol, SweepFaces faces,

@@ -133,8 +133,8 @@ cdef class ParticleWork:
     reorder_new's permutation; fstart (faces + 1): reorder_new's counts; avail, cls, onp, pmf:
     one row per thread (a block of lines), rows of at least 128 bytes so that two threads never
     write one cache line; base, end, cuts: the blocks' ranges; prev (3, nmat, lines): the
-    previous cell's grid-form state on each line (_inline.settle); upx, upy (capacity), M, Px,
-    Py (cells): _plagrange.move's velocities and momentum sums."""
+    previous cell's grid-form state on each line (_inline.grid_material); upx, upy (capacity),
+    M, Px, Py (cells): _plagrange.move's velocities and momentum sums."""
 
     def __init__(self, int threads, int nmat, shape):
         cdef Py_ssize_t NY = shape[0], NX = shape[1]
