@@ -8,10 +8,6 @@ from .. import _multi, _plagrange, _remap
 from ..state import G
 
 
-def _T(a):
-    return a.transpose(0, 2, 1)
-
-
 def advect_cells_x(h, dt, first):
     s, ws, c = h.state, h.ws, h.setup
     _remap.advect_cells(first, c.order, c.sweeps["x"], s.rho, s.e, ws.vfx, ws.vfy, ws.mfx,
