@@ -1,4 +1,4 @@
-"""Grind time of the single-material hydro step: ns per cell per step, one thread.
+"""Grind time of the single-material solver step: ns per cell per step, one thread.
 
 The seed's point blast (one material, r-z) at N x N cells; the loop of choose_dt + step is
 timed after one warm-up step. Beside it, a memory-bandwidth baseline measured in the same run:
@@ -18,7 +18,7 @@ import numpy as np
 
 import _doc
 from mmpc import cases
-from mmpc.driver import Hydro
+from mmpc.solver import Solver
 
 # arrays read + written per step, kernel by kernel (cells, nodes and faces count alike):
 ARRAY_PASSES = {
@@ -38,7 +38,7 @@ CLOVERLEAF = {120: "~95", 480: "~120", 960: "~190"}
 
 
 def grind(n, steps):
-    h = Hydro(cases.prepare("blast", {"nx": n, "ny": n, "materials": 1, "ppc": 1},
+    h = Solver(cases.prepare("blast", {"nx": n, "ny": n, "materials": 1, "ppc": 1},
                             "grid").scene)
     h.step(h.choose_dt(1e9))  # warm-up
     h.timer = type(h.timer)()

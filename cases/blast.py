@@ -128,9 +128,9 @@ def peak_pressures(result, lo=0.3, hi=0.9):
     exact post-shock pressure p_s(r0) = 8 E / (25 (g+1) alpha r0^3) and the history variables
     they carry (peak_pressure, peak_cell_pressure if declared). Needs history origin_x,
     origin_y and peak_pressure."""
-    P = result.hydro.part
+    P = result.solver.part
     H = {k: P.h[v, :P.n] for v, k in enumerate(P.history)}
-    sed = exact(result.hydro.scene)
+    sed = exact(result.solver.scene)
     R = sed.shock_radius(result.state.t)
     r0 = np.hypot(H["origin_x"], H["origin_y"])
     sel = (r0 > lo * R) & (r0 < hi * R)

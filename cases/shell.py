@@ -57,8 +57,8 @@ class MeanGasDensity:
         self.best, self.t_best = -1.0, 0.0
         self.history = []
 
-    def __call__(self, hydro):
-        s = hydro.state
+    def __call__(self, solver):
+        s = solver.state
         g = s.geom
         I = (0,) + g.interior
         vg = s.vf[I] * g.vol[g.interior]

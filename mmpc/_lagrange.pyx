@@ -19,7 +19,7 @@ from libc.math cimport sqrt, fabs
 
 from mmpc._inline cimport eos_c2, eos_p
 
-# DtControl's names (Hydro.dt_control)
+# DtControl's names (Solver.dt_control)
 DT_CONTROL_NAMES = {DT_SOUND: "sound", DT_VELOCITY: "velocity", DT_DIVERGENCE: "divergence"}
 
 

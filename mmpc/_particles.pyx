@@ -26,7 +26,7 @@ from mmpc._inline cimport (CellSums, add_material, cell_walk, clamp, conc_class,
 
 
 # "no value yet" of a max-combined history variable, below any value one takes (the combine by
-# max starts from it; mmpc.driver and mmpc.particles use it too)
+# max starts from it; mmpc.solver and mmpc.particles use it too)
 NO_VALUE = -1e300
 cdef double NONE = NO_VALUE
 
@@ -222,7 +222,7 @@ cdef double SLIVER = 1e-12
 cdef double PWEIGHT = 0.25
 # room the sweep needs per face beyond one split per particle and face side: a slab from the
 # nearest particle per filling stage (four classes and the last) and one particle per material
-# entering from the grid form (conflict b); driver.Hydro.particle_sweep reserves it
+# entering from the grid form (conflict b); solver.Solver.particle_sweep reserves it
 cdef Py_ssize_t FACE_ROOM = 5
 # under PIC the grid materials of a cell with particles keep at least this share of the cell
 # (the particles take the rest; _cells)

@@ -26,10 +26,10 @@ def estimate(scene) -> dict:
     nmat = len(scene.materials)
     cells = (g.nx + 2 * G) * (g.ny + 2 * G)
     grid = cells * (CELL_BYTES + MATERIAL_CELL_BYTES * nmat)
-    po = scene.particles
+    spec = scene.particles
     particles = 0
-    if po.materials and po.method != "grid":
-        particles = PARTICLE_GROWTH * po.ppc * g.nx * g.ny
+    if spec.materials and spec.method != "grid":
+        particles = PARTICLE_GROWTH * spec.ppc * g.nx * g.ny
     memory = grid + particles * PARTICLE_BYTES
     # a snapshot: cell arrays (3 + 2 per material) and the node velocity, in doubles, and
     # 12 point arrays a particle; one per output plus the initial one, and the checkpoint

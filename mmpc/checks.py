@@ -14,9 +14,9 @@ class InvariantError(FloatingPointError):
     pass
 
 
-def invariants(hydro):
+def invariants(solver):
     """Finite fields, non-negative densities, fractions in [0, 1] summing to 1."""
-    s = hydro.state
+    s = solver.state
     g = s.geom
     I = g.interior
     for name in ("rho", "e", "ux", "uy", "rho_m", "e_m"):  # (material,) cell or node
@@ -41,32 +41,32 @@ def invariants(hydro):
 PARTICLE_VOL_TOL = 1e-12  # V_xi = sum V_p per cell, relative to the cell volume: round-off
 
 
-def particle_invariants(hydro):
+def particle_invariants(solver):
     """With particles: positive particle volumes, at most the cap per cell; under MPM, every
     cell and particle material all on particles (V_xi = sum V_p) or none of it (§6). Classical
     PIC has no such identity: a particle goes whole to the cell its centre is in, so a cell's
     particles can hold more or less than its material (docs/method.md, "Sweep")."""
-    invariants(hydro)
-    P = hydro.part
+    invariants(solver)
+    P = solver.part
     if P is None:
         return
-    s = hydro.state
+    s = solver.state
     g = s.geom
     n = P.n
     if n and P.vol[:n].min() <= 0:
         raise InvariantError(f"step {s.step}: particle volume {P.vol[:n].min():.3e} <= 0")
     I = g.interior
-    for m in hydro.pmats:
+    for m in solver.pmats:
         sel = P.mat[:n] == m
         V = np.zeros(s.rho.shape)
         C = np.zeros(s.rho.shape, np.int64)
         np.add.at(V, (P.pk[:n][sel], P.pi[:n][sel]), P.vol[:n][sel])
         np.add.at(C, (P.pk[:n][sel], P.pi[:n][sel]), 1)
         Vc = s.vf[m] * g.vol
-        on = ((hydro.pband >> m) & 1).astype(bool)
+        on = ((solver.pband >> m) & 1).astype(bool)
         has = C > 0
         bad = has[I] & (np.abs(V - Vc)[I] > PARTICLE_VOL_TOL * g.vol[I])
-        if bad.any() and hydro.scene.particles.method == "mpm":
+        if bad.any() and solver.scene.particles.method == "mpm":
             k, i = np.argwhere(bad)[0]
             raise InvariantError(f"step {s.step}: material {m} cell ({k}, {i}): sum of particle "
                                  f"volumes {V[I][k, i]:.17g} != its volume {Vc[I][k, i]:.17g}")
@@ -74,6 +74,6 @@ def particle_invariants(hydro):
             raise InvariantError(f"step {s.step}: material {m} on particles outside its band")
         if (on & (Vc > PARTICLE_VOL_TOL * g.vol) & ~has)[I].any():
             raise InvariantError(f"step {s.step}: material {m} in its band without particles")
-        if C.max() > hydro.scene.particles.nmax:
+        if C.max() > solver.scene.particles.nmax:
             raise InvariantError(f"step {s.step}: {C.max()} particles of material {m} in a cell, "
-                                 f"cap {hydro.scene.particles.nmax}")
+                                 f"cap {solver.scene.particles.nmax}")

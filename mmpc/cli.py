@@ -68,10 +68,10 @@ def cmd_run(args):
             out = folder.run_folder(out, overwrite=args.overwrite, dry=True)
     scene = case.scene
     if args.explain:
-        from .driver import Hydro, resolve_effects
+        from .solver import Solver, resolve_effects
         gas, why = resolve_effects(scene)
         print(f"# gas dynamics {'on' if gas else 'off'} ({why})")
-        for name in Hydro.stage_names(scene):
+        for name in Solver.stage_names(scene):
             print(name)
         return 0
     check_budget(scene, out)
@@ -194,7 +194,7 @@ def main(argv=None):
     if getattr(args, "max_steps", None) is not None and args.max_steps < 1:
         return _fail(f"--max-steps: got {args.max_steps}, allowed [1, inf)")
     if getattr(args, "threads", None) is not None:
-        from .driver import MAX_THREADS
+        from .solver import MAX_THREADS
         if not 1 <= args.threads <= MAX_THREADS:
             return _fail(f"--threads: got {args.threads}, allowed [1, {MAX_THREADS}]")
     try:

@@ -24,7 +24,7 @@ class ParticleStore:
         self.next_id = 0
         self.cap = cap
         from .history import names
-        self.history = names(history)  # the variables' names (their combine rules: Hydro)
+        self.history = names(history)  # the variables' names (their combine rules: Solver)
         for name, dt in FIELDS.items():
             setattr(self, name, np.zeros(cap, dt))
         self.h = np.zeros((len(self.history), cap))

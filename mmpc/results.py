@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from . import io
-from .driver import Hydro
+from .solver import Solver
 from .scene import Scene
 from .stages.boundaries import SIDES
 from .state import State
@@ -21,22 +21,22 @@ class Result:
     object; fields(), particles() and to_pyvista() give its arrays without ghost cells."""
     state: State
     summary: dict
-    hydro: Hydro = field(repr=False)
+    solver: Solver = field(repr=False)
 
     def fields(self) -> dict:
         """Interior arrays by name (copies): cell arrays (ny, nx) as in the grid snapshots,
         `velocity` at the nodes (ny+1, nx+1, 3)."""
-        return fields_of(self.hydro)
+        return fields_of(self.solver)
 
     def particles(self) -> dict:
         """The particles' arrays by name (x, y and those of particles_NNNN.vtp); empty
         arrays for a run without particles."""
-        return particles_of(self.hydro)
+        return particles_of(self.solver)
 
     def to_pyvista(self):
         """(grid, particles): a pyvista RectilinearGrid (StructuredGrid for a moving mesh)
         with the cell and point arrays, and a PolyData of the particles (None without)."""
-        return to_pyvista(self.hydro)
+        return to_pyvista(self.solver)
 
 
 def particle_arrays(part, state: State):
@@ -133,50 +133,50 @@ class Output:
 class Snapshot:
     """The state at an output time (on_output's argument): valid during the call only."""
     t: float
-    hydro: Hydro = field(repr=False)
+    solver: Solver = field(repr=False)
 
     def fields(self):
-        return fields_of(self.hydro)
+        return fields_of(self.solver)
 
     def particles(self):
-        return particles_of(self.hydro)
+        return particles_of(self.solver)
 
 
-def fields_of(hydro: Hydro) -> dict:
+def fields_of(solver: Solver) -> dict:
     """Interior arrays by name, copies: the snapshot's cell arrays (ny, nx) and the node
     velocity (ny+1, nx+1, 3)."""
-    cells, points = snapshot_fields(hydro.state, hydro.scene)
+    cells, points = snapshot_fields(solver.state, solver.scene)
     return {k: np.array(v) for k, v in {**cells, **points}.items()}
 
 
-def particles_of(hydro: Hydro) -> dict:
+def particles_of(solver: Solver) -> dict:
     """The particles' point arrays (x, y and those of particles_NNNN.vtp), copies; empty
     arrays without particles."""
-    part = hydro.part
+    part = solver.part
     if part is None:
         return {"x": np.zeros(0), "y": np.zeros(0)}
     out = {"x": part.x[:part.n].copy(), "y": part.y[:part.n].copy()}
-    out.update({k: np.array(v) for k, v in particle_arrays(part, hydro.state).items()})
+    out.update({k: np.array(v) for k, v in particle_arrays(part, solver.state).items()})
     return out
 
 
 
-def totals(hydro: Hydro):
+def totals(solver: Solver):
     """(mass, total energy, per material (mass, energy)) of the grid."""
-    s = hydro.state
+    s = solver.state
     return s.mass(), s.internal_energy() + s.kinetic_energy(), material_totals(s)
 
 
-def summary(hydro: Hydro, scene: Scene, *, method, case, wall, interrupted, totals0, n_initial,
+def summary(solver: Solver, scene: Scene, *, method, case, wall, interrupted, totals0, n_initial,
             analyse=None, monitor=None, command=None, stopped_by=None) -> dict:
     """summary.json's contents (docs: the contract); analyse's failure is recorded, not raised."""
-    s = hydro.state
+    s = solver.state
     mass0, energy0, mat0 = totals0
-    mass, energy, mat = totals(hydro)
-    part = hydro.part
+    mass, energy, mat = totals(solver)
+    part = solver.part
     pcount = {"initial": n_initial, "final": part.n if part else 0,
-              "max": hydro.n_max if part else 0}
-    out_m = hydro.mass_out_m
+              "max": solver.n_max if part else 0}
+    out_m = solver.mass_out_m
     ana, failed = {}, None
     if analyse is not None and not interrupted:
         try:
@@ -193,7 +193,7 @@ def summary(hydro: Hydro, scene: Scene, *, method, case, wall, interrupted, tota
         "nx": scene.grid.nx, "ny": scene.grid.ny, "t_end": scene.control.t_end, "t": s.t,
         "steps": s.step, "wall_s": round(wall, 4), "complete": not interrupted,
         "params": dict(scene.params),
-        "effects": {"gas_dynamics": hydro.gas, "why": hydro.gas_reason,
+        "effects": {"gas_dynamics": solver.gas, "why": solver.gas_reason,
                     "viscosity": scene.effects.viscosity},
         "materials": [{
             "name": m.name,
@@ -204,17 +204,17 @@ def summary(hydro: Hydro, scene: Scene, *, method, case, wall, interrupted, tota
             "energy0": mat0[j][1], "energy": mat[j][1],
             "mass_out": dict(zip(SIDES, out_m[j].tolist())),
         } for j, m in enumerate(scene.materials)],
-        "internal_energy_out": dict(zip(SIDES, hydro.ie_out.tolist())),
+        "internal_energy_out": dict(zip(SIDES, solver.ie_out.tolist())),
         "total_energy0": energy0, "total_energy": energy,
         # energy the kinetic-energy return's floor added (Numerics.ke_floor; cold gas only)
-        "energy_floor_added": hydro.ke_floor_added,
+        "energy_floor_added": solver.ke_floor_added,
         "particles": pcount,
         "density_min": float(rho.min()), "density_max": float(rho.max()),
         "errors": ana.get("errors", {}), "diagnostics": ana.get("diagnostics", {}),
-        "stages": hydro.timer.report(),
-        "threads": hydro.threads,  # of the line-parallel sweeps (the results do not depend on it)
+        "stages": solver.timer.report(),
+        "threads": solver.threads,  # of the line-parallel sweeps (the results do not depend on it)
         # what limited the last step (sound, velocity or divergence) and in which cell [k, i]
-        "dt_control": _dt_control(hydro),
+        "dt_control": _dt_control(solver),
     }
     summary.update(provenance(command))
     if failed:
@@ -242,14 +242,15 @@ def provenance(command=None) -> dict:
             "command": list(command) if command is not None else None}
 
 
-def to_pyvista(hydro: Hydro):
+def to_pyvista(solver: Solver):
     """The run's state as pyvista objects (Result.to_pyvista)."""
     import pyvista as pv
-    s = hydro.state
+    s = solver.state
     g = s.geom
-    cells, points = snapshot_fields(s, hydro.scene)
-    if hydro.lag is not None:
-        X, Y = hydro.lag.X, hydro.lag.Y  # (ny+1, nx+1); transposed, pyvista's points run x fastest
+    cells, points = snapshot_fields(s, solver.scene)
+    if solver.moving_mesh is not None:
+        mesh = solver.moving_mesh
+        X, Y = mesh.X, mesh.Y  # (ny+1, nx+1); transposed, pyvista's points run x fastest
         grid = pv.StructuredGrid(X.T, Y.T, np.zeros_like(X.T))
     else:
         grid = pv.RectilinearGrid(g.xn[g.interior_nodes[1]], g.yn[g.interior_nodes[0]],
@@ -261,8 +262,8 @@ def to_pyvista(hydro: Hydro):
         grid.point_data[k] = v.reshape(-1, v.shape[-1]) if v.ndim == 3 else v.ravel()
     grid.field_data["TimeValue"] = [s.t]
     cloud = None
-    if hydro.part is not None:
-        p = particles_of(hydro)
+    if solver.part is not None:
+        p = particles_of(solver)
         xyz = np.column_stack([p["x"], p["y"], np.zeros(len(p["x"]))])
         cloud = pv.PolyData(xyz)
         for k, v in p.items():
@@ -272,11 +273,11 @@ def to_pyvista(hydro: Hydro):
     return grid, cloud
 
 
-def _dt_control(hydro):
-    c = hydro.dt_control
+def _dt_control(solver):
+    c = solver.dt_control
     if c is None:
         return None
     from .state import G
     name, k, i = c
-    off = 0 if hydro.lag is not None else G  # the moving mesh's indices have no ghosts
+    off = 0 if solver.moving_mesh is not None else G  # the moving mesh's indices have no ghosts
     return {"control": name, "cell": [int(k) - off, int(i) - off]}  # interior [j, i]

@@ -15,7 +15,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from . import io
-from .driver import Hydro
+from .solver import Solver
 from .io import folder
 from .results import (Output, Result, Snapshot, cell_pressure, fields_of,  # noqa: F401
                       particles_of, provenance, summary, totals)
@@ -42,11 +42,11 @@ def _stop_on_signals():
             signal.signal(sig, h)
 
 
-def _save_checkpoint(out, hydro, n_out, wall, writer, totals0, n_initial, scene, case, method,
+def _save_checkpoint(out, solver, n_out, wall, writer, totals0, n_initial, scene, case, method,
                      script=None):
-    """The run's checkpoint (Hydro.checkpoint: state | store | mesh) and the run's metadata,
+    """The run's checkpoint (Solver.checkpoint: state | store | mesh) and the run's metadata,
     atomically: a crash while writing leaves the previous checkpoint whole."""
-    s, part = hydro.state, hydro.part
+    s, part = solver.state, solver.part
     mass0, energy0, mat0 = totals0
     pcount = {"initial": n_initial, "final": part.n if part else 0,
               "max": s.books.n_max if part else 0}
@@ -57,7 +57,7 @@ def _save_checkpoint(out, hydro, n_out, wall, writer, totals0, n_initial, scene,
     if script is not None:  # a restart rebuilds the case from this script, if unchanged
         from .cases import script_hash
         meta.update(script=str(Path(script).resolve()), script_sha256=script_hash(script))
-    io.save_checkpoint(out / CHECKPOINT, hydro.checkpoint(), meta)
+    io.save_checkpoint(out / CHECKPOINT, solver.checkpoint(), meta)
 
 
 def _restore(scene, out, threads):
@@ -69,13 +69,13 @@ def _restore(scene, out, threads):
         arrays = dict(arrays, _step=meta["step"], _mass_out_m=np.array(meta["mass_out_m"]),
                       _n_max=meta["particles"]["max"], _next_id=meta.get("next_id", 0))
         arrays.setdefault("_ke_floor", 0.0)
-    return Hydro.from_checkpoint(scene, arrays, threads=threads), meta
+    return Solver.from_checkpoint(scene, arrays, threads=threads), meta
 
 
 def env_threads() -> int:
     """MMPC_THREADS (`mmpc run --threads N` sets it), else 1."""
     import os
-    from .driver import MAX_THREADS
+    from .solver import MAX_THREADS
     n = os.environ.get("MMPC_THREADS", "").strip()
     if not n:
         return 1
@@ -97,8 +97,8 @@ def run(scene: Scene, out=None, *, method: str = "grid", max_steps: Optional[int
     restart: continue from the checkpoint in `out` (bit for bit as if never stopped).
     analyse(state, scene) -> {"errors": {...}, "diagnostics": {...}} for the summary; if it
     raises, the summary records the failure (`analyse_failed`) and is written all the same.
-    on_step(hydro): called after every step (debug invariants).
-    monitor: a case's per-step diagnostic, called as monitor(hydro) after every step (and once
+    on_step(solver): called after every step (debug invariants).
+    monitor: a case's per-step diagnostic, called as monitor(solver) after every step (and once
     at the start); monitor.diagnostics() is merged into the summary's diagnostics.
     on_output(snapshot): called at the start and at every output time with a Snapshot (t,
     fields(), particles()): an in-memory series.
@@ -133,7 +133,7 @@ def run(scene: Scene, out=None, *, method: str = "grid", max_steps: Optional[int
 class _Start:
     """What the controller continues from: the step object, the outputs written so far, the
     initial totals and particle count, the wall time before this process."""
-    hydro: Hydro
+    solver: Solver
     writer: Optional[Output]
     n_out: int
     totals0: tuple
@@ -144,33 +144,33 @@ class _Start:
 def _start(scene, out, restart, threads, on_output) -> _Start:
     outputs = scene.control.output_times()
     if restart:
-        hydro, meta = _restore(scene, out, threads)
+        solver, meta = _restore(scene, out, threads)
         # outputs already passed (the same as the saved count unless t_end changed)
-        n_out = sum(1 for o in outputs if o <= hydro.state.t)
-        return _Start(hydro, Output(out, meta["entries"]), n_out,
+        n_out = sum(1 for o in outputs if o <= solver.state.t)
+        return _Start(solver, Output(out, meta["entries"]), n_out,
                       (meta["mass0"], meta["energy0"], meta["materials0"]),
                       meta["particles"]["initial"], meta["wall_s"])
-    hydro = Hydro(scene, threads=threads)
+    solver = Solver(scene, threads=threads)
     writer = None
     if out is not None:
         writer = Output(out)
-        writer.write(hydro.state, scene, hydro.part, hydro.lag)
+        writer.write(solver.state, scene, solver.part, solver.moving_mesh)
     if on_output is not None:
-        on_output(Snapshot(hydro.state.t, hydro))
-    return _Start(hydro, writer, 0, totals(hydro), hydro.part.n if hydro.part is not None else 0,
-                  0.0)
+        on_output(Snapshot(solver.state.t, solver))
+    n = solver.part.n if solver.part is not None else 0
+    return _Start(solver, writer, 0, totals(solver), n, 0.0)
 
 
-def _advance(hydro, target, budget, stop, after_step):
+def _advance(solver, target, budget, stop, after_step):
     """Steps until t lands on target (True), or the step budget (a one-element list) runs out
     or a signal arrives first (False)."""
-    s = hydro.state
+    s = solver.state
     while True:
-        dt = hydro.choose_dt(target)
+        dt = solver.choose_dt(target)
         if not (dt > 0 and math.isfinite(dt)):
             raise FloatingPointError(f"time step {dt!r} at t = {s.t}, step {s.step}")
         t_before = s.t
-        hydro.step(dt)
+        solver.step(dt)
         if t_before + dt >= target or dt == target - t_before:
             s.t = target  # land exactly on the output time
         budget[0] -= 1
@@ -179,25 +179,25 @@ def _advance(hydro, target, budget, stop, after_step):
             raise FloatingPointError(f"density or energy not finite at t = {s.t:.6g}, "
                                      f"step {s.step} (run with --check to find the first "
                                      f"bad cell)")
-        after_step(hydro, dt, t_before)
+        after_step(solver, dt, t_before)
         if s.t == target:
             return True
         if budget[0] <= 0 or stop["signal"] is not None:
             return False
 
 
-def _progress_bar(progress, scene, hydro):
+def _progress_bar(progress, scene, solver):
     """A tqdm bar on a terminal, else None; returns (bar, update)."""
     if not (progress and sys.stderr.isatty()):
-        return None, lambda hydro, dt, t_before: None
+        return None, lambda solver, dt, t_before: None
     from tqdm import tqdm
-    bar = tqdm(total=scene.control.t_end, initial=hydro.state.t, unit="t", file=sys.stderr,
+    bar = tqdm(total=scene.control.t_end, initial=solver.state.t, unit="t", file=sys.stderr,
                bar_format="{l_bar}{bar}| t={n:.4g}/{total:.4g} [{elapsed}<{remaining}]{postfix}")
 
-    def update(hydro, dt, t_before):
-        s = hydro.state
+    def update(solver, dt, t_before):
+        s = solver.state
         bar.update(s.t - t_before)
-        npart = f" particles={hydro.part.n}" if hydro.part is not None else ""
+        npart = f" particles={solver.part.n}" if solver.part is not None else ""
         bar.set_postfix_str(f"step={s.step} dt={dt:.3g}{npart}", refresh=False)
     return bar, update
 
@@ -207,32 +207,32 @@ def _run(scene, out, method, max_steps, restart, progress, analyse, on_step, cas
     outputs = scene.control.output_times()
     out = Path(out) if out is not None else None
     st = _start(scene, out, restart, threads, on_output)
-    hydro, writer, n_out = st.hydro, st.writer, st.n_out
+    solver, writer, n_out = st.solver, st.writer, st.n_out
     if monitor is not None:
-        monitor(hydro)
-    bar, show = _progress_bar(progress, scene, hydro)
+        monitor(solver)
+    bar, show = _progress_bar(progress, scene, solver)
 
-    def after_step(hydro, dt, t_before):
+    def after_step(solver, dt, t_before):
         if on_step is not None:
-            on_step(hydro)
+            on_step(solver)
         if monitor is not None:
-            monitor(hydro)
-        show(hydro, dt, t_before)
+            monitor(solver)
+        show(solver, dt, t_before)
 
     budget = [max_steps if max_steps is not None else scene.control.max_steps]
     t0 = time.perf_counter()
     interrupted, stopped_by = False, None
     with _stop_on_signals() as stop:
         while n_out < len(outputs):
-            if _advance(hydro, outputs[n_out], budget, stop, after_step):
+            if _advance(solver, outputs[n_out], budget, stop, after_step):
                 n_out += 1
                 if on_output is not None:
-                    on_output(Snapshot(hydro.state.t, hydro))
+                    on_output(Snapshot(solver.state.t, solver))
                 if writer is not None:
-                    writer.write(hydro.state, scene, hydro.part, hydro.lag)
+                    writer.write(solver.state, scene, solver.part, solver.moving_mesh)
                     # with every snapshot a checkpoint: a run killed later restarts from here
                     if n_out < len(outputs):
-                        _save_checkpoint(out, hydro, n_out,
+                        _save_checkpoint(out, solver, n_out,
                                          time.perf_counter() - t0 + st.wall_before, writer,
                                          st.totals0, st.n_initial, scene, case, method, script)
             if n_out < len(outputs) and (budget[0] <= 0 or stop["signal"] is not None):
@@ -243,11 +243,11 @@ def _run(scene, out, method, max_steps, restart, progress, analyse, on_step, cas
     wall = time.perf_counter() - t0 + st.wall_before
     if bar is not None:
         bar.close()
-    summ = summary(hydro, scene, method=method, case=case, wall=wall, interrupted=interrupted,
+    summ = summary(solver, scene, method=method, case=case, wall=wall, interrupted=interrupted,
                    totals0=st.totals0, n_initial=st.n_initial, analyse=analyse, monitor=monitor,
                    command=command, stopped_by=stopped_by)
     if out is not None:
-        _save_checkpoint(out, hydro, n_out, wall, writer, st.totals0, st.n_initial, scene, case,
+        _save_checkpoint(out, solver, n_out, wall, writer, st.totals0, st.n_initial, scene, case,
                          method, script)
         io.write_json(out / "summary.json", summ)
-    return Result(hydro.state, summ, hydro)
+    return Result(solver.state, summ, solver)

@@ -116,7 +116,7 @@ def blast(out: Path, quick: bool):
         t_end = res.state.t
         counts[f"blast {label}"] = cnt
         r, _, rho = mod.radial_cells(res.state)
-        sed = mod.exact(res.hydro.scene)
+        sed = mod.exact(res.solver.scene)
         R = sed.shock_radius(res.state.t)
         sel = r < 1.5 * R
         ax.plot(r[sel], rho[sel], ".", ms=1.5)
@@ -200,7 +200,7 @@ def history(out: Path, quick: bool):
                     f"path); {inside.sum()} particles")
         R = pk["R"]
     rr = np.geomspace(0.05 * R, R, 200)
-    sed = mod.exact(res.hydro.scene)
+    sed = mod.exact(res.solver.scene)
     ax.loglog(rr, sed.post_shock_pressure_at(rr), "k-", lw=1, label="exact p_s(r0)")
     for f in (0.3, 0.9):
         ax.axvline(f * R, color="0.6", lw=0.6, ls=":")

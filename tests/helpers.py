@@ -53,10 +53,10 @@ def _freeze(res):
     """A shared run is read by many tests: its arrays are made read-only, so a test that
     writes into one fails at once instead of changing what the next test reads."""
     holders = [res.state]
-    if res.hydro.part is not None:
-        holders.append(res.hydro.part)
-    if res.hydro.lag is not None:
-        holders.append(res.hydro.lag)
+    if res.solver.part is not None:
+        holders.append(res.solver.part)
+    if res.solver.moving_mesh is not None:
+        holders.append(res.solver.moving_mesh)
     for h in holders:
         for v in vars(h).values():
             if isinstance(v, np.ndarray):
@@ -144,7 +144,7 @@ def line(heavy=(1.0, 2.0), n=3, ppc=1, u=1.0, **part):
     light grid material elsewhere."""
     from mmpc import (Boundaries, Boundary, Control, Everywhere, Grid, IdealGas, Material,
                       Particles, Rect, Region, Scene)
-    from mmpc.driver import Hydro
+    from mmpc.solver import Solver
     inflow = Boundary("inflow", material="light", rho=1.0, velocity=(u, 0.0))
     spans = heavy if isinstance(heavy, list) else [heavy]
     sc = Scene(grid=Grid(0.0, float(n), 0.0, 1.0, n, 1),
@@ -155,7 +155,7 @@ def line(heavy=(1.0, 2.0), n=3, ppc=1, u=1.0, **part):
                boundaries=Boundaries(left=inflow, right="outflow", bottom="wall", top="wall"),
                particles=Particles(method=part.pop("method", "mpm"), materials=("heavy",),
                                    ppc=ppc, lattice=(ppc, 1), **part))
-    return Hydro(sc)
+    return Solver(sc)
 
 
 def parts(h):

@@ -17,8 +17,8 @@ def test_mpm_identity_is_checked():
     """Under MPM the identity is enforced: a particle volume changed by 1e-9 of a cell fails."""
     from mmpc import cases
     from mmpc.checks import particle_invariants
-    from mmpc.driver import Hydro
-    h = Hydro(cases.prepare("cross", {"nx": 16, "ny": 16}, "mpm").scene)
+    from mmpc.solver import Solver
+    h = Solver(cases.prepare("cross", {"nx": 16, "ny": 16}, "mpm").scene)
     particle_invariants(h)
     h.part.vol[0] *= 1.0 + 1e-9 * h.state.geom.vol.max() / h.part.vol[0]
     with pytest.raises(InvariantError, match="sum of particle volumes"):

@@ -147,15 +147,15 @@ def test_a_run_that_turns_nan_stops_with_one_line_and_status_1(tmp_path, monkeyp
     # a fault injected after step 3 (a NaN density in one cell): the run must not go on to
     # report NaN fields as complete; it stops that step, one line on stderr, status 1
     from mmpc import cli
-    from mmpc.driver import Hydro
-    step = Hydro.step
+    from mmpc.solver import Solver
+    step = Solver.step
 
     def faulty(self, dt):
         step(self, dt)
         if self.state.step == 3:
             self.state.rho[3, 3] = np.nan
 
-    monkeypatch.setattr(Hydro, "step", faulty)
+    monkeypatch.setattr(Solver, "step", faulty)
     rc = cli.main(["run", "sod", "--set", "nx=20", "--out", str(tmp_path / "r"), "--quiet"])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 1

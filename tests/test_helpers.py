@@ -28,7 +28,7 @@ def test_a_shared_run_runs_once_is_read_only_and_equals_an_unchecked_run():
     c = run_case("slab", method="mpm", ppc=1)
     for k in ("rho", "e", "vf", "rho_m", "e_m", "ux", "uy"):
         assert np.array_equal(getattr(a.state, k), getattr(c.state, k)), k
-    P, Q = a.hydro.part, c.hydro.part
+    P, Q = a.solver.part, c.solver.part
     assert P.n == Q.n and np.array_equal(P.vol[:P.n], Q.vol[:Q.n])
     assert a.summary["errors"] == c.summary["errors"]
 

@@ -12,7 +12,7 @@ from helpers import cli, line, parts, refused_in_one_line, run_case, shared_run
 from mmpc import (Boundaries, Control, Everywhere, Grid, IdealGas, Material, Particles, Region,
                   Scene)
 from mmpc.checks import invariants
-from mmpc.driver import Hydro
+from mmpc.solver import Solver
 from mmpc.state import G
 
 ROUND = 1e-12  # sums of a few products: round-off only
@@ -65,11 +65,11 @@ def test_burn_fraction_follows_the_rate_law_exactly(k, pref, m):
     from mmpc import run
     sc = rest_box(("burn_fraction", "peak_pressure"), burn=(k, pref, m))
     r = run(sc)
-    lam = hist(r.hydro, "burn_fraction")
+    lam = hist(r.solver, "burn_fraction")
     exact = 1.0 - math.exp(-k * (1.0 / pref) ** m * r.state.t)
     assert r.state.t == pytest.approx(1.0)
     assert np.max(np.abs(lam - exact)) <= 1e-12 * r.state.step
-    assert np.max(np.abs(hist(r.hydro, "peak_pressure") - 1.0)) <= 1e-12
+    assert np.max(np.abs(hist(r.solver, "peak_pressure") - 1.0)) <= 1e-12
 
 
 @pytest.mark.parametrize("coverage", ["all", "band"])
@@ -102,9 +102,9 @@ def test_history_mass_integral_conserved_and_labels_follow_the_flow(coverage):
     # neighbours and daughters sit on faces, so a particle's label is off by up to about a cell
     # (all) or a few (band: the grid copy is advected by first-order upwind fluxes); the
     # mass-weighted mean error measures drift and must stay a small fraction of a cell
-    P, s = r.hydro.part, r.state
+    P, s = r.solver.part, r.state
     n = P.n
-    U = r.hydro.scene.regions[0].velocity
+    U = r.solver.scene.regions[0].velocity
     dx = s.geom.dxc[G]
     m = P.rho[:n] * P.vol[:n]
     err = P.h[0, :n] - (P.x[:n] - U[0] * s.t)
@@ -121,13 +121,13 @@ def test_conservation_untouched_by_history():
     b = shared_run("shock1d", method="mpm", nx=60, history=all_h)
     assert np.array_equal(a.state.rho, b.state.rho)
     assert np.array_equal(a.state.e, b.state.e)
-    Pa, Pb = a.hydro.part, b.hydro.part
+    Pa, Pb = a.solver.part, b.solver.part
     assert Pa.n == Pb.n and np.array_equal(Pa.vol[:Pa.n], Pb.vol[:Pb.n])
     # (a peak need not bound the present value: a mass-weighted merge averages peaks by mass
     # while the merged pressure is volume-weighted, and the remap's kinetic-energy return
     # lands after the step's update)
-    assert np.all(np.isfinite(b.hydro.part.h[:, :Pb.n]))
-    lam = hist(b.hydro, "burn_fraction")
+    assert np.all(np.isfinite(b.solver.part.h[:, :Pb.n]))
+    lam = hist(b.solver, "burn_fraction")
     assert np.all((lam >= 0) & (lam <= 1))
 
 
@@ -135,8 +135,8 @@ def test_no_history_no_stage():
     from mmpc import cases
     plain = cases.prepare("blast").scene
     with_h = cases.prepare("blast", {"history": "peak_pressure"}).scene
-    assert "particles_history" not in Hydro.stage_names(plain)
-    assert "particles_history" in Hydro.stage_names(with_h)
+    assert "particles_history" not in Solver.stage_names(plain)
+    assert "particles_history" in Solver.stage_names(with_h)
     assert with_h.particles.history == ("peak_pressure",)
 
 
@@ -176,7 +176,7 @@ def test_restart_keeps_history_bit_for_bit(tmp_path):
     full = run(sc, tmp_path / "full")
     run(sc, tmp_path / "part", max_steps=40)
     resumed = run(sc, tmp_path / "part", restart=True)
-    a, b = full.hydro.part, resumed.hydro.part
+    a, b = full.solver.part, resumed.solver.part
     assert a.n == b.n
     assert np.array_equal(a.h[:, :a.n], b.h[:, :b.n])
     assert np.array_equal(a.hg, b.hg)

@@ -293,19 +293,19 @@ def test_a_full_disk_mid_run_is_one_line_and_the_restart_finishes(tmp_path, monk
 def test_check_runs_the_particle_invariants_and_the_summary_says_what_ran(tmp_path,
                                                                          monkeypatch):
     from mmpc import __version__
-    from mmpc.driver import Hydro
+    from mmpc.solver import Solver
     out = tmp_path / "ok"
     assert mmpc("run", "cross", "--out", out, "--check", *SMALL).returncode == 0
     s = json.loads((out / "summary.json").read_text())
     assert s["mmpc_version"] == __version__ and s["command"][0] == "mmpc"
-    step = Hydro.step
+    step = Solver.step
 
     def leak(self, dt):  # one particle loses volume: V_xi = sum V_p breaks in its cell
         step(self, dt)
         if self.state.step == 2:
             self.part.vol[0] *= 0.5
 
-    monkeypatch.setattr(Hydro, "step", leak)
+    monkeypatch.setattr(Solver, "step", leak)
     r = mmpc("run", "cross", "--out", tmp_path / "bad", "--check", *SMALL)
     assert r.returncode == 1 and "sum of particle volumes" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1

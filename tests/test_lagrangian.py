@@ -7,7 +7,7 @@ import pytest
 from helpers import cli, refused_in_one_line, run_case
 from mmpc import (Boundaries, Boundary, Control, Effects, Everywhere, Grid, IdealGas, Material,
                   Rect, Region, Scene, SceneError, run)
-from mmpc.driver import Hydro
+from mmpc.solver import Solver
 
 ROUND = 1e-13  # sums over a few hundred cells of exactly cancelling terms
 
@@ -33,13 +33,13 @@ def test_sod_converges_and_conserves_to_round_off():
 def test_no_remap_stage_and_explain():
     from mmpc import cases
     sc = cases.prepare("sod", {"remap": "false"}).scene
-    names = Hydro.stage_names(sc)
+    names = Solver.stage_names(sc)
     assert not any("advect" in n or "remap" in n or "sweep" in n for n in names)
     r = run(sc)
     ran = {st["name"] for st in r.summary["stages"]}
     assert not any("advect" in n or "sweep" in n or n.startswith("pdv") for n in ran)
     code, out, _ = cli("run", "sod", "--set", "remap=false", "--explain")
-    assert code == 0 and "lagrange_forces" in out and "advect" not in out
+    assert code == 0 and "mesh_forces" in out and "advect" not in out
 
 
 def test_two_materials_keep_a_sharp_contact():
@@ -66,7 +66,7 @@ def test_equilibria_stay_at_rest():
              box(sides=("wall", Boundary("pressure", pressure=1.0), "wall", "wall"))]
     for sc in cases:
         r = run(sc)
-        L = r.hydro.lag
+        L = r.solver.moving_mesh
         assert np.abs(L.ux).max() <= 1e-12 and np.abs(L.uy).max() <= 1e-12
         assert np.abs(L.rho - 1.0).max() <= 1e-12
 
@@ -76,8 +76,9 @@ def test_pressure_side_drives_the_gas():
     # and a free (outflow) side lets the gas out (x velocity > 0)
     pushed = run(box(sides=("wall", Boundary("pressure", pressure=2.0), "wall", "wall")))
     free = run(box(sides=("wall", "outflow", "wall", "wall")))
-    assert pushed.hydro.lag.ux[:, -1].max() < 0 and free.hydro.lag.ux[:, -1].min() > 0
-    assert free.hydro.lag.X[:, -1].min() > 1.0 > pushed.hydro.lag.X[:, -1].max()
+    pm, fm = pushed.solver.moving_mesh, free.solver.moving_mesh
+    assert pm.ux[:, -1].max() < 0 and fm.ux[:, -1].min() > 0
+    assert fm.X[:, -1].min() > 1.0 > pm.X[:, -1].max()
 
 
 def test_rz_axial_flow_matches_planar():
@@ -94,7 +95,7 @@ def test_rz_axial_flow_matches_planar():
                                            "axis" if geometry == "axisymmetric" else "wall",
                                            "wall"),
                      effects=Effects(remap=False))
-    a, b = run(tube("planar")).hydro.lag, run(tube("axisymmetric")).hydro.lag
+    a, b = run(tube("planar")).solver.moving_mesh, run(tube("axisymmetric")).solver.moving_mesh
     assert np.abs(a.rho - b.rho).max() <= 1e-10
     assert np.abs(a.X - b.X).max() <= 1e-12
 
@@ -120,13 +121,13 @@ def test_snapshots_are_moving_meshes_and_restart_is_exact(tmp_path):
     series = read_series(tmp_path / "full")
     assert all(str(f).endswith(".vts") for _, f in series)
     last = read_grid(series[-1][1])
-    assert np.allclose(last["X"], full.hydro.lag.X)
+    assert np.allclose(last["X"], full.solver.moving_mesh.X)
     assert last["density"].shape == (sc.grid.ny, sc.grid.nx)
     assert np.abs(last["X"] - read_grid(series[0][1])["X"]).max() > 0.01  # it moved
     run(sc, tmp_path / "part", max_steps=30)
     resumed = run(sc, tmp_path / "part", restart=True)
-    assert np.array_equal(full.hydro.lag.X, resumed.hydro.lag.X)
-    assert np.array_equal(full.hydro.lag.rho, resumed.hydro.lag.rho)
+    assert np.array_equal(full.solver.moving_mesh.X, resumed.solver.moving_mesh.X)
+    assert np.array_equal(full.solver.moving_mesh.rho, resumed.solver.moving_mesh.rho)
 
 
 def test_render_and_export_a_moving_mesh(tmp_path):
@@ -141,7 +142,7 @@ def test_render_and_export_a_moving_mesh(tmp_path):
     files = export(tmp_path / "run", "vtu")
     m = meshio.read(files[-1])
     # the exported nodes are the moved ones
-    assert np.allclose(m.points[:, 0].reshape(r.hydro.lag.X.shape), r.hydro.lag.X)
+    assert np.allclose(m.points[:, 0].reshape(r.solver.moving_mesh.X.shape), r.solver.moving_mesh.X)
     with pytest.raises(SceneError, match="mesh moves"):
         export(tmp_path / "run", "xdmf")
 
@@ -161,7 +162,7 @@ def test_planar_corner_blast_stays_symmetric_with_hourglass_damping():
                      boundaries=Boundaries("symmetry", "wall", "symmetry", "wall"),
                      numerics=Numerics(hourglass=kappa), effects=Effects(remap=False))
     r = run(sc(0.1))
-    L = r.hydro.lag
+    L = r.solver.moving_mesh
     assert r.state.t == pytest.approx(0.5)
     assert np.abs(L.rho - L.rho.T).max() <= 1e-6 * L.rho.max()
     assert abs(r.summary["total_energy"] / r.summary["total_energy0"] - 1) <= ROUND

@@ -163,7 +163,7 @@ def test_1d_pic_is_not_exact():
 
 def test_conservation_cell_by_cell_and_particle_energy():
     r = shared_run("cross", method="mpm")  # (checked after every step)
-    s, P = r.state, r.hydro.part
+    s, P = r.state, r.solver.part
     g = s.geom
     n = P.n
     V = np.zeros_like(s.rho)

@@ -6,7 +6,7 @@ import pytest
 import mmpc.state
 
 from mmpc import SceneError, cases
-from mmpc.driver import Hydro
+from mmpc.solver import Solver
 
 
 def _combos():
@@ -29,11 +29,11 @@ def test_explain_lists_the_stages_that_run(name, method, coverage, extra):
         case = cases.prepare(name, {**small, **extra}, method, coverage)
     except SceneError:
         pytest.skip("a combination the case refuses (e.g. a moving mesh with inflow)")
-    h = Hydro(case.scene)
+    h = Solver(case.scene)
     for _ in range(3):  # both sweep orders
         h.step(h.choose_dt(case.scene.control.t_end))
     ran = {r["name"] for r in h.timer.report()}
-    assert ran == set(Hydro.stage_names(case.scene))
+    assert ran == set(Solver.stage_names(case.scene))
 
 
 def _small(name, extra=None, method=None, coverage=None):
@@ -61,7 +61,7 @@ def test_a_direct_step_runs_the_dt_stage_first():
     # step(dt) without choose_dt used to take p, q of the previous step (stale): the plan's
     # first stage (EOS, viscosity) now runs first, so the step is the same as after choose_dt
     sc = _small("sod")
-    a, b = Hydro(sc), Hydro(sc)
+    a, b = Solver(sc), Solver(sc)
     for _ in range(4):
         dt = a.choose_dt(sc.control.t_end)
         a.step(dt)
@@ -78,7 +78,7 @@ def test_a_direct_step_runs_the_dt_stage_first():
 def test_a_checkpoint_continues_bit_for_bit_without_seeding(monkeypatch, name, extra, method,
                                                             coverage):
     sc = _small(name, extra, method, coverage)
-    full, part = Hydro(sc), Hydro(sc)
+    full, part = Solver(sc), Solver(sc)
     for _ in range(6):
         full.step(full.choose_dt(sc.control.t_end))
     for _ in range(3):
@@ -86,7 +86,7 @@ def test_a_checkpoint_continues_bit_for_bit_without_seeding(monkeypatch, name, e
     import mmpc.seeding
     monkeypatch.setattr(mmpc.seeding, "seed", lambda *a, **k: pytest.fail("seeded"))
     monkeypatch.setattr(mmpc.state.State, "paint", lambda *a, **k: pytest.fail("painted"))
-    again = Hydro.from_checkpoint(sc, part.checkpoint())
+    again = Solver.from_checkpoint(sc, part.checkpoint())
     for _ in range(3):
         again.step(again.choose_dt(sc.control.t_end))
     _same(_final(full), _final(again))
@@ -94,12 +94,12 @@ def test_a_checkpoint_continues_bit_for_bit_without_seeding(monkeypatch, name, e
 
 
 def test_the_workspace_holds_what_the_plan_needs():
-    frozen = Hydro(_small("cross", method="grid"))  # pure advection: no gas dynamics
+    frozen = Solver(_small("cross", method="grid"))  # pure advection: no gas dynamics
     assert not frozen.gas and not hasattr(frozen.ws, "ux1") and not hasattr(frozen.ws, "mom")
     assert hasattr(frozen.ws, "vfx")
-    mesh = Hydro(_small("sod", {"remap": "false"}))
+    mesh = Solver(_small("sod", {"remap": "false"}))
     assert not hasattr(mesh.ws, "vfx") and not hasattr(mesh.ws, "dk")
-    one = Hydro(_small("sod"))
+    one = Solver(_small("sod"))
     assert not hasattr(one.ws, "fx") and hasattr(one.ws, "mom")
     assert not hasattr(one.state, "pband") and one.part is None
 
@@ -107,4 +107,4 @@ def test_the_workspace_holds_what_the_plan_needs():
 @pytest.mark.parametrize("bad", [0, -1, 10 ** 6, 1.5, "2"])
 def test_threads_is_a_checked_parameter(bad):
     with pytest.raises(SceneError, match="threads"):
-        Hydro(_small("sod"), threads=bad)
+        Solver(_small("sod"), threads=bad)

@@ -9,7 +9,7 @@ from conftest import run_case
 from mmpc import (Boundaries, Boundary, Control, Everywhere, Grid, IdealGas, Material, Numerics,
                   Region, Scene)
 from mmpc.checks import invariants
-from mmpc.driver import Hydro
+from mmpc.solver import Solver
 from mmpc.state import State
 
 GX, GW = np.polynomial.legendre.leggauss(6)
@@ -44,7 +44,7 @@ def advect(profile, n, order, u, t_end, two_d, geometry="planar"):
     g = s.geom
     radial = geometry == "axisymmetric"
     s.rho[...] = averages(profile, g.xn, g.yn, radial)
-    h = Hydro(sc, s)
+    h = Solver(sc, s)
     assert not h.gas  # no pressure, no forces: the velocity stays frozen
     while s.t < t_end:
         h.step(h.choose_dt(t_end))

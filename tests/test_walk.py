@@ -53,7 +53,7 @@ def flipped_mm(kernel):
 def final(res):
     s = res.state
     arrays = [s.rho, s.e, s.vf, s.rho_m, s.e_m, s.ux, s.uy]
-    P = res.hydro.part
+    P = res.solver.part
     if P is not None:
         arrays += [P.x[:P.n], P.y[:P.n], P.wx[:P.n], P.wy[:P.n], P.vol[:P.n], P.rho[:P.n],
                    P.e[:P.n], P.pid[:P.n], P.lin[:P.n]]
@@ -100,7 +100,7 @@ def test_the_single_material_walk_does_not_change_the_result(monkeypatch, order)
     # one material, r-z, not square: both sweeps, and lines of different lengths in x and y
     params = dict(method="grid", materials=1, nx=30, ny=26, t_end=20.0, remap_order=order)
     ref = run_case("blast", **params)
-    assert "advect_cells_x" in ref.hydro.plan.names()
+    assert "advect_cells_x" in ref.solver.plan.names()
     monkeypatch.setattr(_remap, "advect_cells", flipped_remap(_remap.advect_cells))
     monkeypatch.setattr(_remap, "advect_mom", flipped_remap(_remap.advect_mom))
     got = run_case("blast", **params)
@@ -120,8 +120,8 @@ def test_the_threads_do_not_change_the_result(monkeypatch, name, method, params)
         monkeypatch.setenv("MMPC_THREADS", nt)
         res = run_case(name, method=method, **params)
         assert res.summary["threads"] == int(nt)
-        runs.append(final(res) + ([res.hydro.part.h[:, :res.hydro.part.n]]
-                                  if res.hydro.part is not None else []))
+        runs.append(final(res) + ([res.solver.part.h[:, :res.solver.part.n]]
+                                  if res.solver.part is not None else []))
     for a, b in zip(*runs):
         assert a.shape == b.shape
         assert np.array_equal(a, b)

@@ -1,7 +1,7 @@
 """The step as a plan: a tuple of named stages chosen once from the scene (docs/method.md,
 "The step as a plan"). `plan(scene)` is the one place that decides which stages run and in
-which order; Hydro.step runs them, `mmpc run --explain` prints them and summary.json's
-`stages` times them under the same names. Every stage body is a function (hydro, dt, first)
+which order; Solver.step runs them, `mmpc run --explain` prints them and summary.json's
+`stages` times them under the same names. Every stage body is a function (solver, dt, first)
 in the module of its kind: lagrange, remap, particles, band, history; the halos are refreshed
 through boundaries.Halos, timed as `boundaries`."""
 from __future__ import annotations
@@ -16,7 +16,7 @@ from . import band, history, lagrange, particles, remap
 @dataclass(frozen=True)
 class Stage:
     name: str
-    body: Callable  # body(hydro, dt, first)
+    body: Callable  # body(solver, dt, first)
 
 
 @dataclass(frozen=True)
@@ -59,41 +59,42 @@ def compressive(scene: Scene) -> bool:
 
 
 def plan(scene: Scene, gas: bool) -> Plan:
-    """The stages of this scene's steps (gas: Hydro.resolve_effects' choice)."""
-    if not scene.effects.remap:  # the moving mesh's step (mmpc/lagrangian.py)
-        return Plan(Stage("lagrange_eos_viscosity_dt", lagrange.mesh_eos_viscosity_dt),
-                    (Stage("lagrange_predict", lagrange.mesh_predict),
-                     Stage("lagrange_forces", lagrange.mesh_forces),
-                     Stage("lagrange_move", lagrange.mesh_move),
-                     Stage("lagrange_energy", lagrange.mesh_energy)), {}, (), False, False)
-    po = scene.particles
-    parts, hist = po.active, po.active and bool(po.history)
+    """The stages of this scene's steps (gas: Solver.resolve_effects' choice)."""
+    if not scene.effects.remap:  # the moving mesh's step (mmpc/moving_mesh.py)
+        return Plan(Stage("mesh_eos_viscosity_dt", lagrange.mesh_eos_viscosity_dt),
+                    (Stage("mesh_predict", lagrange.mesh_predict),
+                     Stage("mesh_forces", lagrange.mesh_forces),
+                     Stage("mesh_move", lagrange.mesh_move),
+                     Stage("mesh_energy", lagrange.mesh_energy)), {}, (), False, False)
+    spec = scene.particles
+    parts, hist = spec.active, spec.active and bool(spec.history)
     multi = len(scene.materials) > 1
-    lag = []  # [name, [bodies]]
+    lagrangian = []  # [name, [bodies]]
     if gas:
         dt = Stage("eos_viscosity_dt", lagrange.eos_viscosity_dt)
-        lag += [["pdv_predict", [lagrange.pdv_predict]], ["accelerate", [lagrange.accelerate]]]
+        lagrangian += [["pdv_predict", [lagrange.pdv_predict]],
+                       ["accelerate", [lagrange.accelerate]]]
         if parts:
-            lag.append(["particles_move", [particles.move]])
-        lag.append(["face_fluxes", [lagrange.face_fluxes]])
-        lag.append(["pdv_correct", ([lagrange.save_materials] if parts else [])
-                    + [lagrange.pdv_correct]])
+            lagrangian.append(["particles_move", [particles.move]])
+        lagrangian.append(["face_fluxes", [lagrange.face_fluxes]])
+        lagrangian.append(["pdv_correct", ([lagrange.save_materials] if parts else [])
+                           + [lagrange.pdv_correct]])
         if parts:
-            lag.append(["particles_thermo", [particles.thermo]])
+            lagrangian.append(["particles_thermo", [particles.thermo]])
         if hist:
-            lag.append(["particles_history", [history.update]])
-        lag[-1][1].append(lagrange.cell_halos)
+            lagrangian.append(["particles_history", [history.update]])
+        lagrangian[-1][1].append(lagrange.cell_halos)
     else:
         dt = Stage("advection_dt", lagrange.advection_dt)
         frozen_t = any(unsteady(r.velocity) for r in scene.regions)
-        lag.append(["face_fluxes", ([lagrange.frozen_velocity] if frozen_t else [])
+        lagrangian.append(["face_fluxes", ([lagrange.frozen_velocity] if frozen_t else [])
                     + [lagrange.frozen_face_fluxes]])
         if parts:
-            lag.append(["particles_move", [particles.move]])
+            lagrangian.append(["particles_move", [particles.move]])
         if compressive(scene):
-            lag.append(["advect_compression", [lagrange.advect_compression]])
+            lagrangian.append(["advect_compression", [lagrange.advect_compression]])
         if hist:
-            lag.append(["particles_history", [history.update]])
+            lagrangian.append(["particles_history", [history.update]])
     adv = "particle_sweep" if parts else ("advect_materials" if multi else "advect_cells")
     open_sides = any(not b.reflective for b in scene.boundaries.sides())
     sweeps = {}
@@ -112,8 +113,8 @@ def plan(scene: Scene, gas: bool) -> Plan:
     after = []
     if parts:
         after.append(["particles_merge", [particles.merge]])
-        if po.coverage == "band":
+        if spec.coverage == "band":
             after.append(["particles_band", [band.update]])
         after[-1][1].append(particles.count)
-    return Plan(dt, tuple(Stage(n, chain(*b)) for n, b in lag), sweeps,
+    return Plan(dt, tuple(Stage(n, chain(*b)) for n, b in lagrangian), sweeps,
                 tuple(Stage(n, chain(*b)) for n, b in after), gas, True)

@@ -13,7 +13,7 @@ def update(h, dt=None, first=False):
     """The band recomputed after the sweeps. Particles of cells that left the band are removed
     (their cell already holds their state, §8); cells that entered it get particles from the
     cell state. State.pband: bit m set where material m lives on particles."""
-    s, P, po = h.state, h.part, h.scene.particles
+    s, P, spec = h.state, h.part, h.scene.particles
     bits = np.zeros(s.rho.shape, np.int32)
     masks = {}
     for m in h.setup.pmats:
@@ -26,7 +26,7 @@ def update(h, dt=None, first=False):
         if P.nh:
             store_back(P, ~keep, h.setup.hist_max)
         P.keep(keep)
-    lat = po.lattice or lattice(po.ppc)
+    lat = spec.lattice or lattice(spec.ppc)
     for m in h.setup.pmats:
         n = P.n
         has = np.zeros(s.rho.shape, bool)

@@ -1,8 +1,8 @@
 """The Lagrangian stage (docs/method.md): EOS, viscosity and dt at time n; the PdV predictor,
 the acceleration, the face volume fluxes and the PdV corrector. Without gas dynamics: the
 frozen field's Courant limit, its face fluxes and the compression it makes. A pure Lagrangian
-run's moving mesh (mmpc/lagrangian.py) has its own two stages here. Every body takes
-(hydro, dt, first) and updates the index ranges hydro.setup.cells / nodes."""
+run's moving mesh (mmpc/moving_mesh.py) has its own two stages here. Every body takes
+(solver, dt, first) and updates the index ranges solver.setup.cells / nodes."""
 from __future__ import annotations
 
 import numpy as np
@@ -134,22 +134,22 @@ def advect_compression(h, dt, first):
 
 # ------------------------------------------------------------------ the moving mesh
 def mesh_eos_viscosity_dt(h, dt=None, first=False):
-    return h.lag.timestep()
+    return h.moving_mesh.stable_dt()
 
 
 def mesh_predict(h, dt, first):
-    h.lag.predict(dt)
+    h.moving_mesh.predict(dt)
 
 
 def mesh_forces(h, dt, first):
-    h.lag.forces(dt)
+    h.moving_mesh.forces(dt)
 
 
 def mesh_move(h, dt, first):
-    h.lag.move(dt)
+    h.moving_mesh.move(dt)
 
 
 def mesh_energy(h, dt, first):
     """The energy update; the state's fields then follow the mesh (outputs, checks)."""
-    h.lag.energy(dt)
-    h.lag.sync(h.state)
+    h.moving_mesh.energy(dt)
+    h.moving_mesh.sync(h.state)

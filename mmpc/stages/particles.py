@@ -1,6 +1,6 @@
 """The particle stages (docs/method.md, §2.2-2.4 of the paper): the Lagrangian move, formulas
 (1)-(3) for each particle's thermodynamics, the particle sweeps of the remap and the merge.
-Bodies take (hydro, dt, first)."""
+Bodies take (solver, dt, first)."""
 from __future__ import annotations
 
 import numpy as np
@@ -11,10 +11,10 @@ from ..state import G
 
 def move(h, dt, first):
     """The move with the step's new node velocity (that of time n without gas dynamics)."""
-    s, g, P, po = h.state, h.state.geom, h.part, h.scene.particles
+    s, g, P, spec = h.state, h.state.geom, h.part, h.scene.particles
     ux1, uy1 = (h.ws.ux1, h.ws.uy1) if h.setup.gas else (s.ux, s.uy)
     _plagrange.move(dt, P.kernel_arrays(), P.n, s.ux, s.uy, ux1, uy1, g.xn, g.yn, h.ws.pwork,
-                    po.lam_range[0], po.lam_range[1], po.momentum_correction)
+                    spec.lam_range[0], spec.lam_range[1], spec.momentum_correction)
 
 
 def thermo(h, dt, first):
@@ -87,16 +87,16 @@ def drop_outside(h):
 
 
 def merge_now(h):
-    g, P, po = h.state.geom, h.part, h.scene.particles
+    g, P, spec = h.state.geom, h.part, h.scene.particles
     merged = _pmerge.merge(P.kernel_arrays(), P.n, h.ws.pwork, g.xn, g.yn, g.vol,
-                           po.merge_distance, po.min_volume, po.nmax, h.setup.hist_max,
+                           spec.merge_distance, spec.min_volume, spec.nmax, h.setup.hist_max,
                            not g.planar)
     if merged:
         P.keep(P.vol[:P.n] > 0)
 
 
 def merge(h, dt, first):
-    h.merge_particles()  # Hydro.merge_particles: merge_now (a test may stub it)
+    h.merge_particles()  # Solver.merge_particles: merge_now (a test may stub it)
 
 
 def count(h, dt, first):

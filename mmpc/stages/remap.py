@@ -1,6 +1,6 @@
 """The remap (docs/method.md): per direction the cell advection (one material, or the
 multi-material interface transport), the books of what left through the open sides, the
-momentum advection and the return of the kinetic energy it lost. Bodies take (hydro, dt,
+momentum advection and the return of the kinetic energy it lost. Bodies take (solver, dt,
 first): first is the step's first sweep. The y sweep is the x kernels on transposed views."""
 from __future__ import annotations
 

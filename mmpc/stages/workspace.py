@@ -22,10 +22,10 @@ class Setup:
     method's codes, the index ranges of the cells and nodes a stage updates."""
 
     def __init__(self, scene: Scene, geom, gas: bool):
-        num, po = scene.numerics, scene.particles
+        num, spec = scene.numerics, scene.particles
         self.gas = gas
         self.nmat = len(scene.materials)
-        self.multi = self.nmat > 1 or po.active
+        self.multi = self.nmat > 1 or spec.active
         self.axes = _lagrange.GridAxes(geom.dxc, geom.dyc, geom.rc, geom.ry)
         self.eos = np.array(scene.materials[0].eos.params(), float)
         self.eosp = material_eos(scene)
@@ -50,14 +50,14 @@ class Setup:
         k0, k1, i0, i1 = self.nodes
         self.sweeps = {"x": _remap.Direction(vol, geom.dxc, self.lines["x"], self.nodes),
                        "y": _remap.Direction(vol.T, geom.dyc, self.lines["y"], (i0, i1, k0, k1))}
-        if po.active:
-            self.pmats = [scene.material_index(n) for n in po.materials]
+        if spec.active:
+            self.pmats = [scene.material_index(n) for n in spec.materials]
             self.is_pmat = np.zeros(self.nmat, np.int32)
             self.is_pmat[self.pmats] = 1
             self.method_code = int({"mpm": _particles.Method.MPM,
-                                    "pic": _particles.Method.PIC}[po.method])
-            self.hist_codes, self.hist_max = history_codes(po.history)
-            k, pref, m = po.burn  # burn_fraction's rate constants as the history kernels take them
+                                    "pic": _particles.Method.PIC}[spec.method])
+            self.hist_codes, self.hist_max = history_codes(spec.history)
+            k, pref, m = spec.burn  # burn_fraction's rate constants, as the history kernels take
             self.burn = dict(k=k, pref=pref, m=m)
 
 

@@ -137,7 +137,7 @@ def test_momentum_guard_opposed_corners(remap_order):
     # undefined -> no correction, no NaN (with van Leer and with PPM)
     from mmpc import (Boundaries, Control, Everywhere, Grid, IdealGas, Material, Numerics,
                       Particles, Rect, Region, Scene)
-    from mmpc.driver import Hydro
+    from mmpc.solver import Solver
 
     def shear(x, y):
         return np.where((np.round(x * 4) + np.round(y * 4)) % 2 == 0, 1.0, -1.0) * 0.01, 0 * x
@@ -149,7 +149,7 @@ def test_momentum_guard_opposed_corners(remap_order):
                control=Control(t_end=1.0), boundaries=Boundaries(),
                numerics=Numerics(remap_order=remap_order),
                particles=Particles(method="mpm", materials=("b",), ppc=1))
-    h = Hydro(sc)
+    h = Solver(sc)
     for _ in range(5):
         h.step(h.choose_dt(1.0))
         particle_invariants(h)

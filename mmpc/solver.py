@@ -91,10 +91,10 @@ def check_threads(n) -> int:
     return int(n)
 
 
-class Hydro:
+class Solver:
     """The step of one scene: its plan (chosen once), the run state, the workspace.
 
-    Hydro(scene) starts from the painted (and seeded) initial state; Hydro(scene, state=...,
+    Solver(scene) starts from the painted (and seeded) initial state; Solver(scene, state=...,
     store=...) continues a given state (a checkpoint's: nothing painted or seeded)."""
 
     def __init__(self, scene: Scene, state: State | None = None, *, threads: int = 1,
@@ -105,7 +105,7 @@ class Hydro:
         self.plan = stages.plan(scene, self.gas)
         fresh = state is None
         if not fresh and scene.particles.active and store is None:
-            raise SceneError("Hydro: a given state with particles needs its particle store")
+            raise SceneError("Solver: a given state with particles needs its particle store")
         self.state = s = State(scene) if fresh else state
         self.timer = StageTimer()
         self.halos = Halos(scene, s, self.timer)
@@ -115,18 +115,18 @@ class Hydro:
         self.advection_limit = None  # the frozen field's Courant limit (stages.lagrange)
         self.dt_control_last = None
         self._dt_at_step = None  # the step whose EOS / viscosity the dt stage made
-        po = scene.particles
-        if po.active:
+        spec = scene.particles
+        if spec.active:
             from .particles import ParticleStore
             from .seeding import seed
             self.part = store if store is not None else ParticleStore(
-                history=po.history, grid_shape=(len(scene.materials),) + s.rho.shape)
+                history=spec.history, grid_shape=(len(scene.materials),) + s.rho.shape)
             if fresh:
-                seed(scene, s, self.part, self.setup.pmats, po.ppc, po.lattice, po.nmax)
+                seed(scene, s, self.part, self.setup.pmats, spec.ppc, spec.lattice, spec.nmax)
                 s.pband[s.geom.interior] = int(sum(1 << m for m in self.setup.pmats))
-                if po.history:
+                if spec.history:
                     history.init(self)
-                if po.coverage == "band":
+                if spec.coverage == "band":
                     stages.band.update(self)
                 s.books.n_max = self.part.n
             self.sweep_grids = particles.sweep_grids(s, self.ws, self.setup, self.part)
@@ -136,11 +136,11 @@ class Hydro:
             with self.timer.paused():  # set-up, not a stage of the steps
                 self.halos.cells("rho", "e", *self.halos.materials())
                 self.halos.nodes(s.ux, s.uy)
-        self.lag = None
+        self.moving_mesh = None
         if not scene.effects.remap:
-            from .lagrangian import LagrangeMesh
-            self.lag = LagrangeMesh(scene, s)
-            self.lag.sync(s)
+            from .moving_mesh import MovingMesh
+            self.moving_mesh = MovingMesh(scene, s)
+            self.moving_mesh.sync(s)
 
     @staticmethod
     def stage_names(scene: Scene):
@@ -154,8 +154,8 @@ class Hydro:
         out = self.state.checkpoint()
         if self.part is not None:
             out.update(self.part.arrays(), _next_id=np.int64(self.part.next_id))
-        if self.lag is not None:
-            out.update(self.lag.arrays())
+        if self.moving_mesh is not None:
+            out.update(self.moving_mesh.arrays())
         return out
 
     @classmethod
@@ -171,8 +171,8 @@ class Hydro:
             store.load({k: v for k, v in arrays.items() if k.startswith("p_")},
                        int(arrays["_next_id"]))
         h = cls(scene, state, threads=threads, store=store)
-        if h.lag is not None:
-            h.lag.load(arrays, state)
+        if h.moving_mesh is not None:
+            h.moving_mesh.load(arrays, state)
         return h
 
     # ------------------------------------------------------------------ the step
@@ -221,7 +221,7 @@ class Hydro:
             dt = 0.5 * remaining  # no sliver step before an output time
         return dt
 
-    def timestep(self):
+    def stable_dt(self):
         """EOS, viscosity and the stable dt at time n (the gas dynamics' dt stage)."""
         return lagrange.eos_viscosity_dt(self)
 
@@ -238,7 +238,7 @@ class Hydro:
         (ghost-layer indices; on a Lagrangian mesh its own, no ghosts); None before the first
         step or without gas dynamics. The step's dt may be smaller still (the growth limit,
         dt_max, an output time: choose_dt)."""
-        return self.lag.dt_control if self.lag is not None else self.dt_control_last
+        return self.moving_mesh.dt_control if self.moving_mesh is not None else self.dt_control_last
 
     # ------------------------------------------------- the run state's books, by their old names
     books = property(lambda self: self.state.books)

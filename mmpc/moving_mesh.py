@@ -7,9 +7,9 @@ corner forces f_ca = (p + q) dA_c/dx_a at the predicted mesh accelerate the node
 moves with the time-centred velocity; a viscous hourglass force (Numerics.hourglass x rho c
 sqrt(A) on the mode (1, -1, 1, -1) of the corner velocities, which one pressure per cell cannot
 resist) damps the checkerboard; planar runs update e by the work of the same corner forces on
-the same velocities (so total energy is conserved to round-off, the hourglass work included), r-z runs by
-(p^n+1/2 + q) dV with the true volumes (area-weighted momentum, as the fixed grid). Cell
-masses never change. Each cell holds one material (the scene's interfaces must lie on faces).
+the same velocities (so total energy is conserved to round-off, the hourglass work included),
+r-z runs by (p^n+1/2 + q) dV with the true volumes (area-weighted momentum, as the fixed
+grid). Cell masses never change. Each cell holds one material (the scene's interfaces must lie on faces).
 
 Boundaries: wall, symmetry and axis sides hold the normal velocity of their nodes at 0; an
 outflow side is a free surface (zero pressure outside); a pressure side pushes with its
@@ -26,7 +26,7 @@ from .state import G
 VF_PURE = 1e-12  # a cell is pure when one material's fraction is within this of 1
 
 
-class LagrangeMesh:
+class MovingMesh:
     def __init__(self, scene: Scene, state):
         self.scene = scene
         g = state.geom
@@ -76,9 +76,9 @@ class LagrangeMesh:
         self.dt_control = None
 
     # ------------------------------------------------------------------ the step
-    def timestep(self):
+    def stable_dt(self):
         """EOS, viscosity and the stable dt; dt_control: what limited it, (control, k, i) in
-        the mesh's cells (see Hydro.dt_control)."""
+        the mesh's cells (see Solver.dt_control)."""
         num = self.scene.numerics
         prm = dict(q_quad=num.q_quad, q_lin=num.q_lin, cfl=self.scene.control.cfl,
                    dvol_max=num.dvol_max, viscosity=self.scene.effects.viscosity)
