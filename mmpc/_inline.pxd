@@ -35,8 +35,16 @@ cdef inline Py_ssize_t clamp(Py_ssize_t j, Py_ssize_t n) noexcept nogil:
     return j
 
 
-cdef inline double swept_volume(bint first, double[:, :] vol, double[:, :] own,
-                                double[:, :] other, Py_ssize_t r, Py_ssize_t j) noexcept nogil:
+# a sweep's 2D arrays: strided (the multi-material and particle sweeps), or compiled for one
+# memory order (the single-material remap: rows contiguous in x, columns in y)
+ctypedef fused plane:
+    double[:, :]
+    double[:, ::1]
+    double[::1, :]
+
+
+cdef inline double swept_volume(bint first, plane vol, plane own, plane other, Py_ssize_t r,
+                                Py_ssize_t j) noexcept nogil:
     """Cell j of line r's volume as a sweep starts (the Lagrangian volume, written as the cell's
     volume and its face fluxes): after this sweep's fluxes own, and for the first sweep the
     other direction's too."""

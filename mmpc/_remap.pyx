@@ -25,7 +25,8 @@ import numpy as np
 
 from libc.math cimport fabs
 
-from mmpc._inline cimport clamp, floored, limited, positive5, ppm_face, walk
+from mmpc._inline cimport (clamp, floored, limited, positive5, ppm_face, swept_volume,
+                           walk)
 
 ctypedef double[:, ::1] rows   # a line is contiguous in memory (the x sweep)
 ctypedef double[::1, :] cols   # lines are adjacent in memory (the y sweep's transposed views)
@@ -77,16 +78,6 @@ cdef inline bint along_lines(a):
     """Whether a line (a row of the array a) is contiguous in memory: then the walk goes line by
     line (every array of a sweep is in the same memory order, or the call refuses it)."""
     return a.strides[1] <= a.strides[0]
-
-
-cdef inline double swept(bint first, lines vol, lines own, lines other, Py_ssize_t r,
-                         Py_ssize_t j) noexcept nogil:
-    """Cell j of line r's volume as the sweep starts (the Lagrangian volume): its volume and
-    this sweep's face fluxes, in the first sweep the other direction's too."""
-    cdef double v = vol[r, j] + own[r, j + 1] - own[r, j]
-    if first:
-        v = v + other[r + 1, j] - other[r, j]
-    return v
 
 
 def advect_cells(bint first, int order, Direction d, rho, e, own, other, mf, ef):
@@ -146,13 +137,13 @@ cdef void _cell_fluxes(bint first, int order, Py_ssize_t c0, Py_ssize_t c1, line
                     c = clamp(don - 2 + q, NC)
                     ra[q] = rho[r, c]
                     ea[q] = e[r, c]
-                    wv[q] = swept(first, vol, own, other, r, c)
+                    wv[q] = swept_volume(first, vol, own, other, r, c)
                     wm[q] = ra[q] * wv[q]
                 if positive5(wv) and positive5(wm):
                     mf[r, j] = f * ppm_face(ra, wv, fabs(f) / wv[2], f > 0.0)
                     ef[r, j] = mf[r, j] * ppm_face(ea, wm, fabs(mf[r, j]) / wm[2], f > 0.0)
                     continue
-            pv = swept(first, vol, own, other, r, don)
+            pv = swept_volume(first, vol, own, other, r, don)
             sig = fabs(f) / pv
             wr = width[don] / width[dif]
             lim = limited(rho[r, up], rho[r, don], rho[r, dn], sig, wr)
