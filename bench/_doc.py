@@ -79,24 +79,30 @@ def parser(doc: str, default_doc: Path) -> argparse.ArgumentParser:
 
 
 class Table:
-    """A Markdown table, each row printed as it is measured; notes are lines after it."""
+    """A Markdown table, printed line by line as it is measured (the header first, then each
+    row); notes are lines after it."""
 
     def __init__(self, *columns):
-        self.lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+        self.lines = []
+        self._add("| " + " | ".join(columns) + " |", "|" + "---|" * len(columns))
+
+    def _add(self, *lines):
+        self.lines += lines
+        print("\n".join(lines), flush=True)
 
     def row(self, *cells):
-        self.lines.append("| " + " | ".join(str(c) for c in cells) + " |")
-        print(self.lines[-1], flush=True)
+        self._add("| " + " | ".join(str(c) for c in cells) + " |")
 
     def note(self, *text):
-        self.lines += [""] + list(text)
+        self._add("", *text)
 
 
 def publish(args, script_name: str, sizes: str, table: Table) -> None:
-    """Print the block (the machine line, then the table) and write it into args.doc (unless
-    '-')."""
-    md = "\n".join([machine_line(sizes), ""] + table.lines)
-    print(md, flush=True)
+    """Write the block (the machine line, then the table, which is printed already) into
+    args.doc (unless '-'), and print the machine line."""
+    line = machine_line(sizes)
+    md = "\n".join([line, ""] + table.lines)
+    print(line, flush=True)
     if args.doc != "-":
         write_block(args.doc, script_name, md)
         print(f"wrote the bench/{script_name}.py block of {args.doc}")
