@@ -42,8 +42,9 @@ PARTICLE_VOL_TOL = 1e-12  # V_xi = sum V_p per cell, relative to the cell volume
 
 
 def particle_invariants(solver):
-    """With particles: positive particle volumes, at most the cap per cell; under MPM, every
-    cell and particle material all on particles (V_xi = sum V_p) or none of it (§6). Classical
+    """With particles: positive particle volumes, particles only in their band and every band
+    cell of their material holding some, at most the cap per cell; under MPM also every cell
+    and particle material all on particles (V_xi = sum V_p) or none of it (§6). Classical
     PIC has no such identity: a particle goes whole to the cell its centre is in, so a cell's
     particles can hold more or less than its material (docs/method.md, "Sweep")."""
     invariants(solver)
@@ -56,6 +57,7 @@ def particle_invariants(solver):
     if n and P.vol[:n].min() <= 0:
         raise InvariantError(f"step {s.step}: particle volume {P.vol[:n].min():.3e} <= 0")
     I = g.interior
+    mpm = solver.scene.particles.method == "mpm"
     for m in solver.pmats:
         sel = P.mat[:n] == m
         V = np.zeros(s.rho.shape)
@@ -65,11 +67,13 @@ def particle_invariants(solver):
         Vc = s.vf[m] * g.vol
         on = ((solver.pband >> m) & 1).astype(bool)
         has = C > 0
-        bad = has[I] & (np.abs(V - Vc)[I] > PARTICLE_VOL_TOL * g.vol[I])
-        if bad.any() and solver.scene.particles.method == "mpm":
-            k, i = np.argwhere(bad)[0]
-            raise InvariantError(f"step {s.step}: material {m} cell ({k}, {i}): sum of particle "
-                                 f"volumes {V[I][k, i]:.17g} != its volume {Vc[I][k, i]:.17g}")
+        if mpm:
+            bad = has[I] & (np.abs(V - Vc)[I] > PARTICLE_VOL_TOL * g.vol[I])
+            if bad.any():
+                k, i = np.argwhere(bad)[0]
+                raise InvariantError(f"step {s.step}: material {m} cell ({k}, {i}): sum of "
+                                     f"particle volumes {V[I][k, i]:.17g} != its volume "
+                                     f"{Vc[I][k, i]:.17g}")
         if (has & ~on)[I].any():
             raise InvariantError(f"step {s.step}: material {m} on particles outside its band")
         if (on & (Vc > PARTICLE_VOL_TOL * g.vol) & ~has)[I].any():
