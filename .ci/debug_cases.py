@@ -1,11 +1,14 @@
 """Small runs for the bounds-checked build (.ci/debug): every kernel family at least once --
 the single- and multi-material remap (orders 1-3), MPM and PIC sweeps with merging, the band
 and history variables, r-z, the moving mesh -- each with --check's invariants after every step."""
+import os
 import time
 
 import mmpc
 
-assert "/.venv/" not in mmpc.__file__, mmpc.__file__  # the scratch copy, not the checkout's
+# the scratch copy .ci/debug built (it runs this from there), not the checkout's release build
+assert os.path.realpath(mmpc.__file__).startswith(os.path.realpath(os.getcwd()) + os.sep), \
+    mmpc.__file__
 RUNS = [
     ("cross", "mpm", None, dict(nx=16, ny=16, t_end=1.0, cfl=0.1)),
     ("cross", "pic", None, dict(nx=16, ny=16, t_end=1.0)),

@@ -240,7 +240,7 @@ class Solver:
         dt_max, an output time: choose_dt)."""
         return self.moving_mesh.dt_control if self.moving_mesh is not None else self.dt_control_last
 
-    # ------------------------------------------------- the run state's books, by their old names
+    # ------------------------------------- read-only views of the run state and the setup
     books = property(lambda self: self.state.books)
     mass_out = property(lambda self: self.state.books.mass_out)
     ie_out = property(lambda self: self.state.books.ie_out)
