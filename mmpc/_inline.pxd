@@ -108,14 +108,15 @@ cdef inline int conc_class(double vD, double vA, double vU) noexcept nogil:
     return 3 if vU > 0.0 else 2
 
 
-cdef inline double conc_fill_class(double* avail, int* cls, Py_ssize_t nm, int c, double R,
-                                   double sgn, double[:, :, :] fv, Py_ssize_t r,
+cdef inline double conc_fill_class(double* avail, double* room, int* cls, Py_ssize_t nm, int c,
+                                   double R, double sgn, double[:, :, :] fv, Py_ssize_t r,
                                    Py_ssize_t j) noexcept nogil:
-    """Fill the volume R from the materials of class c, pro rata, never more of a material than
-    avail holds (avail, cls: nm values, the caller's per-thread work); adds the signed volumes
-    to fv[:, r, j]. Returns what is still missing."""
+    """Fill the volume R from the materials of class c, pro rata by avail, never more of a
+    material than room holds (avail, room, cls: nm values, the caller's per-thread work; room:
+    what the donor still holds of each after its other face, other_face()); adds the signed
+    volumes to fv[:, r, j]. Returns what is still missing."""
     cdef Py_ssize_t m
-    cdef double tot = 0.0, take
+    cdef double tot = 0.0, take, share, short = 0.0
     if R <= 0.0:
         return R
     for m in range(nm):
@@ -126,18 +127,61 @@ cdef inline double conc_fill_class(double* avail, int* cls, Py_ssize_t nm, int c
     take = R if R < tot else tot
     for m in range(nm):
         if cls[m] == c:
-            fv[m, r, j] += sgn * take * avail[m] / tot
-    return R - take
+            share = take * avail[m] / tot
+            if share > room[m] and room[m] < avail[m]:
+                # the donor's other face took part of it already: no more than what is left
+                short += share - room[m]
+                share = room[m]
+            fv[m, r, j] += sgn * share
+    return R - take + short
 
 
-cdef inline double conc_fill(double* avail, int* cls, Py_ssize_t nm, double R, double sgn,
-                             double[:, :, :] fv, Py_ssize_t r, Py_ssize_t j) noexcept nogil:
+cdef inline double conc_fill(double* avail, double* room, int* cls, Py_ssize_t nm, double R,
+                             double sgn, double[:, :, :] fv, Py_ssize_t r,
+                             Py_ssize_t j) noexcept nogil:
     """Fill the volume R class by class, pro rata within a class, never more of a material than
-    avail holds; adds the signed volumes to fv[:, r, j]. Returns what is still missing."""
+    room holds; adds the signed volumes to fv[:, r, j]. Returns what is still missing."""
     cdef int c
     for c in range(4):
-        R = conc_fill_class(avail, cls, nm, c, R, sgn, fv, r, j)
+        R = conc_fill_class(avail, room, cls, nm, c, R, sgn, fv, r, j)
     return R
+
+
+cdef inline double other_face(double[:, :, :] f, Py_ssize_t m, Py_ssize_t r, Py_ssize_t j,
+                              double sgn) noexcept nogil:
+    """What the donor of face j (flux sign sgn) has already given of material m at its other
+    face in this sweep, by the face flux array f (volume or mass): a donor whose two faces both
+    take from it is walked at its left face j - 1 first, so with sgn > 0 that face's outflow
+    (f < 0 there) is known; else 0."""
+    if sgn > 0.0 and j >= 1 and f[m, r, j - 1] < 0.0:
+        return -f[m, r, j - 1]
+    return 0.0
+
+
+cdef inline double room_left(double avail, double rhoD, double[:, :, :] fv, Py_ssize_t m,
+                             Py_ssize_t r, Py_ssize_t j, double sgn) noexcept nogil:
+    """The volume of material m (avail of it in the donor, at density rhoD) that face j may
+    still take: what its other face has not taken (other_face), so that a material's two
+    outflows never take more mass than the donor holds (conc_fill; with cap_to for the mass
+    flux). A massless void keeps its whole avail: its volume is not a conserved quantity, and
+    the sweeps have always let both faces draw on it."""
+    cdef double left
+    if rhoD <= 0.0:
+        return avail
+    left = avail - other_face(fv, m, r, j, sgn)
+    return left if left > 0.0 else 0.0
+
+
+cdef inline void cap_to(double* fm, double* fe, double room) noexcept nogil:
+    """A mass flux (and its energy flux) held to the mass room the donor still has of it."""
+    cdef double a = fabs(fm[0])
+    if a > room:
+        if room > 0.0:
+            fe[0] *= room / a
+            fm[0] *= room / a
+        else:
+            fm[0] = 0.0
+            fe[0] = 0.0
 
 
 cdef inline void material_flux(int order, double fvol, double sgn, double vD, double rU,
@@ -211,13 +255,15 @@ cdef inline void settle(double V0, double M0, double through_v, double through_m
     cell's volume). A remnant -- below REMNANT of what passed through, or below 1e-12 of the
     cell, where the quotients are noise -- gets rn, en bounded by b (widen) and the volume
     mm / rn: mass exact, the energy changed by the remnant's mass times the correction. No mass:
-    rn = en = 0."""
+    rn = en = 0, and no volume where the material had mass (a void keeps its volume)."""
     cdef double r
     if vm[0] < 0.0:
         vm[0] = 0.0
     if mm[0] <= 0.0:
         rn[0] = 0.0
         en[0] = 0.0
+        if M0 > 0.0 or through_m > 0.0:
+            vm[0] = 0.0  # matter whose mass has all left (not a void): no volume either
         return
     if (vm[0] > REMNANT() * (V0 + through_v) and mm[0] > REMNANT() * (M0 + through_m)
             and vm[0] > 1e-12 * vcell) or b[1] < b[0]:

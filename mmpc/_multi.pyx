@@ -16,9 +16,9 @@ from cython.parallel cimport prange
 
 import numpy as np
 
-from mmpc._inline cimport (CellSums, add_material, cell_walk, clamp, conc_class, conc_fill, cut,
-                            eos_c2, eos_p, floored, grid_material, material_flux, positive5,
-                            ppm_face, swept_volume, sweep_cell, walk)
+from mmpc._inline cimport (CellSums, add_material, cap_to, cell_walk, clamp, conc_class, conc_fill,
+                            cut, eos_c2, eos_p, floored, grid_material, material_flux, other_face,
+                            positive5, ppm_face, room_left, swept_volume, sweep_cell, walk)
 from mmpc._lagrange cimport GridAxes
 
 cdef double VF_SOUND = 1e-4   # fractions below this do not limit the time step (they carry
@@ -87,16 +87,17 @@ cdef class SweepFaces:
 
 
 cdef class SweepWork:
-    """The multi-material sweeps' scratch, allocated once: avail, cls (threads, >= nmat) one row
-    per block of lines (rows of at least 128 bytes, so that two threads never write one cache
+    """The multi-material sweeps' scratch, allocated once: avail, room, cls (threads, >= nmat)
+    one row per block of lines (rows of at least 128 bytes, so that two threads never write one cache
     line); prev (3, nmat, lines) the previous cell's old vf, rho_m, e_m on each line
     (_inline.grid_material)."""
-    cdef double[:, ::1] avail
+    cdef double[:, ::1] avail, room
     cdef int[:, ::1] cls
     cdef double[:, :, ::1] prev
 
     def __init__(self, int threads, int nmat, shape):
         self.avail = np.zeros((threads, max(16, nmat)))
+        self.room = np.zeros((threads, max(16, nmat)))
         self.cls = np.zeros((threads, max(32, nmat)), np.int32)
         self.prev = np.zeros((3, nmat, max(shape[0], shape[1])))
 
@@ -267,12 +268,14 @@ def advect_mm(bint first, int order, Materials mats, double[:, :] vol, SweepFace
         nb = r1 - r0
     if nb <= 1:
         with nogil:
-            _mm_lines(first, order, mats, vol, faces, &work.avail[0, 0], &work.cls[0, 0], r0,
+            _mm_lines(first, order, mats, vol, faces, &work.avail[0, 0], &work.room[0, 0],
+                      &work.cls[0, 0], r0,
                       r1, work.prev)
         return
     with nogil:
         for blk in prange(nb, num_threads=nb, schedule="static"):
-            _mm_lines(first, order, mats, vol, faces, &work.avail[blk, 0], &work.cls[blk, 0],
+            _mm_lines(first, order, mats, vol, faces, &work.avail[blk, 0], &work.room[blk, 0],
+                      &work.cls[blk, 0],
                       cut(r0, r1, blk, nb), cut(r0, r1, blk + 1, nb), work.prev)
 
 
@@ -308,16 +311,17 @@ cdef inline bint ppm_material(double fvol, double sgn, double vD, double[:, :, :
 
 
 cdef void _mm_lines(bint first, int order, Materials mats, double[:, :] vol, SweepFaces faces,
-                    double* av, int* cl, Py_ssize_t rb0, Py_ssize_t rb1,
+                    double* av, double* room, int* cl, Py_ssize_t rb0, Py_ssize_t rb1,
                     double[:, :, ::1] prev) noexcept nogil:
-    """advect_mm on the lines [rb0, rb1) (one block), av, cl its work."""
+    """advect_mm on the lines [rb0, rb1) (one block), av, room, cl its work. A material's
+    outflows at a donor's two faces together take no more than it holds (other_face)."""
     cdef double[:, :, :] vf = mats.vf, rho_m = mats.rho_m, e_m = mats.e_m
     cdef double[:, :] rho = mats.rho, e = mats.e
     cdef double[:, :] own = faces.own, other = faces.other, mf = faces.mf, ef = faces.ef
     cdef double[:, :, :] fv = faces.fv, fm = faces.fm, fe = faces.fe
     cdef Py_ssize_t nm = vf.shape[0], NC = vf.shape[2], m, D, A, U, c, a, b, outer, inner
     cdef Py_ssize_t r = 0, j = 0  # set by walk() / sweep_cell() before they are read
-    cdef double f, sgn, pvD
+    cdef double f, sgn, pvD, taken
     cdef CellSums tot
     cdef double pv = 0.0, vpost = 0.0, vm = 0.0, mm = 0.0, em = 0.0  # set by sweep_cell() and
     #                                                                 grid_material() likewise
@@ -343,7 +347,8 @@ cdef void _mm_lines(bint first, int order, Materials mats, double[:, :] vol, Swe
                 av[m] = vf[m, r, D] * pvD
                 cl[m] = conc_class(vf[m, r, D], vf[m, r, A], vf[m, r, U])
                 fv[m, r, j] = 0.0
-            conc_fill(av, cl, nm, fabs(f), sgn, fv, r, j)
+                room[m] = room_left(av[m], rho_m[m, r, D], fv, m, r, j, sgn)
+            conc_fill(av, room, cl, nm, fabs(f), sgn, fv, r, j)
             mf[r, j] = 0.0
             ef[r, j] = 0.0
             for m in range(nm):
@@ -357,6 +362,9 @@ cdef void _mm_lines(bint first, int order, Materials mats, double[:, :] vol, Swe
                                   rho_m[m, r, D], rho_m[m, r, A], e_m[m, r, U], e_m[m, r, D],
                                   e_m[m, r, A], vf[m, r, U] > 0.0 and vf[m, r, A] > 0.0,
                                   &fm[m, r, j], &fe[m, r, j])
+                taken = other_face(fm, m, r, j, sgn)
+                if taken > 0.0:
+                    cap_to(&fm[m, r, j], &fe[m, r, j], rho_m[m, r, D] * av[m] - taken)
                 mf[r, j] += fm[m, r, j]
                 ef[r, j] += fe[m, r, j]
     # the cells: every material in grid form

@@ -24,6 +24,7 @@ cdef class SweepGrid:
     cdef readonly dict arrays       # the arrays by name, as given (tests/test_walk.py)
     cdef readonly bint radial
     cdef readonly int ng
+    cdef readonly int void_m         # PIC's void, the hole whole particles leave (-1: none)
     # the cell state
     cdef double[:, :, :] vf, rho_m, e_m
     cdef double[:, :] rho, e
@@ -49,7 +50,7 @@ cdef class ParticleWork:
     cdef readonly Py_ssize_t threads, cap
     cdef int[::1] start, cursor, order, keys, dest, fstart
     cdef double[::1] tmp, upx, upy
-    cdef double[:, ::1] avail, pmf, M, Px, Py
+    cdef double[:, ::1] avail, room, pmf, M, Px, Py
     cdef int[:, ::1] cls, onp
     cdef Py_ssize_t[::1] base, end, cuts
     cdef double[:, :, ::1] prev

@@ -20,8 +20,9 @@ from cython.parallel cimport prange
 import numpy as np
 
 from mmpc._boxes cimport box_cut, box_measure
-from mmpc._inline cimport (CellSums, add_material, cell_walk, clamp, conc_class, conc_fill,
-                            conc_fill_class, cut, grid_material, material_flux, swept_volume,
+from mmpc._inline cimport (CellSums, add_material, cap_to, cell_walk, clamp, conc_class,
+                            conc_fill, conc_fill_class, cut, grid_material, material_flux,
+                            other_face, room_left, swept_volume,
                             sweep_cell, walk)
 
 
@@ -100,9 +101,10 @@ cdef class SweepGrid:
     """The grid-side arrays of one sweep direction (SWEEP_ARRAYS gives each one's role), by
     keyword; axis 0: the x sweep (lines are rows, the particles' x along), 1: the y sweep (the
     transposed views, the particles' y along); radial: the sweep runs along an r-z grid's
-    radius; ng: ghost layers. `arrays` keeps what was given, by name."""
+    radius; ng: ghost layers; void_m: PIC's void, the hole whole particles leave (-1: none).
+    `arrays` keeps what was given, by name."""
 
-    def __init__(self, int axis, bint radial, int ng, **arrays):
+    def __init__(self, int axis, bint radial, int ng, int void_m=-1, **arrays):
         missing = set(SWEEP_ARRAYS) - set(arrays)
         extra = set(arrays) - set(SWEEP_ARRAYS)
         if missing or extra:
@@ -110,6 +112,7 @@ cdef class SweepGrid:
         self.axis = axis
         self.radial = radial
         self.ng = ng
+        self.void_m = void_m
         self.arrays = arrays
         a = arrays
         self.vf = a["vf"]; self.rho_m = a["rho_m"]; self.e_m = a["e_m"]
@@ -130,7 +133,7 @@ cdef class ParticleWork:
     the particle store's capacity (per particle), so no kernel call allocates:
     start, cursor (cells + 1): the particles bucketed by cell (bucket_cells), order (capacity)
     their order; keys, dest, tmp (capacity): the face each new particle of a sweep came from and
-    reorder_new's permutation; fstart (faces + 1): reorder_new's counts; avail, cls, onp, pmf:
+    reorder_new's permutation; fstart (faces + 1): reorder_new's counts; avail, room, cls, onp, pmf:
     one row per thread (a block of lines), rows of at least 128 bytes so that two threads never
     write one cache line; base, end, cuts: the blocks' ranges; prev (3, nmat, lines): the
     previous cell's grid-form state on each line (_inline.grid_material); upx, upy (capacity),
@@ -143,6 +146,7 @@ cdef class ParticleWork:
         self.cursor = np.zeros(NY * NX + 1, np.int32)
         self.fstart = np.zeros(max(NY * (NX + 1), NX * (NY + 1)) + 1, np.int32)
         self.avail = np.zeros((threads, max(16, nmat)))
+        self.room = np.zeros((threads, max(16, nmat)))
         self.pmf = np.zeros((threads, max(16, nmat)))
         self.cls = np.zeros((threads, max(32, nmat)), np.int32)
         self.onp = np.zeros((threads, max(32, nmat)), np.int32)
@@ -227,6 +231,9 @@ cdef Py_ssize_t FACE_ROOM = 5
 # under PIC the grid materials of a cell with particles keep at least this share of the cell
 # (the particles take the rest; _cells)
 cdef double PIC_GRID_MIN = 1e-6
+# under PIC a cell whose materials hold less than this share of it is void but for them (they
+# keep their volume rather than being stretched over the cell; _cells)
+cdef double PIC_EMPTY = 1e-9
 
 
 cdef inline double unfilled(double R, double F) noexcept nogil:
@@ -651,6 +658,7 @@ cdef Py_ssize_t _faces(Parts P, SweepGrid g, ParticleWork W, Py_ssize_t row, bin
     cdef int[::1] is_pmat = g.is_pmat, hmax = g.hmax, start = W.start, border = W.order
     cdef int[:, :] has_p = g.has_p, pband = g.pband
     cdef double* avail = &W.avail[row, 0]
+    cdef double* room = &W.room[row, 0]
     cdef double* pmf = &W.pmf[row, 0]
     cdef int* cls = &W.cls[row, 0]
     cdef int* onp = &W.onp[row, 0]
@@ -658,7 +666,7 @@ cdef Py_ssize_t _faces(Parts P, SweepGrid g, ParticleWork W, Py_ssize_t row, bin
     cdef Py_ssize_t m, q, b0, b1, p, c, v, outer, inner, a, b, r = 0, j = 0  # r, j: walk()
     cdef int D, A, U, L, nonp, gridD, mask
     cdef double f, F, sgn, edge, pvD, R, e2, dlo, dhi, alo, ahi
-    cdef double pflux_e
+    cdef double pflux_e, taken
     outer = r1 - r0 if along else NC + 1
     inner = NC + 1 if along else r1 - r0
     for a in range(outer):
@@ -714,6 +722,7 @@ cdef Py_ssize_t _faces(Parts P, SweepGrid g, ParticleWork W, Py_ssize_t row, bin
             gridD = 0
             for m in range(nm):
                 avail[m] = vf[m, r, D] * pvD
+                room[m] = room_left(avail[m], rho_m[m, r, D], fv, m, r, j, sgn)
                 onp[m] = 1 if (has_p[r, D] >> m) & 1 else 0
                 nonp += onp[m]
                 if onp[m]:
@@ -727,7 +736,7 @@ cdef Py_ssize_t _faces(Parts P, SweepGrid g, ParticleWork W, Py_ssize_t row, bin
                 R = cross_fill(P, border, b0, b1, D, A, onp, edge, alo, ahi, R, sgn, 0, 0,
                                &nn, &nid, &pmf[0], &pflux_e)
                 R = unfilled(R, F)
-                R = conc_fill(&avail[0], &cls[0], nm, R, sgn, fv, r, j)
+                R = conc_fill(avail, room, cls, nm, R, sgn, fv, r, j)
             elif nonp >= 2:
                 # two or more particle materials: by the classes (onp = 1 + class)
                 for m in range(nm):
@@ -735,7 +744,7 @@ cdef Py_ssize_t _faces(Parts P, SweepGrid g, ParticleWork W, Py_ssize_t row, bin
                         c = conc_class(vf[m, r, D], vf[m, r, A], vf[m, r, U])
                         onp[m] = <int>(1 + (c if c >= 0 else 2))
                 for c in range(4):
-                    R = conc_fill_class(&avail[0], &cls[0], nm, <int>c, R, sgn, fv, r, j)
+                    R = conc_fill_class(avail, room, cls, nm, <int>c, R, sgn, fv, r, j)
                     R = unfilled(R, F)
                     mask = 0
                     for m in range(nm):
@@ -751,7 +760,7 @@ cdef Py_ssize_t _faces(Parts P, SweepGrid g, ParticleWork W, Py_ssize_t row, bin
                     R = cross_fill(P, border, b0, b1, D, A, onp, edge, alo, ahi, R, sgn, 1,
                                    not gridD, &nn, &nid, &pmf[0], &pflux_e)
                     R = unfilled(R, F)
-                R = conc_fill(&avail[0], &cls[0], nm, R, sgn, fv, r, j)
+                R = conc_fill(avail, room, cls, nm, R, sgn, fv, r, j)
             for m in range(nm):
                 if fv[m, r, j] == 0.0 or rho_m[m, r, D] <= 0.0:
                     continue
@@ -759,6 +768,9 @@ cdef Py_ssize_t _faces(Parts P, SweepGrid g, ParticleWork W, Py_ssize_t row, bin
                               rho_m[m, r, D], rho_m[m, r, A], e_m[m, r, U], e_m[m, r, D],
                               e_m[m, r, A], vf[m, r, U] > 0.0 and vf[m, r, A] > 0.0,
                               &fm[m, r, j], &fe[m, r, j])
+                taken = other_face(fm, m, r, j, sgn)
+                if taken > 0.0:
+                    cap_to(&fm[m, r, j], &fe[m, r, j], rho_m[m, r, D] * vf[m, r, D] * pvD - taken)
                 mf[r, j] += fm[m, r, j]
                 ef[r, j] += fe[m, r, j]
                 if is_pmat[m] and fm[m, r, j] != 0.0:
@@ -814,6 +826,7 @@ cdef void _cells(SweepGrid g, double[:, :, ::1] prev, bint first, int method, Py
     cdef Py_ssize_t nm = vf.shape[0], NC = vf.shape[2], nh = hg.shape[0], ng = g.ng
     cdef Py_ssize_t m, outer, inner = 0, a, b, r = 0, j = 0  # set by cell_walk(), walk()
     cdef double take, vgrid, vpart, scale, M0
+    cdef int void_m = g.void_m
     cdef CellSums tot
     cdef double pv = 0.0, vpost = 0.0, vmm = 0.0, mmm = 0.0, emm = 0.0  # set by sweep_cell(),
     #                                                                  grid_material()
@@ -858,7 +871,15 @@ cdef void _cells(SweepGrid g, double[:, :, ::1] prev, bint first, int method, Py
                 # the particles keep their volumes (so pure advection keeps every material's)
                 # and the grid materials take the rest of the cell, their masses kept; only
                 # where that would leave them less than PIC_GRID_MIN of the cell, or in a cell
-                # of particles alone, do the particles take what the grid materials leave
+                # of particles alone, do the particles take what the grid materials leave.
+                # PIC's void (a hole whole particles left) closes where particles are
+                if void_m >= 0 and vf[void_m, r, j] > 0.0:
+                    vf[void_m, r, j] = 0.0
+                    vgrid = 0.0  # (summed again: what is left may be round-off of a difference)
+                    for m in range(nm):
+                        if not ((pV[m, r, j] > 0.0 and not gone[m, r, j])
+                                or (has_p[r, j] >> m) & 1) and vf[m, r, j] > 0.0:
+                            vgrid += vf[m, r, j]
                 if vgrid > 0.0:
                     take = vpost - vpart
                     if take < PIC_GRID_MIN * vpost:
@@ -874,6 +895,10 @@ cdef void _cells(SweepGrid g, double[:, :, ::1] prev, bint first, int method, Py
                 for m in range(nm):
                     if pV[m, r, j] > 0.0 and not gone[m, r, j]:
                         vf[m, r, j] *= scale
+                tot.v = vpost
+            elif method == PIC and void_m >= 0 and tot.v <= PIC_EMPTY * vpost:
+                # a cell that whole particles left with (next to) nothing: PIC's void takes it
+                vf[void_m, r, j] += vpost - tot.v
                 tot.v = vpost
             for m in range(nm):
                 vf[m, r, j] = vf[m, r, j] / tot.v if tot.v > 0.0 else 0.0

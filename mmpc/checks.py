@@ -8,6 +8,10 @@ import numpy as np
 
 VF_SUM_TOL = 1e-12   # sum of volume fractions: round-off of the normalisation
 VF_RANGE_TOL = 1e-15  # fractions are clipped to [0, 1] up to one ulp of 1
+# each material's mass now plus what left through the sides is its mass at t = 0, to round-off:
+# a step adds ~1e-16 of what moved per cell sum, so 1e-10 of the mass that was there or passed
+# through holds for 1e6 steps, and a scheme that makes mass (PIC once made 0.7 %) fails at once
+MASS_TOL = 1e-10
 
 
 class InvariantError(FloatingPointError):
@@ -15,7 +19,8 @@ class InvariantError(FloatingPointError):
 
 
 def invariants(solver):
-    """Finite fields, non-negative densities, fractions in [0, 1] summing to 1."""
+    """Finite fields, non-negative densities, fractions in [0, 1] summing to 1, every
+    material's mass kept (what is there plus what left is what was there at t = 0)."""
     s = solver.state
     g = s.geom
     I = g.interior
@@ -36,6 +41,17 @@ def invariants(solver):
                              f"{vf.min():.3e} .. {vf.max():.17g}")
     if s.nmat > 1 and s.rho_m[(slice(None),) + I].min() < 0:
         raise InvariantError(f"step {s.step}: negative material density")
+    b = s.books
+    names = [m.name for m in solver.scene.materials]
+    masses = s.material_masses()
+    for m in range(s.nmat if s.step > 0 else 0):  # (before the first step nothing has moved)
+        now = masses[m]
+        through = b.mass0_m[m] + np.abs(b.mass_out_m[m]).sum()
+        err = now + b.mass_out_m[m].sum() - b.mass0_m[m]
+        if abs(err) > MASS_TOL * through:
+            raise InvariantError(f"step {s.step}: material {names[m]}: mass {now:.17g} + "
+                                 f"{b.mass_out_m[m].sum():.17g} out differs from its initial "
+                                 f"{b.mass0_m[m]:.17g} by {err:.3e}")
 
 
 PARTICLE_VOL_TOL = 1e-12  # V_xi = sum V_p per cell, relative to the cell volume: round-off

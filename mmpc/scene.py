@@ -263,6 +263,10 @@ class Particles:
         return self.max_per_cell or 4 * self.ppc
 
 
+# the material a PIC scene gains for the holes its whole particles leave (Scene, _particles)
+PIC_VOID = "pic_void"
+
+
 @dataclass(frozen=True)
 class Scene:
     grid: Grid
@@ -298,7 +302,8 @@ class Scene:
                                  "axisymmetric grid")
             if b.kind == "inflow" and b.material is not None and b.material not in names:
                 raise SceneError(f"boundary {side}: unknown material {b.material!r}")
-            if b.kind == "inflow" and b.material is None and len(names) > 1:
+            if b.kind == "inflow" and b.material is None and len(
+                    [n for n in names if n != PIC_VOID]) > 1:
                 raise SceneError(f"boundary {side}: an inflow needs its material, one of "
                                  f"{', '.join(names)}")
             if b.kind == "inflow" and isinstance(
@@ -329,6 +334,10 @@ class Scene:
                 raise SceneError(f"particles: void ({pm!r}) cannot carry particles")
         if g.geometry == "axisymmetric" and g.y0 == 0.0 and not self.boundaries.bottom.reflective:
             raise SceneError("boundary bottom: must be 'axis' where the grid touches the axis")
+        if self.particles.active and self.particles.method == "pic" and PIC_VOID not in names:
+            # classical PIC moves whole particles, so it can leave a cell with nothing in it:
+            # a void material of its own takes that volume (docs/method.md, "Sweep")
+            object.__setattr__(self, "materials", self.materials + (Material(PIC_VOID, Void()),))
 
     def material_index(self, name: str) -> int:
         return [m.name for m in self.materials].index(name)

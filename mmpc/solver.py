@@ -184,6 +184,8 @@ class Solver:
         """Advance the state by dt: the plan's stages (the dt stage first if choose_dt has not
         run it for this state)."""
         s, plan = self.state, self.plan
+        if s.step == 0:  # the masses the run starts from (as given: a test may set the state)
+            s.books.mass0_m = s.material_masses()
         if self._dt_at_step != s.step:
             self._run(plan.dt, None)
         for st in plan.lagrange:

@@ -24,16 +24,18 @@ CHECKPOINT_SCHEMA = 2  # the layout of State.checkpoint (1: books and step in th
 class RunBooks:
     """What the run has booked so far: mass (per material and in all) and internal energy out
     through each side (positive = out), the energy the kinetic-energy return's floor added, the
-    largest particle count."""
+    largest particle count; mass0_m: each material's mass when the first step starts (what is
+    there plus what has left is that: checks.invariants)."""
     mass_out: np.ndarray
     ie_out: np.ndarray
     mass_out_m: np.ndarray
     ke_floor_added: float = 0.0
     n_max: int = 0
+    mass0_m: np.ndarray = None
 
     @classmethod
     def zero(cls, nmat):
-        return cls(np.zeros(4), np.zeros(4), np.zeros((nmat, 4)))
+        return cls(np.zeros(4), np.zeros(4), np.zeros((nmat, 4)), mass0_m=np.zeros(nmat))
 
 
 class State:
@@ -80,7 +82,8 @@ class State:
         out = dict(self.arrays(), _schema=np.int64(CHECKPOINT_SCHEMA), _t=np.float64(self.t),
                    _step=np.int64(self.step), _dt_prev=np.float64(self.dt_prev),
                    _mass_out=b.mass_out, _ie_out=b.ie_out, _mass_out_m=b.mass_out_m,
-                   _ke_floor=np.float64(b.ke_floor_added), _n_max=np.int64(b.n_max))
+                   _ke_floor=np.float64(b.ke_floor_added), _n_max=np.int64(b.n_max),
+                   _mass0_m=b.mass0_m)
         if hasattr(self, "pband"):
             out["_pband"] = self.pband
         if hasattr(self, "p0"):
@@ -98,6 +101,9 @@ class State:
         s.books = RunBooks(np.array(arrays["_mass_out"], float), np.array(arrays["_ie_out"], float),
                            np.array(arrays["_mass_out_m"], float),
                            float(arrays["_ke_floor"]), int(arrays["_n_max"]))
+        # (a checkpoint without the initial masses: what is there plus what has left)
+        s.books.mass0_m = (np.array(arrays["_mass0_m"], float) if "_mass0_m" in arrays else
+                           s.material_masses() + s.books.mass_out_m.sum(axis=1))
         if hasattr(s, "pband"):
             s.pband[...] = arrays["_pband"]
         if "_p0" in arrays:
@@ -117,6 +123,12 @@ class State:
         g = self.geom
         I = (m,) + g.interior
         return float(np.sum(self.vf[I] * self.rho_m[I] * g.vol[g.interior]))
+
+    def material_masses(self):
+        """Every material's mass (one material: the cells')."""
+        if self.nmat == 1:
+            return np.array([self.mass()])
+        return np.array([self.material_mass(m) for m in range(self.nmat)])
 
     def material_internal_energy(self, m):
         g = self.geom

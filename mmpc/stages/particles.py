@@ -44,10 +44,11 @@ def sweep_grids(state, ws, setup, part):
              fm=T(ws.fy[1]), fe=T(ws.fy[2]), pfm=T(ws.pfy), hf=T(ws.hfy))
     common = dict(is_pmat=setup.is_pmat, hmax=setup.hist_max)
     ones_x = np.ones_like(g.xc)  # the y sweep's odiv
-    return {"x": _particles.SweepGrid(0, False, G, edges=g.xn, ocent=g.yc, owid=g.dyc,
+    void = setup.void_m
+    return {"x": _particles.SweepGrid(0, False, G, void, edges=g.xn, ocent=g.yc, owid=g.dyc,
                                       odiv=g.rc, **x, **common),
-            "y": _particles.SweepGrid(1, not g.planar, G, edges=g.yn, ocent=g.xc, owid=g.dxc,
-                                      odiv=ones_x, **y, **common)}
+            "y": _particles.SweepGrid(1, not g.planar, G, void, edges=g.yn, ocent=g.xc,
+                                      owid=g.dxc, odiv=ones_x, **y, **common)}
 
 
 def _sweep(h, direction, first):

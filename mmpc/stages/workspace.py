@@ -7,7 +7,7 @@ import numpy as np
 
 from .. import _lagrange, _multi, _particles, _remap
 from ..history import codes as history_codes
-from ..scene import Scene, Void
+from ..scene import PIC_VOID, Scene, Void
 from ..state import G
 
 
@@ -57,6 +57,9 @@ class Setup:
             self.method_code = int({"mpm": _particles.Method.MPM,
                                     "pic": _particles.Method.PIC}[spec.method])
             self.hist_codes, self.hist_max = history_codes(spec.history)
+            # PIC's void: the holes its whole particles leave (the scene adds it)
+            names = [m.name for m in scene.materials]
+            self.void_m = names.index(PIC_VOID) if spec.method == "pic" else -1
             k, pref, m = spec.burn  # burn_fraction's rate constants, as the history kernels take
             self.burn = dict(k=k, pref=pref, m=m)
 

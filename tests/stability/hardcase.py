@@ -4,7 +4,7 @@ them."""
 import numpy as np
 
 from helpers import run_case
-from mmpc.checks import particle_invariants
+from mmpc.checks import InvariantError, particle_invariants
 
 MASS_TOL = 1e-12
 # specific internal energy of an ideal gas: e >= -EPS_E x max(u^2, |e|). With Numerics.ke_floor
@@ -75,9 +75,10 @@ def hard(case, method, coverage=None, **params):
     return r, w
 
 
-PIC_EMPTY = ("classical PIC's own failure: whole particles leave a cell of pure particle "
-             "material and nothing can fill it (no grid material there), so the cell empties "
-             "(volume fractions sum to 0) -- the non-monotonicity MPM's splitting removes")
+PIC_NOISE = ("classical PIC's own failure: whole particles over- and under-fill the cells of the "
+             "heavy gas, so the contact's pressure equilibrium breaks (velocity deviation 0.15, "
+             "pressure 0.49 of the ambient at 40^2) -- the non-monotonicity MPM's splitting "
+             "removes")
 
 
 # The long versions (-m slow) of both modules: the hard cases at production resolution, to
@@ -94,7 +95,7 @@ LONG = [
     ("shell", "mpm", "all", dict(t_end=0.6)),
     ("shell", "mpm", "band", dict(t_end=0.6)),
     ("square", "mpm", "all", dict(ratio=1e4, nx=120, ny=120)),
-    ("square", "pic", "all", dict(ratio=1e4, nx=120, ny=120)),  # (at 120^2 no cell empties)
+    ("square", "pic", "all", dict(ratio=1e4, nx=120, ny=120)),
 ]
 LONG_IDS = [f"{c}-{m or 'grid'}-{v or ''}-{'-'.join(map(str, p.values()))}"
             for c, m, v, p in LONG]

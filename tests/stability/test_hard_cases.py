@@ -9,7 +9,7 @@ Fast versions here; `-m slow` runs the long ones.
 import numpy as np
 import pytest
 
-from hardcase import LONG, LONG_IDS, MASS_TOL, PIC_EMPTY, Watch, hard
+from hardcase import LONG, LONG_IDS, MASS_TOL, PIC_NOISE, Watch, hard
 from helpers import run_case, shared_run
 from mmpc.checks import InvariantError, particle_invariants
 
@@ -75,7 +75,7 @@ def test_shell_grid_220_near_massless_node():
 
 @pytest.mark.parametrize("method,coverage", [
     ("grid", None), ("mpm", "all"), ("mpm", "band"),
-    pytest.param("pic", "all", marks=pytest.mark.xfail(strict=True, reason=PIC_EMPTY))])
+    pytest.param("pic", "all", marks=pytest.mark.xfail(strict=True, reason=PIC_NOISE))])
 def test_density_ratio_1e4_contact(method, coverage):
     r, w = hard("square", method, coverage, ratio=1e4, nx=40, ny=40, t_end=3.0)
     e = r.summary["errors"]

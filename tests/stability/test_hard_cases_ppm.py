@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from conftest import run_case
-from hardcase import LONG, LONG_IDS, MASS_TOL, PIC_EMPTY, Watch, hard
+from hardcase import LONG, LONG_IDS, MASS_TOL, PIC_NOISE, Watch, hard
 
 PPM = 3
 # with particles the particle sweeps advect the cells (PPM reaches the momentum remap only):
@@ -70,7 +70,7 @@ def test_shell_grid_220_near_massless_node_ppm():
 
 @pytest.mark.parametrize("method,coverage", [
     ("grid", None), ("mpm", "all"), ("mpm", "band"),
-    pytest.param("pic", "all", marks=pytest.mark.xfail(strict=True, reason=PIC_EMPTY))])
+    pytest.param("pic", "all", marks=pytest.mark.xfail(strict=True, reason=PIC_NOISE))])
 def test_density_ratio_1e4_contact_ppm(method, coverage):
     r, w = hard("square", method, coverage, ratio=1e4, nx=40, ny=40, t_end=3.0,
                 remap_order=PPM)
