@@ -41,7 +41,7 @@ def grind(n, steps):
     h = Solver(cases.prepare("blast", {"nx": n, "ny": n, "materials": 1, "ppc": 1},
                             "grid").scene)
     h.step(h.choose_dt(1e9))  # warm-up
-    h.timer = type(h.timer)()
+    h.timer.reset()
     t0 = time.perf_counter()
     for _ in range(steps):
         h.step(h.choose_dt(1e9))

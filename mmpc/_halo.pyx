@@ -1,6 +1,7 @@
 # Boundary (ghost-layer) kernels. Sides are numbered 0 left, 1 right, 2 bottom, 3 top; each
 # kernel takes a mode per side (CellMode, NodeMode) and a value per side (for the fixed modes).
-# x sides are done first over interior rows, then y sides over all columns (fills corners).
+# Each fills around a block given by its index ranges (Setup.cells, Setup.nodes: the whole grid):
+# x sides first over the block's rows, then y sides over its columns and the ghosts (fills corners).
 
 
 cpdef enum CellMode:
@@ -18,40 +19,41 @@ cpdef enum NodeMode:
     NODE_FIXED = 3   # fixed value on the boundary node and the ghosts (inflow)
 
 
-def halo_cells(double[:, ::1] a, int[::1] mode, double[::1] val, int G):
-    cdef Py_ssize_t NY = a.shape[0], NX = a.shape[1], k, i, j
-    cdef Py_ssize_t nx = NX - 2 * G, ny = NY - 2 * G
+def halo_cells(double[:, ::1] a, int[::1] mode, double[::1] val, Py_ssize_t k0, Py_ssize_t k1,
+               Py_ssize_t i0, Py_ssize_t i1, int G):
+    """The G ghost layers of a cell field around the block of cells [k0, k1) x [i0, i1)."""
+    cdef Py_ssize_t k, i, j
     with nogil:
-        for k in range(G, G + ny):
+        for k in range(k0, k1):
             for j in range(G):
-                # left: ghost G-1-j
+                # left: ghost i0-1-j
                 if mode[0] == CELL_MIRROR:
-                    a[k, G - 1 - j] = a[k, G + j]
+                    a[k, i0 - 1 - j] = a[k, i0 + j]
                 elif mode[0] == CELL_COPY:
-                    a[k, G - 1 - j] = a[k, G]
+                    a[k, i0 - 1 - j] = a[k, i0]
                 else:  # CELL_FIXED
-                    a[k, G - 1 - j] = val[0]
-                # right: ghost G+nx+j
+                    a[k, i0 - 1 - j] = val[0]
+                # right: ghost i1+j
                 if mode[1] == CELL_MIRROR:
-                    a[k, G + nx + j] = a[k, G + nx - 1 - j]
+                    a[k, i1 + j] = a[k, i1 - 1 - j]
                 elif mode[1] == CELL_COPY:
-                    a[k, G + nx + j] = a[k, G + nx - 1]
+                    a[k, i1 + j] = a[k, i1 - 1]
                 else:
-                    a[k, G + nx + j] = val[1]
+                    a[k, i1 + j] = val[1]
         for j in range(G):
-            for i in range(NX):
+            for i in range(i0 - G, i1 + G):
                 if mode[2] == CELL_MIRROR:
-                    a[G - 1 - j, i] = a[G + j, i]
+                    a[k0 - 1 - j, i] = a[k0 + j, i]
                 elif mode[2] == CELL_COPY:
-                    a[G - 1 - j, i] = a[G, i]
+                    a[k0 - 1 - j, i] = a[k0, i]
                 else:
-                    a[G - 1 - j, i] = val[2]
+                    a[k0 - 1 - j, i] = val[2]
                 if mode[3] == CELL_MIRROR:
-                    a[G + ny + j, i] = a[G + ny - 1 - j, i]
+                    a[k1 + j, i] = a[k1 - 1 - j, i]
                 elif mode[3] == CELL_COPY:
-                    a[G + ny + j, i] = a[G + ny - 1, i]
+                    a[k1 + j, i] = a[k1 - 1, i]
                 else:
-                    a[G + ny + j, i] = val[3]
+                    a[k1 + j, i] = val[3]
 
 
 cdef inline void _node_side(double* u, Py_ssize_t st, int mode, double val, Py_ssize_t b,
@@ -76,15 +78,16 @@ cdef inline void _node_side(double* u, Py_ssize_t st, int mode, double val, Py_s
             u[(b + s * (j + 1)) * st] = val
 
 
-def halo_nodes(double[:, ::1] u, int[::1] mode, double[::1] val, int G):
-    """One velocity component on the nodes (NY+1, NX+1)."""
-    cdef Py_ssize_t NY = u.shape[0] - 1, NX = u.shape[1] - 1, k, i
-    cdef Py_ssize_t nx = NX - 2 * G, ny = NY - 2 * G
+def halo_nodes(double[:, ::1] u, int[::1] mode, double[::1] val, Py_ssize_t k0, Py_ssize_t k1,
+               Py_ssize_t i0, Py_ssize_t i1, int G):
+    """One velocity component: the boundary nodes and G ghost layers of the block of nodes
+    [k0, k1) x [i0, i1) (the boundary nodes are its first and last rows and columns)."""
+    cdef Py_ssize_t k, i
     cdef Py_ssize_t row = u.strides[0] // sizeof(double)  # a node column's stride
     with nogil:
-        for k in range(G, G + ny + 1):
-            _node_side(&u[k, 0], 1, mode[0], val[0], G, -1, G)
-            _node_side(&u[k, 0], 1, mode[1], val[1], G + nx, 1, G)
-        for i in range(NX + 1):
-            _node_side(&u[0, i], row, mode[2], val[2], G, -1, G)
-            _node_side(&u[0, i], row, mode[3], val[3], G + ny, 1, G)
+        for k in range(k0, k1):
+            _node_side(&u[k, 0], 1, mode[0], val[0], i0, -1, G)
+            _node_side(&u[k, 0], 1, mode[1], val[1], i1 - 1, 1, G)
+        for i in range(i0 - G, i1 + G):
+            _node_side(&u[0, i], row, mode[2], val[2], k0, -1, G)
+            _node_side(&u[0, i], row, mode[3], val[3], k1 - 1, 1, G)

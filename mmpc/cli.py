@@ -71,8 +71,8 @@ def cmd_run(args):
         from .solver import Solver, resolve_effects
         gas, why = resolve_effects(scene)
         print(f"# gas dynamics {'on' if gas else 'off'} ({why})")
-        for name in Solver.stage_names(scene):
-            print(name)
+        for line in Solver.explain(scene):
+            print(line)
         return 0
     check_budget(scene, out)
     try:

@@ -2,19 +2,17 @@
 
 step = the plan: EOS, viscosity and dt -> PdV predictor -> accelerate -> face fluxes -> PdV
 corrector -> two remap sweeps (x then y on even steps, y then x on odd ones), each cells ->
-books -> halos -> momentum (docs/method.md, "The step as a plan").
+books -> halos -> momentum -> halos (docs/method.md, "The step as a plan").
 """
 from __future__ import annotations
 
 import time
-from contextlib import contextmanager
-
 import numpy as np
 
 from . import stages
 from .scene import Scene, SceneError, pressure, unsteady
 from .stages import history, lagrange, particles
-from .stages.boundaries import SIDES, Halos, inflow_material
+from .stages.boundaries import MATERIAL_FIELDS, SIDES, Halos, inflow_material
 from .stages.workspace import Setup, Workspace
 from .state import State
 
@@ -22,31 +20,20 @@ MAX_THREADS = 256
 
 
 class StageTimer:
-    """Calls and seconds per stage, for summary.json `stages`."""
+    """Calls and seconds per stage, for summary.json `stages`. Stages never nest (a halo
+    refresh is a stage of its own), so each time is exclusive and they add up to the steps'."""
 
     def __init__(self):
+        self.reset()
+
+    def reset(self):
+        """Forget what was timed (bench/grind.py: after its warm-up step)."""
         self.calls = {}
         self.seconds = {}
-        self.on = True
 
-    @contextmanager
-    def __call__(self, name):
-        t0 = time.perf_counter()
-        try:
-            yield
-        finally:
-            if self.on:
-                self.seconds[name] = self.seconds.get(name, 0.0) + time.perf_counter() - t0
-                self.calls[name] = self.calls.get(name, 0) + 1
-
-    @contextmanager
-    def paused(self):
-        """Nothing recorded inside (the set-up's calls of stage bodies)."""
-        self.on = False
-        try:
-            yield
-        finally:
-            self.on = True
+    def add(self, name, seconds):
+        self.seconds[name] = self.seconds.get(name, 0.0) + seconds
+        self.calls[name] = self.calls.get(name, 0) + 1
 
     def report(self):
         return [{"name": n, "calls": self.calls[n], "seconds": round(self.seconds[n], 6)}
@@ -108,9 +95,9 @@ class Solver:
             raise SceneError("Solver: a given state with particles needs its particle store")
         self.state = s = State(scene) if fresh else state
         self.timer = StageTimer()
-        self.halos = Halos(scene, s, self.timer)
+        self.halos = Halos(scene)
         self.setup = Setup(scene, s.geom, self.gas)
-        self.ws = Workspace(scene, self.setup, s.rho.shape, self.plan.names(), self.threads)
+        self.ws = Workspace(scene, self.setup, s.rho.shape, self.plan.needs(), self.threads)
         self.unsteady = any(unsteady(r.velocity) for r in scene.regions)
         self.advection_limit = None  # the frozen field's Courant limit (stages.lagrange)
         self.dt_control_last = None
@@ -132,10 +119,10 @@ class Solver:
             self.sweep_grids = particles.sweep_grids(s, self.ws, self.setup, self.part)
         else:
             self.part = None
-        if fresh:
-            with self.timer.paused():  # set-up, not a stage of the steps
-                self.halos.cells("rho", "e", *self.halos.materials())
-                self.halos.nodes(s.ux, s.uy)
+        if fresh:  # the painted state's halos
+            mats = MATERIAL_FIELDS if self.setup.per_material else ()
+            self.halos.fill_cells(s, ("rho", "e") + mats, self.setup.cells)
+            self.halos.fill_nodes(s.ux, s.uy, self.setup.nodes)
         self.moving_mesh = None
         if not scene.effects.remap:
             from .moving_mesh import MovingMesh
@@ -143,10 +130,16 @@ class Solver:
             self.moving_mesh.sync(s)
 
     @staticmethod
+    def explain(scene: Scene):
+        """The stages a run's steps run, in order, one line each as `mmpc run CASE --explain`
+        prints them (a halo stage with the fields it refreshes); summary.json's `stages` times
+        them under the same names (tests/test_plan.py compares the two for every case and
+        method). The first stage chooses dt; the sweeps are printed x then y."""
+        return [st.explain() for st in stages.plan(scene, resolve_effects(scene)[0]).stages()]
+
+    @staticmethod
     def stage_names(scene: Scene):
-        """The stages a run's steps run, in order (`mmpc run CASE --explain`); the names
-        summary.json's `stages` times: those of the plan (tests/test_plan.py compares them for
-        every case and method). The first stage chooses dt."""
+        """The names of the stages of Solver.explain, in the same order."""
         return stages.plan(scene, resolve_effects(scene)[0]).names()
 
     def checkpoint(self):
@@ -177,15 +170,25 @@ class Solver:
 
     # ------------------------------------------------------------------ the step
     def _run(self, stage, dt, first=False):
-        with self.timer(stage.name):
-            return stage.body(self, dt, first)
+        t0 = time.perf_counter()
+        out = stage.body(self, dt, first)
+        self.timer.add(stage.name, time.perf_counter() - t0)
+        return out
+
+    def _stable_dt(self):
+        """The plan's dt stages (the first returns the stable dt; then the halos of what it
+        made)."""
+        dt = self._run(self.plan.dt[0], None)
+        for st in self.plan.dt[1:]:
+            self._run(st, None)
+        return dt
 
     def step(self, dt):
-        """Advance the state by dt: the plan's stages (the dt stage first if choose_dt has not
-        run it for this state)."""
+        """Advance the state by dt: the plan's stages (the dt stages first if choose_dt has not
+        run them for this state)."""
         s, plan = self.state, self.plan
         if self._dt_at_step != s.step:
-            self._run(plan.dt, None)
+            self._stable_dt()
         for st in plan.lagrange:
             self._run(st, dt)
         if plan.sweeps:
@@ -203,10 +206,10 @@ class Solver:
         self._dt_at_step = None
 
     def choose_dt(self, t_target):
-        """The step's dt: the plan's first stage (stability limit), growth limit, dt_max,
+        """The step's dt: the plan's dt stages (stability limit), growth limit, dt_max,
         landing on t_target."""
         c, num = self.scene.control, self.scene.numerics
-        dt = self._run(self.plan.dt, None)
+        dt = self._stable_dt()
         self._dt_at_step = self.state.step
         if self.state.dt_prev > 0:
             dt = min(dt, num.dt_growth * self.state.dt_prev)
@@ -222,14 +225,8 @@ class Solver:
         return dt
 
     def stable_dt(self):
-        """EOS, viscosity and the stable dt at time n (the gas dynamics' dt stage)."""
+        """EOS, viscosity and the stable dt at time n (the gas dynamics' dt stage, untimed)."""
         return lagrange.eos_viscosity_dt(self)
-
-    def advection_dt(self):
-        return lagrange.advection_dt(self)
-
-    def merge_particles(self):
-        particles.merge_now(self)
 
     @property
     def dt_control(self):
@@ -241,12 +238,9 @@ class Solver:
         return self.moving_mesh.dt_control if self.moving_mesh is not None else self.dt_control_last
 
     # ------------------------------------- read-only views of the run state and the setup
-    books = property(lambda self: self.state.books)
-    mass_out = property(lambda self: self.state.books.mass_out)
     ie_out = property(lambda self: self.state.books.ie_out)
     mass_out_m = property(lambda self: self.state.books.mass_out_m)
     ke_floor_added = property(lambda self: self.state.books.ke_floor_added)
     n_max = property(lambda self: self.state.books.n_max)
     pband = property(lambda self: self.state.pband)
     pmats = property(lambda self: self.setup.pmats)
-    multi = property(lambda self: self.setup.multi)

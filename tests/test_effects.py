@@ -53,12 +53,15 @@ def test_translated_square_grid_error_and_bounds():
 
 def test_seed_cases_have_different_stage_sets_pinned():
     sets = {c: explain(c)[1] for c in ("cross", "shock1d", "blast", "shell")}
+    cells = "halo_cells: rho, e, vf, rho_m, e_m"
     assert sets["cross"] == ["advection_dt", "face_fluxes", "particles_move",
-                             "particle_sweep_x", "particle_sweep_y", "particles_merge",
-                             "boundaries"]
+                             "particle_sweep_x", "book_x", cells,
+                             "particle_sweep_y", "book_y", cells,
+                             "particles_merge", "particles_count"]
     for c in ("shock1d", "blast", "shell"):
         s = sets[c]
-        assert s[:4] == ["eos_viscosity_dt", "pdv_predict", "accelerate", "particles_move"]
+        assert s[:7] == ["eos_viscosity_dt", "halo_p_q: p, q", "pdv_predict", "halo_p: p",
+                         "accelerate", "halo_nodes: ux1, uy1", "particles_move"]
         assert "particles_thermo" in s and "particle_sweep_x" in s and "advect_mom_y" in s
     assert len({tuple(v) for v in sets.values()}) >= 2
     # no particle stage under --method grid; the band adds its stage

@@ -1,5 +1,7 @@
 """Marker particles: the monotone particle method's rules on hand-made grids, exactness of 1D
 advection, conservation cell by cell, and the comparison with classical PIC."""
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -21,8 +23,11 @@ def moment(h):
 
 
 def no_merge(h):
-    """Look at a step's sweeps alone (merging would fit the boxes to their volumes)."""
-    h.merge_particles = lambda: None
+    """Look at a step's sweeps alone (merging would fit the boxes to their volumes): the
+    solver's plan without its merge stage."""
+    after = tuple(s for s in h.plan.after if s.name != "particles_merge")
+    assert len(after) == len(h.plan.after) - 1
+    h.plan = dataclasses.replace(h.plan, after=after)
 
 
 def test_dV_negative_gives_the_leading_part_pro_rata():

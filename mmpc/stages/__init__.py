@@ -1,52 +1,75 @@
 """The step as a plan: a tuple of named stages chosen once from the scene (docs/method.md,
-"The step as a plan"). `plan(scene)` is the one place that decides which stages run and in
-which order; Solver.step runs them, `mmpc run --explain` prints them and summary.json's
-`stages` times them under the same names. Every stage body is a function (solver, dt, first)
-in the module of its kind: lagrange, remap, particles, band, history; the halos are refreshed
-through boundaries.Halos, timed as `boundaries`."""
+"The step as a plan"). `plan(scene)` is the one place that decides which stages run, in which
+order, which scratch arrays each one needs (stages/workspace.py) and which fields each halo
+stage refreshes; Solver.step runs them, `mmpc run --explain` prints them and summary.json's
+`stages` times each under its name, exclusively. Every stage body is a function (solver, dt,
+first) in the module of its kind: lagrange, remap, particles, band, history, boundaries (the
+halo refreshes)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 from typing import Callable
 
 from ..scene import Scene, unsteady
-from . import band, history, lagrange, particles, remap
+from . import band, boundaries, history, lagrange, particles, remap
+from .workspace import per_material
 
 
 @dataclass(frozen=True)
 class Stage:
+    """name: as --explain prints it and summary.json times it; body(solver, dt, first);
+    needs: the workspace groups the body reads or writes (stages/workspace.py SCRATCH);
+    fields: of a halo stage, the fields whose ghost layers it refreshes."""
     name: str
-    body: Callable  # body(solver, dt, first)
+    body: Callable
+    needs: tuple = ()
+    fields: tuple = ()
+
+    def explain(self) -> str:
+        """The stage's line in `mmpc run --explain`."""
+        return f"{self.name}: {', '.join(self.fields)}" if self.fields else self.name
+
+
+NEW_VELOCITY = "velocity_new"  # the workspace group of ux1, uy1
+
+
+def halo_cells(name, fields):
+    """A halo stage of cell fields (per material: vf, rho_m, e_m of every material)."""
+    return Stage(name, partial(boundaries.refresh_cells, fields=fields), fields=fields)
+
+
+def halo_nodes(name, new: bool):
+    """A halo stage of a node velocity: the state's (ux, uy) or, new, the step's new one (ux1,
+    uy1, in the workspace)."""
+    fields = ("ux1", "uy1") if new else ("ux", "uy")
+    return Stage(name, partial(boundaries.refresh_nodes, fields=fields, new=new),
+                 (NEW_VELOCITY,) if new else (), fields)
 
 
 @dataclass(frozen=True)
 class Plan:
-    """dt: the first stage (EOS, viscosity and the stable dt at time n; it returns dt);
-    lagrange: the stages before the remap; sweeps: per direction the remap's stages (x then y
-    on even steps, y then x on odd ones); after: the stages that close the step."""
-    dt: Stage
+    """dt: the stages that make the stable dt at time n (the first returns it; with gas
+    dynamics it makes EOS and viscosity, then their halos); lagrange: the stages before the
+    remap; sweeps: per direction the remap's stages (x then y on even steps, y then x on odd
+    ones); after: the stages that close the step."""
+    dt: tuple
     lagrange: tuple
     sweeps: dict
     after: tuple
     swaps_velocity: bool  # the step's new node velocity becomes the state's (gas dynamics)
-    halos: bool  # the stages refresh halos (timed as `boundaries`)
+
+    def stages(self):
+        """Every stage in the order --explain prints them (the sweeps x then y)."""
+        return (list(self.dt) + list(self.lagrange)
+                + [s for d in self.sweeps for s in self.sweeps[d]] + list(self.after))
 
     def names(self):
-        names = [self.dt.name] + [s.name for s in self.lagrange]
-        for d in self.sweeps:
-            names += [s.name for s in self.sweeps[d]]
-        names += [s.name for s in self.after]
-        return names + (["boundaries"] if self.halos else [])
+        return [s.name for s in self.stages()]
 
-
-def chain(*bodies):
-    """One stage body that runs several in order."""
-    bodies = [b for b in bodies if b is not None]
-
-    def run(h, dt, first):
-        for b in bodies:
-            b(h, dt, first)
-    return run
+    def needs(self):
+        """The workspace groups the stages declare (stages/workspace.py)."""
+        return {n for s in self.stages() for n in s.needs}
 
 
 def compressive(scene: Scene) -> bool:
@@ -61,60 +84,81 @@ def compressive(scene: Scene) -> bool:
 def plan(scene: Scene, gas: bool) -> Plan:
     """The stages of this scene's steps (gas: Solver.resolve_effects' choice)."""
     if not scene.effects.remap:  # the moving mesh's step (mmpc/moving_mesh.py)
-        return Plan(Stage("mesh_eos_viscosity_dt", lagrange.mesh_eos_viscosity_dt),
+        return Plan((Stage("mesh_eos_viscosity_dt", lagrange.mesh_eos_viscosity_dt),),
                     (Stage("mesh_predict", lagrange.mesh_predict),
                      Stage("mesh_forces", lagrange.mesh_forces),
                      Stage("mesh_move", lagrange.mesh_move),
-                     Stage("mesh_energy", lagrange.mesh_energy)), {}, (), False, False)
+                     Stage("mesh_energy", lagrange.mesh_energy)), {}, (), False)
     spec = scene.particles
     parts, hist = spec.active, spec.active and bool(spec.history)
-    multi = len(scene.materials) > 1
-    lagrangian = []  # [name, [bodies]]
+    multi = per_material(scene)
+    mats = ("vf", "rho_m", "e_m") if multi else ()  # with one material: views of rho, e
+    eos_mm = ("material_eos",) if multi else ()
+    cells = halo_cells("halo_cells", ("rho", "e") + mats)
+    new_nodes = halo_nodes("halo_nodes", new=True)
+    pwork = ("particle_work",) if parts else ()
+    lag = []
     if gas:
-        dt = Stage("eos_viscosity_dt", lagrange.eos_viscosity_dt)
-        lagrangian += [["pdv_predict", [lagrange.pdv_predict]],
-                       ["accelerate", [lagrange.accelerate]]]
+        dt = (Stage("eos_viscosity_dt", lagrange.eos_viscosity_dt, eos_mm),
+              halo_cells("halo_p_q", ("p", "q")))
+        lag += [Stage("pdv_predict", lagrange.pdv_predict, eos_mm),
+                halo_cells("halo_p", ("p",)),
+                Stage("accelerate", lagrange.accelerate, (NEW_VELOCITY,)),
+                new_nodes]
         if parts:
-            lagrangian.append(["particles_move", [particles.move]])
-        lagrangian.append(["face_fluxes", [lagrange.face_fluxes]])
-        lagrangian.append(["pdv_correct", ([lagrange.save_materials] if parts else [])
-                           + [lagrange.pdv_correct]])
+            lag.append(Stage("particles_move", particles.move, pwork + (NEW_VELOCITY,)))
+        lag.append(Stage("face_fluxes", lagrange.face_fluxes, ("face_fluxes", NEW_VELOCITY)))
         if parts:
-            lagrangian.append(["particles_thermo", [particles.thermo]])
+            lag.append(Stage("save_materials", lagrange.save_materials, ("thermo_reference",)))
+        lag.append(Stage("pdv_correct", lagrange.pdv_correct, ("face_fluxes",) + eos_mm))
+        if parts:
+            lag.append(Stage("particles_thermo", particles.thermo,
+                             ("thermo_reference", "face_fluxes")))
         if hist:
-            lagrangian.append(["particles_history", [history.update]])
-        lagrangian[-1][1].append(lagrange.cell_halos)
+            lag.append(Stage("particles_history", history.update))
+        lag.append(cells)
     else:
-        dt = Stage("advection_dt", lagrange.advection_dt)
-        frozen_t = any(unsteady(r.velocity) for r in scene.regions)
-        lagrangian.append(["face_fluxes", ([lagrange.frozen_velocity] if frozen_t else [])
-                    + [lagrange.frozen_face_fluxes]])
+        dt = (Stage("advection_dt", lagrange.advection_dt),)
+        if any(unsteady(r.velocity) for r in scene.regions):
+            lag += [Stage("frozen_velocity", lagrange.frozen_velocity),
+                    halo_nodes("halo_nodes", new=False)]
+        lag.append(Stage("face_fluxes", lagrange.frozen_face_fluxes, ("face_fluxes",)))
         if parts:
-            lagrangian.append(["particles_move", [particles.move]])
+            lag.append(Stage("particles_move", particles.move, pwork))
         if compressive(scene):
-            lagrangian.append(["advect_compression", [lagrange.advect_compression]])
+            lag += [Stage("advect_compression", lagrange.advect_compression, ("face_fluxes",)),
+                    halo_cells("halo_rho", ("rho",) + mats[1:2])]
         if hist:
-            lagrangian.append(["particles_history", [history.update]])
-    adv = "particle_sweep" if parts else ("advect_materials" if multi else "advect_cells")
+            lag.append(Stage("particles_history", history.update))
     open_sides = any(not b.reflective for b in scene.boundaries.sides())
+    book_needs = (("face_fluxes",) + (("material_fluxes",) if multi else ()) + pwork)
     sweeps = {}
     for d in ("x", "y"):
-        body = {"particle_sweep": {"x": particles.sweep_x, "y": particles.sweep_y},
-                "advect_materials": {"x": remap.advect_materials_x, "y": remap.advect_materials_y},
-                "advect_cells": {"x": remap.advect_cells_x, "y": remap.advect_cells_y}}[adv][d]
-        book = {"x": remap.book_x, "y": remap.book_y}[d] if open_sides else None
-        st = [[f"{adv}_{d}", [body, book, remap.cell_halos]]]
+        if parts:
+            adv = Stage(f"particle_sweep_{d}", getattr(particles, f"sweep_{d}"),
+                        ("face_fluxes", "material_fluxes") + pwork)
+        elif multi:
+            adv = Stage(f"advect_materials_{d}", getattr(remap, f"advect_materials_{d}"),
+                        ("material_sweep",))
+        else:
+            adv = Stage(f"advect_cells_{d}", getattr(remap, f"advect_cells_{d}"),
+                        ("face_fluxes",))
+        st = [adv]
+        if open_sides:
+            st.append(Stage(f"book_{d}", getattr(remap, f"book_{d}"), book_needs))
+        st.append(cells)
         if gas:
-            st.append([f"advect_mom_{d}", [{"x": remap.advect_mom_x, "y": remap.advect_mom_y}[d]]])
+            st.append(Stage(f"advect_mom_{d}", getattr(remap, f"advect_mom_{d}"),
+                            ("momentum", NEW_VELOCITY, "face_fluxes")))
             if scene.numerics.ke_fix:
-                st.append(["ke_to_cells", [remap.ke_to_cells]])
-            st[-1][1].append(remap.node_halos)
-        sweeps[d] = tuple(Stage(n, chain(*b)) for n, b in st)
+                st += [Stage("ke_to_cells", remap.ke_to_cells, ("momentum",)),
+                       halo_cells("halo_e", ("e",) + mats[2:3])]
+            st.append(new_nodes)
+        sweeps[d] = tuple(st)
     after = []
     if parts:
-        after.append(["particles_merge", [particles.merge]])
+        after.append(Stage("particles_merge", particles.merge, pwork))
         if spec.coverage == "band":
-            after.append(["particles_band", [band.update]])
-        after[-1][1].append(particles.count)
-    return Plan(dt, tuple(Stage(n, chain(*b)) for n, b in lagrangian), sweeps,
-                tuple(Stage(n, chain(*b)) for n, b in after), gas, True)
+            after.append(Stage("particles_band", band.update))
+        after.append(Stage("particles_count", particles.count))
+    return Plan(dt, tuple(lag), sweeps, tuple(after), gas)

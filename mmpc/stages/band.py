@@ -9,14 +9,14 @@ from ..particles import ParticleStore
 from ..seeding import FULL, lattice, seed_cells
 
 
-def update(h, dt=None, first=False):
+def update(solver, dt=None, first=False):
     """The band recomputed after the sweeps. Particles of cells that left the band are removed
     (their cell already holds their state, §8); cells that entered it get particles from the
     cell state. State.pband: bit m set where material m lives on particles."""
-    s, P, spec = h.state, h.part, h.scene.particles
+    s, P, spec = solver.state, solver.part, solver.scene.particles
     bits = np.zeros(s.rho.shape, np.int32)
     masks = {}
-    for m in h.setup.pmats:
+    for m in solver.setup.pmats:
         masks[m] = band(s, m)
         bits |= np.where(masks[m], 1 << m, 0).astype(np.int32)
     n = P.n
@@ -24,10 +24,10 @@ def update(h, dt=None, first=False):
     keep = (bits[pk, pi] >> mat) & 1 == 1
     if not keep.all():
         if P.nh:
-            store_back(P, ~keep, h.setup.hist_max)
+            store_back(P, ~keep, solver.setup.hist_max)
         P.keep(keep)
     lat = spec.lattice or lattice(spec.ppc)
-    for m in h.setup.pmats:
+    for m in solver.setup.pmats:
         n = P.n
         has = np.zeros(s.rho.shape, bool)
         sel = P.mat[:n] == m

@@ -1,6 +1,7 @@
-"""The halo refresh, in one place: every stage that changes cells or nodes calls Halos, timed as
-the stage `boundaries`. The side modes (wall mirror, inflow values, zero-gradient copy, a
-pressure side's p) are set once from the scene (the kernels are in _halo.pyx)."""
+"""The halo refreshes: the bodies of the plan's halo stages (`halo_cells`, `halo_nodes`, ...:
+each names the fields it refreshes) and the physical boundaries' fill they use (Halos). The
+side modes (wall mirror, inflow values, zero-gradient copy, a pressure side's p) are set once
+from the scene (the kernels are in _halo.pyx)."""
 from __future__ import annotations
 
 import numpy as np
@@ -58,32 +59,43 @@ def halo_modes(scene: Scene):
 
 
 class Halos:
-    """Refreshes the ghost layers of named cell fields (per material: (name, m)) and of node
-    velocities. The one place a decomposed grid exchanges its halos with its neighbours."""
+    """The physical boundaries' ghost layers: one fill per field kind (cells, node velocity
+    components), each over the index ranges of the block it fills around (Setup.cells,
+    Setup.nodes: the whole grid here; a decomposed grid would exchange its neighbours' layers
+    first and fill only the sides that are the domain's)."""
 
-    def __init__(self, scene: Scene, state, timer):
+    def __init__(self, scene: Scene):
         self.cell, self.node = halo_modes(scene)
-        self.state = state
-        self.timer = timer
-        nm = len(scene.materials)
-        multi = nm > 1 or scene.particles.active
-        # the per-material fields (with one material and no particles they are views of rho, e)
-        self.mat_fields = ([(f, m) for m in range(nm) for f in ("vf", "rho_m", "e_m")]
-                           if multi else [])
+        self.nmat = len(scene.materials)
 
-    def cells(self, *fields):
-        s = self.state
-        with self.timer("boundaries"):
-            for f in fields:
+    def fill_cells(self, state, fields, cells):
+        """The cell fields named (rho, e, p, q; vf, rho_m, e_m: every material's) around the
+        cell ranges (k0, k1, i0, i1)."""
+        for f in fields:
+            if f in MATERIAL_FIELDS:
+                for m in range(self.nmat):
+                    modes, vals = self.cell[(f, m)]
+                    _halo.halo_cells(getattr(state, f)[m], modes, vals, *cells, G)
+            else:
                 modes, vals = self.cell[f]
-                a = getattr(s, f[0])[f[1]] if isinstance(f, tuple) else getattr(s, f)
-                _halo.halo_cells(a, modes, vals, G)
+                _halo.halo_cells(getattr(state, f), modes, vals, *cells, G)
 
-    def materials(self, *names):
-        """The per-material fields of these names (all of vf, rho_m, e_m by default)."""
-        return [f for f in self.mat_fields if not names or f[0] in names]
+    def fill_nodes(self, ux, uy, nodes):
+        """A node velocity's two components around the node ranges (k0, k1, i0, i1)."""
+        _halo.halo_nodes(ux, self.node["ux"][0], self.node["ux"][1], *nodes, G)
+        _halo.halo_nodes(uy, self.node["uy"][0], self.node["uy"][1], *nodes, G)
 
-    def nodes(self, ux, uy):
-        with self.timer("boundaries"):
-            _halo.halo_nodes(ux, self.node["ux"][0], self.node["ux"][1], G)
-            _halo.halo_nodes(uy, self.node["uy"][0], self.node["uy"][1], G)
+
+MATERIAL_FIELDS = ("vf", "rho_m", "e_m")
+
+
+def refresh_cells(solver, dt, first, fields):
+    """The body of a cell halo stage (stages.halo_cells)."""
+    solver.halos.fill_cells(solver.state, fields, solver.setup.cells)
+
+
+def refresh_nodes(solver, dt, first, fields, new):
+    """The body of a node halo stage: the state's velocity (ux, uy) or, new, the step's new
+    one (ux1, uy1, in the workspace)."""
+    holder = solver.ws if new else solver.state
+    solver.halos.fill_nodes(*(getattr(holder, f) for f in fields), solver.setup.nodes)

@@ -9,17 +9,18 @@ from .. import _particles, _plagrange, _pmerge
 from ..state import G
 
 
-def move(h, dt, first):
+def move(solver, dt, first):
     """The move with the step's new node velocity (that of time n without gas dynamics)."""
-    s, g, P, spec = h.state, h.state.geom, h.part, h.scene.particles
-    ux1, uy1 = (h.ws.ux1, h.ws.uy1) if h.setup.gas else (s.ux, s.uy)
-    _plagrange.move(dt, P.kernel_arrays(), P.n, s.ux, s.uy, ux1, uy1, g.xn, g.yn, h.ws.pwork,
-                    spec.lam_range[0], spec.lam_range[1], spec.momentum_correction)
+    s, g, P, spec = solver.state, solver.state.geom, solver.part, solver.scene.particles
+    ux1, uy1 = (solver.ws.ux1, solver.ws.uy1) if solver.setup.gas else (s.ux, s.uy)
+    _plagrange.move(dt, P.kernel_arrays(), P.n, s.ux, s.uy, ux1, uy1, g.xn, g.yn,
+                    solver.ws.pwork, spec.lam_range[0], spec.lam_range[1],
+                    spec.momentum_correction)
 
 
-def thermo(h, dt, first):
+def thermo(solver, dt, first):
     """Formulas (1)-(3) from each material's Lagrangian change in each cell."""
-    s, g, P, ws = h.state, h.state.geom, h.part, h.ws
+    s, g, P, ws = solver.state, solver.state.geom, solver.part, solver.ws
     vf0, rho0, e0 = ws.vf0, ws.rho0, ws.e0
     dV = (ws.vfx[:, 1:] - ws.vfx[:, :-1]) + (ws.vfy[1:, :] - ws.vfy[:-1, :])
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -27,7 +28,7 @@ def thermo(h, dt, first):
         v_ratio = np.where(vf0 > 0, s.vf * (g.vol + dV) / (vf0 * g.vol), 1.0)
     de = s.e_m - e0
     s.books.ke_floor_added += _plagrange.thermo(P.kernel_arrays(), P.n, r_ratio, de, v_ratio,
-                                                h.setup.ke_floor_m)
+                                                solver.setup.ke_floor_m)
 
 
 def sweep_grids(state, ws, setup, part):
@@ -50,31 +51,31 @@ def sweep_grids(state, ws, setup, part):
                                       odiv=ones_x, **y, **common)}
 
 
-def _sweep(h, direction, first):
-    g, P, c = h.state.geom, h.part, h.setup
+def _sweep(solver, direction, first):
+    g, P, c = solver.state.geom, solver.part, solver.setup
     nfaces = (g.ny + 2 * G + 1) * (g.nx + 2 * G + 1)
     # a sweep splits each particle at most once at each face of its cell, makes at most
     # FACE_ROOM slabs a face where the flux needs more and one particle a face per material
     # entering on particles (conflict b): room for that (the kernel checks)
     P.ensure(2 * P.n + (5 + c.nmat) * nfaces)
     P.n, P.next_id = _particles.particle_sweep(
-        h.sweep_grids[direction], P.kernel_arrays(), h.ws.pwork, P.n, P.next_id, first,
-        c.order, c.method_code, *c.lines[direction],
+        solver.sweep_grids[direction], P.kernel_arrays(), solver.ws.pwork, P.n, P.next_id,
+        first, c.order, c.method_code, *c.lines[direction],
         c.method_code == _particles.Method.MPM or c.gas)
-    drop_outside(h)
+    drop_outside(solver)
 
 
-def sweep_x(h, dt, first):
-    _sweep(h, "x", first)
+def sweep_x(solver, dt, first):
+    _sweep(solver, "x", first)
 
 
-def sweep_y(h, dt, first):
-    _sweep(h, "y", first)
+def sweep_y(solver, dt, first):
+    _sweep(solver, "y", first)
 
 
-def drop_outside(h):
+def drop_outside(solver):
     """Particles that left through an open side: booked per material and side, removed."""
-    g, P = h.state.geom, h.part
+    g, P = solver.state.geom, solver.part
     n = P.n
     pk, pi = P.pk[:n], P.pi[:n]
     out = [pi < G, pi >= G + g.nx, pk < G, pk >= G + g.ny]
@@ -86,19 +87,16 @@ def drop_outside(h):
         P.keep(~dead)
 
 
-def merge_now(h):
-    g, P, spec = h.state.geom, h.part, h.scene.particles
-    merged = _pmerge.merge(P.kernel_arrays(), P.n, h.ws.pwork, g.xn, g.yn, g.vol,
-                           spec.merge_distance, spec.min_volume, spec.nmax, h.setup.hist_max,
-                           not g.planar)
+def merge(solver, dt, first):
+    """Merging (§7): pieces that form a box, small particles, the cap (_pmerge.merge)."""
+    g, P, spec = solver.state.geom, solver.part, solver.scene.particles
+    merged = _pmerge.merge(P.kernel_arrays(), P.n, solver.ws.pwork, g.xn, g.yn, g.vol,
+                           spec.merge_distance, spec.min_volume, spec.nmax,
+                           solver.setup.hist_max, not g.planar)
     if merged:
         P.keep(P.vol[:P.n] > 0)
 
 
-def merge(h, dt, first):
-    h.merge_particles()  # Solver.merge_particles: merge_now (a test may stub it)
-
-
-def count(h, dt, first):
+def count(solver, dt, first):
     """The largest particle count so far (after the step's last particle stage)."""
-    h.state.books.n_max = max(h.state.books.n_max, h.part.n)
+    solver.state.books.n_max = max(solver.state.books.n_max, solver.part.n)

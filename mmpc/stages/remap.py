@@ -8,57 +8,57 @@ from .. import _multi, _plagrange, _remap
 from ..state import G
 
 
-def advect_cells_x(h, dt, first):
-    s, ws, c = h.state, h.ws, h.setup
-    _remap.advect_cells(first, c.order, c.sweeps["x"], s.rho, s.e, ws.vfx, ws.vfy, ws.mfx,
+def advect_cells_x(solver, dt, first):
+    s, ws, c = solver.state, solver.ws, solver.setup
+    _remap.advect_cells(first, c.order, c.directions["x"], s.rho, s.e, ws.vfx, ws.vfy, ws.mfx,
                         ws.efx)
 
 
-def advect_cells_y(h, dt, first):
-    s, ws, c = h.state, h.ws, h.setup
-    _remap.advect_cells(first, c.order, c.sweeps["y"], s.rho.T, s.e.T, ws.vfy.T, ws.vfx.T,
+def advect_cells_y(solver, dt, first):
+    s, ws, c = solver.state, solver.ws, solver.setup
+    _remap.advect_cells(first, c.order, c.directions["y"], s.rho.T, s.e.T, ws.vfy.T, ws.vfx.T,
                         ws.mfy.T, ws.efy.T)
 
 
-def advect_materials_x(h, dt, first):
-    s, ws = h.state, h.ws
-    _multi.advect_mm(first, h.setup.order, _multi.Materials.of(s), s.geom.vol, ws.mm_faces["x"],
-                     ws.mm_work, *h.setup.lines["x"])
+def advect_materials_x(solver, dt, first):
+    s, ws = solver.state, solver.ws
+    _multi.advect_mm(first, solver.setup.order, _multi.Materials.of(s), s.geom.vol,
+                     ws.mm_faces["x"], ws.mm_work, *solver.setup.lines["x"])
 
 
-def advect_materials_y(h, dt, first):
-    s, ws = h.state, h.ws
-    _multi.advect_mm(first, h.setup.order, _multi.Materials.of(s).transposed(), s.geom.vol.T,
-                     ws.mm_faces["y"], ws.mm_work, *h.setup.lines["y"])
+def advect_materials_y(solver, dt, first):
+    s, ws = solver.state, solver.ws
+    _multi.advect_mm(first, solver.setup.order, _multi.Materials.of(s).transposed(), s.geom.vol.T,
+                     ws.mm_faces["y"], ws.mm_work, *solver.setup.lines["y"])
 
 
-def book_x(h, dt, first):
-    _book(h, "x")
+def book_x(solver, dt, first):
+    _book(solver, "x")
 
 
-def book_y(h, dt, first):
-    _book(h, "y")
+def book_y(solver, dt, first):
+    _book(solver, "y")
 
 
-def _book(h, direction):
+def _book(solver, direction):
     """Mass (per material) and internal energy through the open sides in this sweep."""
-    s, g, ws, b = h.state, h.state.geom, h.ws, h.state.books
+    s, g, ws, b = solver.state, solver.state.geom, solver.ws, solver.state.books
     k, i = g.interior
-    parts = h.scene.particles.active
+    parts = solver.scene.particles.active
     if direction == "x":
         sides = ((0, -1.0, (slice(None), k, G)), (1, 1.0, (slice(None), k, G + g.nx)))
-        fm = ws.fx[1] if h.setup.multi else ws.mfx[None]
+        fm = ws.fx[1] if solver.setup.per_material else ws.mfx[None]
         if parts:
             fm = fm + ws.pfx
         fe = ws.efx[None]
     else:
         sides = ((2, -1.0, (slice(None), G, i)), (3, 1.0, (slice(None), G + g.ny, i)))
-        fm = ws.fy[1] if h.setup.multi else ws.mfy[None]
+        fm = ws.fy[1] if solver.setup.per_material else ws.mfy[None]
         if parts:
             fm = fm + ws.pfy
         fe = ws.efy[None]
     for side, sign, idx in sides:
-        if side not in h.setup.open_sides:
+        if side not in solver.setup.open_sides:
             continue
         per_mat = sign * fm[idx].sum(axis=1)
         b.mass_out_m[:, side] += per_mat
@@ -66,37 +66,28 @@ def _book(h, direction):
         b.ie_out[side] += sign * fe[idx].sum()
 
 
-def cell_halos(h, dt, first):
-    h.halos.cells("rho", "e", *h.halos.materials())
-
-
-def advect_mom_x(h, dt, first):
-    s, ws, c = h.state, h.ws, h.setup
-    _remap.advect_mom(first, c.order, c.ke_fix, c.sweeps["x"], ws.mom, s.rho, ws.ux1, ws.uy1,
+def advect_mom_x(solver, dt, first):
+    s, ws, c = solver.state, solver.ws, solver.setup
+    _remap.advect_mom(first, c.order, c.ke_fix, c.directions["x"], ws.mom, s.rho, ws.ux1, ws.uy1,
                       ws.vfy, ws.mfx, ws.dk)
 
 
-def advect_mom_y(h, dt, first):
-    s, ws, c = h.state, h.ws, h.setup
-    _remap.advect_mom(first, c.order, c.ke_fix, c.sweeps["y"], ws.mom, s.rho.T, ws.ux1.T,
+def advect_mom_y(solver, dt, first):
+    s, ws, c = solver.state, solver.ws, solver.setup
+    _remap.advect_mom(first, c.order, c.ke_fix, c.directions["y"], ws.mom, s.rho.T, ws.ux1.T,
                       ws.uy1.T, ws.vfx.T, ws.mfy.T, ws.dk.T)
 
 
-def ke_to_cells(h, dt, first):
+def ke_to_cells(solver, dt, first):
     """The kinetic energy the momentum remap lost, back to the cells' (materials', particles')
-    internal energy; e halos."""
-    s, g, ws, c, b = h.state, h.state.geom, h.ws, h.setup, h.state.books
+    internal energy."""
+    s, g, ws, c, b = solver.state, solver.state.geom, solver.ws, solver.setup, solver.state.books
     floor = c.ke_floor_m
-    if c.multi:
+    if c.per_material:
         b.ke_floor_added += _multi.ke_to_materials(ws.dk, s.vf, s.rho_m, s.e_m, s.e, g.vol,
                                                    floor, *c.cells)
-        if h.scene.particles.active:
-            P = h.part
+        if solver.scene.particles.active:
+            P = solver.part
             b.ke_floor_added += _plagrange.ke_to_particles(ws.dk, P.kernel_arrays(), P.n, floor)
     else:
         b.ke_floor_added += _remap.ke_to_cells(ws.dk, s.e, s.rho, g.vol, floor[0], *c.cells)
-    h.halos.cells("e", *h.halos.materials("e_m"))
-
-
-def node_halos(h, dt, first):
-    h.halos.nodes(h.ws.ux1, h.ws.uy1)

@@ -1,14 +1,20 @@
 """What a step needs besides the run state: the scene's constants as the kernels take them
 (Setup) and the named scratch arrays (Workspace). Both are made once from the scene and the
-plan; a scratch array exists exactly when a stage of the plan uses it."""
+plan; a scratch group exists exactly when a stage of the plan declares it (Stage.needs)."""
 from __future__ import annotations
 
 import numpy as np
 
 from .. import _lagrange, _multi, _particles, _remap
-from ..history import codes as history_codes
-from ..scene import Scene, Void
+from ..scene import IdealGas, Scene, Void
 from ..state import G
+from .history import kernel_codes
+
+
+def per_material(scene: Scene) -> bool:
+    """The cells are updated material by material (the _multi kernels, their own vf, rho_m,
+    e_m): several materials, or particles (their formulas read each material's change)."""
+    return len(scene.materials) > 1 or scene.particles.active
 
 
 def material_eos(scene: Scene):
@@ -25,7 +31,7 @@ class Setup:
         num, spec = scene.numerics, scene.particles
         self.gas = gas
         self.nmat = len(scene.materials)
-        self.multi = self.nmat > 1 or spec.active
+        self.per_material = per_material(scene)  # the _multi kernels (stages.per_material)
         self.axes = _lagrange.GridAxes(geom.dxc, geom.dyc, geom.rc, geom.ry)
         self.eos = np.array(scene.materials[0].eos.params(), float)
         self.eosp = material_eos(scene)
@@ -35,7 +41,7 @@ class Setup:
         self.ke_fix = num.ke_fix
         # the kinetic-energy return's floor (e never taken below 0 by it) applies to ideal
         # gases (a three-term material's e may be negative)
-        self.ke_floor_m = np.array([num.ke_floor and type(m.eos).__name__ == "IdealGas"
+        self.ke_floor_m = np.array([num.ke_floor and isinstance(m.eos, IdealGas)
                                     for m in scene.materials], np.int32)
         self.open_sides = [s for s, b in enumerate(scene.boundaries.sides()) if not b.reflective]
         # index ranges [k0, k1) x [i0, i1) of the cells and nodes this process updates
@@ -48,58 +54,132 @@ class Setup:
         # cell volumes (dxc dyc) rc in this order, as the sweeps have always rounded them
         vol = geom.dxc[None, :] * geom.dyc[:, None] * geom.rc[:, None]
         k0, k1, i0, i1 = self.nodes
-        self.sweeps = {"x": _remap.Direction(vol, geom.dxc, self.lines["x"], self.nodes),
-                       "y": _remap.Direction(vol.T, geom.dyc, self.lines["y"], (i0, i1, k0, k1))}
+        self.directions = {"x": _remap.Direction(vol, geom.dxc, self.lines["x"], self.nodes),
+                           "y": _remap.Direction(vol.T, geom.dyc, self.lines["y"], (i0, i1, k0, k1))}
         if spec.active:
             self.pmats = [scene.material_index(n) for n in spec.materials]
             self.is_pmat = np.zeros(self.nmat, np.int32)
             self.is_pmat[self.pmats] = 1
             self.method_code = int({"mpm": _particles.Method.MPM,
                                     "pic": _particles.Method.PIC}[spec.method])
-            self.hist_codes, self.hist_max = history_codes(spec.history)
+            self.hist_codes, self.hist_max = kernel_codes(spec.history)
             k, pref, m = spec.burn  # burn_fraction's rate constants, as the history kernels take
             self.burn = dict(k=k, pref=pref, m=m)
 
 
-class Workspace:
-    """Named scratch arrays of the step (nothing in them outlives a step)."""
+class Scratch:
+    """A group of the step's scratch arrays: make(ws, scene, setup, shape, threads) sets them
+    on the workspace; after: the groups it is built on (made first)."""
 
-    def __init__(self, scene: Scene, setup: Setup, shape, names, threads: int):
-        NY, NX = shape
-        nm = setup.nmat
-        z = np.zeros
-        names = set(names)
-        if "face_fluxes" in names:  # face volume, mass and energy fluxes
-            self.vfx, self.mfx, self.efx = (z((NY, NX + 1)) for _ in range(3))
-            self.vfy, self.mfy, self.efy = (z((NY + 1, NX)) for _ in range(3))
-        if "accelerate" in names:  # the node velocity at n+1 (swapped into the state)
-            self.ux1, self.uy1 = z((NY + 1, NX + 1)), z((NY + 1, NX + 1))
-        if "advect_mom_x" in names:  # momentum remap: its work (a line in x, planes in y)
-            self.mom = _remap.MomentumWork(max(NY, NX) + 1)
-            self.dk = z((NY + 1, NX + 1))  # kinetic energy the remap lost, per node mass
-        if setup.multi:
-            self.pm = z((nm, NY, NX))  # per-material pressure
-            self.eos_mm = _multi.MaterialEOS(setup.eosp, self.pm)  # the multi-material PdV's
-            self.fx = [z((nm, NY, NX + 1)) for _ in range(3)]  # material volume, mass, energy
-            self.fy = [z((nm, NY + 1, NX)) for _ in range(3)]
-        if "advect_materials_x" in names:  # the multi-material sweeps' face arrays and work
-            T = lambda a: a.swapaxes(-1, -2)
-            self.mm_faces = {
-                "x": _multi.SweepFaces(self.vfx, self.vfy, self.mfx, self.efx, *self.fx),
-                "y": _multi.SweepFaces(self.vfy.T, self.vfx.T, self.mfy.T, self.efy.T,
-                                       *map(T, self.fy))}
-            self.mm_work = _multi.SweepWork(threads, nm, shape)
-        if scene.particles.active:
-            nh = len(scene.particles.history)
-            self.pwork = _particles.ParticleWork(threads, nm, (NY, NX))  # per thread and cell
-            self.has_p = z((NY, NX), np.int32)
-            self.psum = [z((nm, NY, NX)) for _ in range(3)]  # volume, mass, energy
-            self.pgone = z((nm, NY, NX), np.int32)
-            self.pratio = z((nm, NY, NX))
-            self.pfx = z((nm, NY, NX + 1))
-            self.pfy = z((nm, NY + 1, NX))
-            self.hfx = z((nh, nm, NY, NX + 1))
-            self.hfy = z((nh, nm, NY + 1, NX))
-            self.hp = z((nh, nm, NY, NX))
-        if "particles_thermo" in names:  # each material's cell state before the corrector
-            self.vf0, self.rho0, self.e0 = (z((nm, NY, NX)) for _ in range(3))
+    def __init__(self, make, after=()):
+        self.make = make
+        self.after = after
+
+
+def _face_fluxes(ws, scene, setup, shape, threads):
+    """Face volume, mass and energy fluxes."""
+    NY, NX = shape
+    ws.vfx, ws.mfx, ws.efx = (np.zeros((NY, NX + 1)) for _ in range(3))
+    ws.vfy, ws.mfy, ws.efy = (np.zeros((NY + 1, NX)) for _ in range(3))
+
+
+def _velocity_new(ws, scene, setup, shape, threads):
+    """The node velocity at n+1 (swapped into the state at the step's end)."""
+    NY, NX = shape
+    ws.ux1, ws.uy1 = np.zeros((NY + 1, NX + 1)), np.zeros((NY + 1, NX + 1))
+
+
+def _momentum(ws, scene, setup, shape, threads):
+    """The momentum remap's work (a line in x, planes in y) and the kinetic energy it lost per
+    node mass."""
+    NY, NX = shape
+    ws.mom = _remap.MomentumWork(max(NY, NX) + 1)
+    ws.dk = np.zeros((NY + 1, NX + 1))
+
+
+def _material_eos(ws, scene, setup, shape, threads):
+    """Per-material pressure and the multi-material PdV's EOS holder."""
+    ws.pm = np.zeros((setup.nmat,) + tuple(shape))
+    ws.eos_mm = _multi.MaterialEOS(setup.eosp, ws.pm)
+
+
+def _material_fluxes(ws, scene, setup, shape, threads):
+    """Per material the volume, mass and energy through the x and the y faces."""
+    NY, NX = shape
+    ws.fx = [np.zeros((setup.nmat, NY, NX + 1)) for _ in range(3)]
+    ws.fy = [np.zeros((setup.nmat, NY + 1, NX)) for _ in range(3)]
+
+
+def _material_sweep(ws, scene, setup, shape, threads):
+    """The multi-material sweeps' face arrays per direction (y: transposed views) and work."""
+    T = lambda a: a.swapaxes(-1, -2)
+    ws.mm_faces = {
+        "x": _multi.SweepFaces(ws.vfx, ws.vfy, ws.mfx, ws.efx, *ws.fx),
+        "y": _multi.SweepFaces(ws.vfy.T, ws.vfx.T, ws.mfy.T, ws.efy.T, *map(T, ws.fy))}
+    ws.mm_work = _multi.SweepWork(threads, setup.nmat, shape)
+
+
+def _particle_work(ws, scene, setup, shape, threads):
+    """The particle kernels' work per thread and cell; the sweep's particle sums per material
+    and cell, the particles' mass through the faces, their history fluxes."""
+    NY, NX = shape
+    nm, nh = setup.nmat, len(scene.particles.history)
+    z = np.zeros
+    ws.pwork = _particles.ParticleWork(threads, nm, (NY, NX))
+    ws.has_p = z((NY, NX), np.int32)
+    ws.psum = [z((nm, NY, NX)) for _ in range(3)]  # volume, mass, energy
+    ws.pgone = z((nm, NY, NX), np.int32)
+    ws.pratio = z((nm, NY, NX))
+    ws.pfx = z((nm, NY, NX + 1))
+    ws.pfy = z((nm, NY + 1, NX))
+    ws.hfx = z((nh, nm, NY, NX + 1))
+    ws.hfy = z((nh, nm, NY + 1, NX))
+    ws.hp = z((nh, nm, NY, NX))
+
+
+def _thermo_reference(ws, scene, setup, shape, threads):
+    """Each material's cell state before the PdV corrector (the particles' formulas read the
+    change)."""
+    ws.vf0, ws.rho0, ws.e0 = (np.zeros((setup.nmat,) + tuple(shape)) for _ in range(3))
+
+
+# Every scratch group, in the order they are made. A stage declares the groups it uses
+# (stages.Stage.needs); the workspace holds exactly those and the ones they are built on.
+SCRATCH = {
+    "face_fluxes": Scratch(_face_fluxes),
+    "velocity_new": Scratch(_velocity_new),
+    "momentum": Scratch(_momentum),
+    "material_eos": Scratch(_material_eos),
+    "material_fluxes": Scratch(_material_fluxes),
+    "material_sweep": Scratch(_material_sweep, after=("face_fluxes", "material_fluxes")),
+    "particle_work": Scratch(_particle_work),
+    "thermo_reference": Scratch(_thermo_reference),
+}
+
+
+def closure(groups):
+    """The groups and those they are built on, in SCRATCH's order."""
+    want = set()
+
+    def add(g):
+        if g not in SCRATCH:
+            raise KeyError(f"workspace: no scratch group {g!r}, allowed one of "
+                           f"{', '.join(SCRATCH)}")
+        want.add(g)
+        for a in SCRATCH[g].after:
+            add(a)
+    for g in groups:
+        add(g)
+    return [g for g in SCRATCH if g in want]
+
+
+class Workspace:
+    """Named scratch arrays of the step (nothing in them outlives a step): the groups the
+    plan's stages declare (Plan.needs). groups: each group's attribute names."""
+
+    def __init__(self, scene: Scene, setup: Setup, shape, needs, threads: int):
+        self.groups = {}
+        for g in closure(needs):
+            before = set(vars(self))
+            SCRATCH[g].make(self, scene, setup, tuple(shape), threads)
+            self.groups[g] = tuple(sorted(set(vars(self)) - before))
