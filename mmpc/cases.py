@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any, Optional
 
 from .params import GENERIC, Param, Params, parse_sets, resolve  # noqa: F401 (mmpc.cases.Param)
-from .scene import SceneError
+from .scene import METHODS, SceneError, with_method  # noqa: F401 (mmpc.cases.METHODS)
 
 
 def _cases_dir() -> Path:
@@ -119,13 +119,8 @@ def build(mod, params: dict, method: Optional[str] = None, coverage: Optional[st
     import dataclasses
     generic = {k: params[k] for k in GENERIC if k in params and k not in mod.PARAMS}
     sc = _call_scene(mod, {k: v for k, v in params.items() if k not in generic})
-    if method is None and sc.particles.materials:
-        method = sc.particles.method  # the scene's own choice
     if method is not None:
-        if method != "grid" and not sc.particles.materials:
-            raise SceneError(f"--method {method}: case {sc.name!r} declares no particle "
-                             "materials, allowed: grid")
-        sc = dataclasses.replace(sc, particles=dataclasses.replace(sc.particles, method=method))
+        sc = with_method(sc, method)
     if coverage is not None:
         if not sc.particles.materials:
             raise SceneError(f"--particles {coverage}: case {sc.name!r} declares no particle "
@@ -185,13 +180,17 @@ def _call_scene(mod, values: dict):
 
 @dataclass(frozen=True)
 class Case:
-    """A case ready to run: its script, resolved parameters, scene and method."""
+    """A case ready to run: its script, resolved parameters and scene."""
     name: str
     path: Path
     module: Any
     params: dict
     scene: Any
-    method: str
+
+    @property
+    def method(self) -> str:
+        """The method that runs (Scene.method: the scene's own unless overridden)."""
+        return self.scene.method
 
     @property
     def builtin(self) -> bool:
@@ -204,7 +203,6 @@ class Case:
         return self.module.monitor() if hasattr(self.module, "monitor") else None
 
 
-METHODS = ("grid", "pic", "mpm")
 COVERAGES = ("all", "band")
 
 
@@ -218,15 +216,20 @@ def prepare(name_or_path, overrides: Optional[dict] = None, method: Optional[str
     mod = load_case(name_or_path)
     params = resolve_params(mod, overrides or {})
     sc = build(mod, params, method, coverage)
-    used = sc.particles.method if sc.particles.materials else "grid"
-    return Case(mod.__mmpc_path__.stem, mod.__mmpc_path__, mod, params, sc, used)
+    return Case(mod.__mmpc_path__.stem, mod.__mmpc_path__, mod, params, sc)
 
 
-def restart_case(meta: dict, t: float, overrides: Optional[dict] = None) -> Case:
+def restart_case(meta: dict, t: float, overrides: Optional[dict] = None, where="") -> Case:
     """The case a checkpoint records (its script by path and sha256, so a changed or another
     script of the same name is refused), with only t_end changeable, never below the
-    checkpoint's time."""
+    checkpoint's time. A run of a Python scene has no script: refused, saying how to continue
+    it (where: the run folder)."""
     script = meta.get("script")
+    # (a checkpoint written before the mark: no script, and no built-in of its case's name)
+    if meta.get("python_scene") or (not script and meta["case"] not in list_cases()):
+        raise SceneError(f"--restart: the run in {where} came from a Python scene, not a case "
+                         f"script; continue it from Python: mmpc.run(scene, {str(where)!r}, "
+                         f"restart=True)")
     if script:
         path = Path(script)
         if not path.is_file():
@@ -248,5 +251,4 @@ def restart_case(meta: dict, t: float, overrides: Optional[dict] = None) -> Case
             raise SceneError(f"--set t_end: got {v}, allowed [{t!r}, inf) (the "
                              f"checkpoint's time)")
     sc = build(mod, params, meta["method"], meta.get("coverage"))
-    used = sc.particles.method if sc.particles.materials else "grid"
-    return Case(meta["case"], path, mod, params, sc, used)
+    return Case(meta["case"], path, mod, params, sc)

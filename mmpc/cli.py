@@ -57,7 +57,7 @@ def cmd_run(args):
                                  f"run recorded in {args.restart} as it was set up)")
         out = folder.run_folder(args.restart, restart=True)
         arrays, meta = folder.read_checkpoint(out)
-        case = cases.restart_case(meta, float(arrays["_t"]), sets)
+        case = cases.restart_case(meta, float(arrays["_t"]), sets, where=out)
         del arrays
     else:
         if args.case is None:

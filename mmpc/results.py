@@ -167,7 +167,7 @@ def totals(solver: Solver):
     return s.mass(), s.internal_energy() + s.kinetic_energy(), material_totals(s)
 
 
-def summary(solver: Solver, scene: Scene, *, method, case, wall, interrupted, totals0, n_initial,
+def summary(solver: Solver, scene: Scene, *, case, wall, interrupted, totals0, n_initial,
             analyse=None, monitor=None, command=None, stopped_by=None) -> dict:
     """summary.json's contents (docs: the contract); analyse's failure is recorded, not raised."""
     s = solver.state
@@ -188,7 +188,7 @@ def summary(solver: Solver, scene: Scene, *, method, case, wall, interrupted, to
     g = s.geom
     rho = s.rho[g.interior]
     summary = {
-        "case": case or scene.name, "method": scene.particles.method if part else method,
+        "case": case or scene.name, "method": scene.method,
         "geometry": scene.grid.geometry,
         "nx": scene.grid.nx, "ny": scene.grid.ny, "t_end": scene.control.t_end, "t": s.t,
         "steps": s.step, "wall_s": round(wall, 4), "complete": not interrupted,

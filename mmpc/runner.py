@@ -8,9 +8,9 @@ import sys
 import threading
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Optional
+from typing import Any, Callable, Optional
 
 import numpy as np
 
@@ -19,45 +19,9 @@ from .solver import Solver
 from .io import folder
 from .results import (Output, Result, Snapshot, cell_pressure, fields_of,  # noqa: F401
                       particles_of, provenance, summary, totals)
-from .scene import Scene, SceneError
+from .scene import Scene, SceneError, with_method
 
 CHECKPOINT = "checkpoint.npz"
-
-
-@contextmanager
-def _stop_on_signals():
-    """SIGINT / SIGTERM set a flag instead of raising: the run ends after the step in progress
-    (a signal in the middle of a step would leave a half-updated state) and checkpoints."""
-    stop = {"signal": None}
-    old = {}
-    if threading.current_thread() is threading.main_thread():
-        def handler(signum, frame):
-            stop["signal"] = signum
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            old[sig] = signal.signal(sig, handler)
-    try:
-        yield stop
-    finally:
-        for sig, h in old.items():
-            signal.signal(sig, h)
-
-
-def _save_checkpoint(out, solver, n_out, wall, writer, totals0, n_initial, scene, case, method,
-                     script=None):
-    """The run's checkpoint (Solver.checkpoint: state | store | mesh) and the run's metadata,
-    atomically: a crash while writing leaves the previous checkpoint whole."""
-    s, part = solver.state, solver.part
-    mass0, energy0, mat0 = totals0
-    pcount = {"initial": n_initial, "final": part.n if part else 0,
-              "max": s.books.n_max if part else 0}
-    meta = {"step": s.step, "n_out": n_out, "mass0": mass0, "energy0": energy0,
-            "materials0": mat0, "particles": pcount, "wall_s": wall, "entries": writer.entries,
-            "case": case or scene.name, "method": method, "params": dict(scene.params),
-            "coverage": scene.particles.coverage if part is not None else None}
-    if script is not None:  # a restart rebuilds the case from this script, if unchanged
-        from .cases import script_hash
-        meta.update(script=str(Path(script).resolve()), script_sha256=script_hash(script))
-    io.save_checkpoint(out / CHECKPOINT, solver.checkpoint(), meta)
 
 
 def _restore(scene, out, threads):
@@ -84,16 +48,19 @@ def env_threads() -> int:
     return int(n)
 
 
-def run(scene: Scene, out=None, *, method: str = "grid", max_steps: Optional[int] = None,
-        restart: bool = False, progress: bool = False, analyse: Optional[Callable] = None,
-        on_step: Optional[Callable] = None, case: Optional[str] = None,
-        monitor=None, on_output: Optional[Callable] = None, overwrite: bool = False,
-        script=None, command=None, threads: Optional[int] = None) -> Result:
+def run(scene: Scene, out=None, *, method: Optional[str] = None,
+        max_steps: Optional[int] = None, restart: bool = False, progress: bool = False,
+        analyse: Optional[Callable] = None, on_step: Optional[Callable] = None,
+        case: Optional[str] = None, monitor=None, on_output: Optional[Callable] = None,
+        overwrite: bool = False, script=None, command=None,
+        threads: Optional[int] = None) -> Result:
     """Run `scene` to its t_end (or for max_steps steps) and return the final state and summary.
 
     out: run folder for run.pvd, snapshots, checkpoint and summary.json (None: write nothing);
     the run holds the folder's lock (a second run into it is refused); overwrite: clear the
     folder's run files first.
+    method: grid, mpm or pic in place of the scene's own (Particles.method); the method on
+    record (checkpoint, summary.json) is the one that runs.
     restart: continue from the checkpoint in `out` (bit for bit as if never stopped).
     analyse(state, scene) -> {"errors": {...}, "diagnostics": {...}} for the summary; if it
     raises, the summary records the failure (`analyse_failed`) and is written all the same.
@@ -103,87 +70,190 @@ def run(scene: Scene, out=None, *, method: str = "grid", max_steps: Optional[int
     on_output(snapshot): called at the start and at every output time with a Snapshot (t,
     fields(), particles()): an in-memory series.
     script, command: the case script and the command line, recorded for restarts and the
-    summary.
+    summary (no script: the run came from a Python scene, which `mmpc run --restart` says).
     threads: of the line-parallel sweeps (the results do not depend on it); None: the
     environment's MMPC_THREADS, else 1.
     """
-    threads = env_threads() if threads is None else threads
+    if method is not None:
+        scene = with_method(scene, method)
+    r = Run(scene, Path(out) if out is not None else None,
+            max_steps=max_steps if max_steps is not None else scene.control.max_steps,
+            progress=progress, analyse=analyse, on_step=on_step, case=case, monitor=monitor,
+            on_output=on_output, script=script, command=command,
+            threads=env_threads() if threads is None else threads)
     if out is None:
-        return _run(scene, None, method, max_steps, restart, progress, analyse, on_step, case,
-                    monitor, on_output, script, command, threads)
-    out = Path(out)
-    made = not out.exists()
+        return r.go(restart)
+    made = not r.out.exists()
     if not restart:
-        folder.run_folder(out, overwrite=True)  # creatable and writable: one line if not
+        folder.run_folder(r.out, overwrite=True)  # creatable and writable: one line if not
     try:
-        with folder.lock(out):
+        with folder.lock(r.out):
             if overwrite and not restart:
-                folder.clear_run_files(out)
-            return _run(scene, out, method, max_steps, restart, progress, analyse, on_step,
-                        case, monitor, on_output, script, command, threads)
+                folder.clear_run_files(r.out)
+            return r.go(restart)
     except SceneError:
         # a scene refused while the run was built: a folder made for it goes again
-        if made and {p.name for p in out.iterdir()} <= {folder.LOCK}:
-            (out / folder.LOCK).unlink(missing_ok=True)
-            out.rmdir()
+        if made and {p.name for p in r.out.iterdir()} <= {folder.LOCK}:
+            (r.out / folder.LOCK).unlink(missing_ok=True)
+            r.out.rmdir()
         raise
 
 
 @dataclass
-class _Start:
-    """What the controller continues from: the step object, the outputs written so far, the
-    initial totals and particle count, the wall time before this process."""
-    solver: Solver
-    writer: Optional[Output]
-    n_out: int
-    totals0: tuple
-    n_initial: int
-    wall_before: float
+class Run:
+    """One run in progress (the controller, as PyClaw's Controller): what it was asked
+    (scene, folder, callbacks, step budget), what it continues from (the solver, the outputs
+    written, the initial totals and particle count, the wall time before this process) and
+    how it stands (steps left, a signal received)."""
+    scene: Scene
+    out: Optional[Path]
+    max_steps: int
+    progress: bool = False
+    analyse: Optional[Callable] = None
+    on_step: Optional[Callable] = None
+    case: Optional[str] = None
+    monitor: Any = None
+    on_output: Optional[Callable] = None
+    script: Any = None
+    command: Any = None
+    threads: int = 1
+    solver: Optional[Solver] = field(default=None, repr=False)
+    writer: Optional[Output] = None
+    n_out: int = 0
+    totals0: tuple = ()
+    n_initial: int = 0
+    wall_before: float = 0.0
+    signal: Optional[int] = None  # SIGINT / SIGTERM received (the run stops after the step)
 
+    def start(self, restart: bool):
+        """A new run (painted, seeded, its first snapshot written) or the folder's checkpoint."""
+        scene = self.scene
+        if restart:
+            self.solver, meta = _restore(scene, self.out, self.threads)
+            # outputs already passed (the same as the saved count unless t_end changed)
+            self.n_out = sum(1 for o in scene.control.output_times() if o <= self.solver.state.t)
+            self.writer = Output(self.out, meta["entries"])
+            self.totals0 = (meta["mass0"], meta["energy0"], meta["materials0"])
+            self.n_initial, self.wall_before = meta["particles"]["initial"], meta["wall_s"]
+            return
+        self.solver = solver = Solver(scene, threads=self.threads)
+        if self.out is not None:
+            self.writer = Output(self.out)
+            self.writer.write(solver.state, scene, solver.part, solver.moving_mesh)
+        if self.on_output is not None:
+            self.on_output(Snapshot(solver.state.t, solver))
+        self.totals0 = totals(solver)
+        self.n_initial = solver.part.n if solver.part is not None else 0
 
-def _start(scene, out, restart, threads, on_output) -> _Start:
-    outputs = scene.control.output_times()
-    if restart:
-        solver, meta = _restore(scene, out, threads)
-        # outputs already passed (the same as the saved count unless t_end changed)
-        n_out = sum(1 for o in outputs if o <= solver.state.t)
-        return _Start(solver, Output(out, meta["entries"]), n_out,
-                      (meta["mass0"], meta["energy0"], meta["materials0"]),
-                      meta["particles"]["initial"], meta["wall_s"])
-    solver = Solver(scene, threads=threads)
-    writer = None
-    if out is not None:
-        writer = Output(out)
-        writer.write(solver.state, scene, solver.part, solver.moving_mesh)
-    if on_output is not None:
-        on_output(Snapshot(solver.state.t, solver))
-    n = solver.part.n if solver.part is not None else 0
-    return _Start(solver, writer, 0, totals(solver), n, 0.0)
+    def advance(self, target, after_step) -> bool:
+        """Steps until t lands on target (True), or the step budget runs out or a signal
+        arrives first (False)."""
+        solver = self.solver
+        s = solver.state
+        while True:
+            dt = solver.choose_dt(target)
+            if not (dt > 0 and math.isfinite(dt)):
+                raise FloatingPointError(f"time step {dt!r} at t = {s.t}, step {s.step}")
+            t_before = s.t
+            solver.step(dt)
+            if t_before + dt >= target or dt == target - t_before:
+                s.t = target  # land exactly on the output time
+            self.max_steps -= 1
+            if not (math.isfinite(float(np.sum(s.rho))) and math.isfinite(float(np.sum(s.e)))):
+                # cheap guard (two sums a step): never report a run of NaN as complete
+                raise FloatingPointError(f"density or energy not finite at t = {s.t:.6g}, "
+                                         f"step {s.step} (run with --check to find the first "
+                                         f"bad cell)")
+            after_step(solver, dt, t_before)
+            if s.t == target:
+                return True
+            if self.max_steps <= 0 or self.signal is not None:
+                return False
 
+    def save_checkpoint(self, wall):
+        """The run's checkpoint (Solver.checkpoint: state | store | mesh) and the run's
+        metadata, atomically: a crash while writing leaves the previous checkpoint whole."""
+        solver, scene = self.solver, self.scene
+        s, part = solver.state, solver.part
+        mass0, energy0, mat0 = self.totals0
+        pcount = {"initial": self.n_initial, "final": part.n if part else 0,
+                  "max": s.books.n_max if part else 0}
+        meta = {"step": s.step, "n_out": self.n_out, "mass0": mass0, "energy0": energy0,
+                "materials0": mat0, "particles": pcount, "wall_s": wall,
+                "entries": self.writer.entries, "case": self.case or scene.name,
+                "method": scene.method, "params": dict(scene.params),
+                "coverage": scene.particles.coverage if part is not None else None}
+        if self.script is not None:  # a restart rebuilds the case from this script, if unchanged
+            from .cases import script_hash
+            meta.update(script=str(Path(self.script).resolve()),
+                        script_sha256=script_hash(self.script))
+        else:
+            meta["python_scene"] = True  # no script to rebuild it from (mmpc run --restart says)
+        io.save_checkpoint(self.out / CHECKPOINT, solver.checkpoint(), meta)
 
-def _advance(solver, target, budget, stop, after_step):
-    """Steps until t lands on target (True), or the step budget (a one-element list) runs out
-    or a signal arrives first (False)."""
-    s = solver.state
-    while True:
-        dt = solver.choose_dt(target)
-        if not (dt > 0 and math.isfinite(dt)):
-            raise FloatingPointError(f"time step {dt!r} at t = {s.t}, step {s.step}")
-        t_before = s.t
-        solver.step(dt)
-        if t_before + dt >= target or dt == target - t_before:
-            s.t = target  # land exactly on the output time
-        budget[0] -= 1
-        if not (math.isfinite(float(np.sum(s.rho))) and math.isfinite(float(np.sum(s.e)))):
-            # cheap guard (two sums a step): never report a run of NaN as complete
-            raise FloatingPointError(f"density or energy not finite at t = {s.t:.6g}, "
-                                     f"step {s.step} (run with --check to find the first "
-                                     f"bad cell)")
-        after_step(solver, dt, t_before)
-        if s.t == target:
-            return True
-        if budget[0] <= 0 or stop["signal"] is not None:
-            return False
+    @contextmanager
+    def _signals(self):
+        """SIGINT / SIGTERM set self.signal instead of raising: the run ends after the step in
+        progress (a signal in the middle of a step would leave a half-updated state) and
+        checkpoints."""
+        old = {}
+        if threading.current_thread() is threading.main_thread():
+            def handler(signum, frame):
+                self.signal = signum
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                old[sig] = signal.signal(sig, handler)
+        try:
+            yield
+        finally:
+            for sig, h in old.items():
+                signal.signal(sig, h)
+
+    def go(self, restart: bool) -> Result:
+        """Start (or restore), advance output time by output time, write, summarise."""
+        scene = self.scene
+        outputs = scene.control.output_times()
+        self.start(restart)
+        solver = self.solver
+        if self.monitor is not None:
+            self.monitor(solver)
+        bar, show = _progress_bar(self.progress, scene, solver)
+
+        def after_step(solver, dt, t_before):
+            if self.on_step is not None:
+                self.on_step(solver)
+            if self.monitor is not None:
+                self.monitor(solver)
+            show(solver, dt, t_before)
+
+        t0 = time.perf_counter()
+        interrupted, stopped_by = False, None
+        with self._signals():
+            while self.n_out < len(outputs):
+                if self.advance(outputs[self.n_out], after_step):
+                    self.n_out += 1
+                    if self.on_output is not None:
+                        self.on_output(Snapshot(solver.state.t, solver))
+                    if self.writer is not None:
+                        self.writer.write(solver.state, scene, solver.part, solver.moving_mesh)
+                        # with every snapshot a checkpoint: a run killed later restarts here
+                        if self.n_out < len(outputs):
+                            self.save_checkpoint(time.perf_counter() - t0 + self.wall_before)
+                if self.n_out < len(outputs) and (self.max_steps <= 0
+                                                  or self.signal is not None):
+                    interrupted = True
+                    if self.max_steps > 0:
+                        stopped_by = signal.Signals(self.signal).name
+                    break
+        wall = time.perf_counter() - t0 + self.wall_before
+        if bar is not None:
+            bar.close()
+        summ = summary(solver, scene, case=self.case, wall=wall, interrupted=interrupted,
+                       totals0=self.totals0, n_initial=self.n_initial, analyse=self.analyse,
+                       monitor=self.monitor, command=self.command, stopped_by=stopped_by)
+        if self.out is not None:
+            self.save_checkpoint(wall)
+            io.write_json(self.out / "summary.json", summ)
+        return Result(solver.state, summ, solver)
 
 
 def _progress_bar(progress, scene, solver):
@@ -200,54 +270,3 @@ def _progress_bar(progress, scene, solver):
         npart = f" particles={solver.part.n}" if solver.part is not None else ""
         bar.set_postfix_str(f"step={s.step} dt={dt:.3g}{npart}", refresh=False)
     return bar, update
-
-
-def _run(scene, out, method, max_steps, restart, progress, analyse, on_step, case, monitor,
-         on_output, script, command, threads) -> Result:
-    outputs = scene.control.output_times()
-    out = Path(out) if out is not None else None
-    st = _start(scene, out, restart, threads, on_output)
-    solver, writer, n_out = st.solver, st.writer, st.n_out
-    if monitor is not None:
-        monitor(solver)
-    bar, show = _progress_bar(progress, scene, solver)
-
-    def after_step(solver, dt, t_before):
-        if on_step is not None:
-            on_step(solver)
-        if monitor is not None:
-            monitor(solver)
-        show(solver, dt, t_before)
-
-    budget = [max_steps if max_steps is not None else scene.control.max_steps]
-    t0 = time.perf_counter()
-    interrupted, stopped_by = False, None
-    with _stop_on_signals() as stop:
-        while n_out < len(outputs):
-            if _advance(solver, outputs[n_out], budget, stop, after_step):
-                n_out += 1
-                if on_output is not None:
-                    on_output(Snapshot(solver.state.t, solver))
-                if writer is not None:
-                    writer.write(solver.state, scene, solver.part, solver.moving_mesh)
-                    # with every snapshot a checkpoint: a run killed later restarts from here
-                    if n_out < len(outputs):
-                        _save_checkpoint(out, solver, n_out,
-                                         time.perf_counter() - t0 + st.wall_before, writer,
-                                         st.totals0, st.n_initial, scene, case, method, script)
-            if n_out < len(outputs) and (budget[0] <= 0 or stop["signal"] is not None):
-                interrupted = True
-                if budget[0] > 0:
-                    stopped_by = signal.Signals(stop["signal"]).name
-                break
-    wall = time.perf_counter() - t0 + st.wall_before
-    if bar is not None:
-        bar.close()
-    summ = summary(solver, scene, method=method, case=case, wall=wall, interrupted=interrupted,
-                   totals0=st.totals0, n_initial=st.n_initial, analyse=analyse, monitor=monitor,
-                   command=command, stopped_by=stopped_by)
-    if out is not None:
-        _save_checkpoint(out, solver, n_out, wall, writer, st.totals0, st.n_initial, scene, case,
-                         method, script)
-        io.write_json(out / "summary.json", summ)
-    return Result(solver.state, summ, solver)

@@ -7,6 +7,7 @@ is made of can be imported from here (and from mmpc).
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Callable, Optional, Tuple, Union
 
@@ -332,3 +333,22 @@ class Scene:
 
     def material_index(self, name: str) -> int:
         return [m.name for m in self.materials].index(name)
+
+    @property
+    def method(self) -> str:
+        """The method that runs: the particle method of the declared particle materials, grid
+        where there are none (what the checkpoint and summary.json record)."""
+        return self.particles.method if self.particles.materials else "grid"
+
+
+def with_method(scene: Scene, method: str) -> Scene:
+    """The scene with its particle materials under `method` (grid, mpm, pic) in place of its
+    own: `--method`, `mmpc.run(method=)`, `mmpc.run_case(method=)` and a restart."""
+    _choice("method", method, METHODS)
+    if method != "grid" and not scene.particles.materials:
+        raise SceneError(f"--method {method}: case {scene.name!r} declares no particle "
+                         "materials, allowed: grid")
+    if method == scene.particles.method:
+        return scene
+    return dataclasses.replace(scene, particles=dataclasses.replace(scene.particles,
+                                                                    method=method))

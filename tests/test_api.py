@@ -1,5 +1,7 @@
 """mmpc.run_case from Python: interior arrays by name, particles, pyvista objects, an in-memory
 series, and one-line errors for wrong arguments."""
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -114,3 +116,53 @@ def test_the_wheel_lists_every_package():
              for p in (ROOT / "mmpc").rglob("__init__.py")}
     assert found <= listed, found - listed
     assert set(cfg["package-dir"]) <= listed
+
+
+def _dye_scene(method="mpm"):
+    """A 16^2 disc of dye on particles (MPM unless told), the README's Python scene shrunk."""
+    return mmpc.Scene(
+        grid=mmpc.Grid(0, 1, 0, 1, 16, 16),
+        materials=[mmpc.Material("water", mmpc.IdealGas(1.4)),
+                   mmpc.Material("dye", mmpc.IdealGas(1.4))],
+        regions=[mmpc.Region(mmpc.Everywhere(), "water", 1.0, velocity=(1.0, 0.5)),
+                 mmpc.Region(mmpc.Circle(0.5, 0.5, 0.2), "dye", 2.0, velocity=(1.0, 0.5))],
+        control=mmpc.Control(t_end=0.2, outputs=2), effects=mmpc.Effects(gas_dynamics=False),
+        boundaries=mmpc.Boundaries("outflow", "outflow", "outflow", "outflow"),
+        particles=mmpc.Particles(method, ("dye",), ppc=4))
+
+
+def _recorded(out):
+    import json
+    from mmpc.io import folder
+    _, meta = folder.read_checkpoint(out)
+    return meta["method"], json.loads((out / "summary.json").read_text())["method"]
+
+
+def test_the_method_on_record_is_the_one_that_ran(tmp_path):
+    # mmpc.run used to write its own default, grid, into the checkpoint of an MPM scene
+    r = mmpc.run(_dye_scene("mpm"), tmp_path / "own")
+    assert _recorded(tmp_path / "own") == ("mpm", "mpm") and r.solver.part is not None
+    # a method given to run replaces the scene's, and is what both files record
+    r = mmpc.run(_dye_scene("mpm"), tmp_path / "pic", method="pic")
+    assert _recorded(tmp_path / "pic") == ("pic", "pic") and r.solver.scene.method == "pic"
+    r = mmpc.run(_dye_scene("mpm"), tmp_path / "grid", method="grid")
+    assert _recorded(tmp_path / "grid") == ("grid", "grid") and r.solver.part is None
+    with pytest.raises(mmpc.SceneError, match="no particle materials"):
+        mmpc.run(dataclasses.replace(_dye_scene(), particles=mmpc.Particles()), method="mpm")
+
+
+def test_a_python_scene_restarts_from_python_and_the_command_says_how(tmp_path):
+    from helpers import cli
+    sc, out = _dye_scene(), tmp_path / "part"
+    whole = mmpc.run(sc, tmp_path / "whole")
+    mmpc.run(sc, out, max_steps=3)
+    code, _, err = cli("run", "--restart", str(out))
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1
+    assert "Python scene" in lines[0] and f"mmpc.run(scene, {str(out)!r}, restart=True)" in err
+    resumed = mmpc.run(sc, out, restart=True)
+    assert resumed.summary["steps"] == whole.summary["steps"]
+    for k in ("rho", "e", "vf", "ux", "uy"):
+        assert np.array_equal(getattr(resumed.state, k), getattr(whole.state, k)), k
+    P, Q = resumed.solver.part, whole.solver.part
+    assert P.n == Q.n and np.array_equal(P.x[:P.n], Q.x[:Q.n])
