@@ -25,30 +25,24 @@ from __future__ import annotations
 
 from typing import Dict, NamedTuple
 
-from ._plagrange import History
+from .validate import SceneError
 
 
 class Rule(NamedTuple):
-    code: int        # the kernel's switch (_plagrange.History)
     combine: str     # "max" or "mass"
     help: str
 
 
+# The kernel's switch of each is _plagrange.History.NAME (upper case; stages/history.py).
 RULES: Dict[str, Rule] = {
-    "peak_pressure": Rule(History.PEAK_PRESSURE, "mass",
-                          "the largest pressure of the particle's own state so far"),
-    "peak_density": Rule(History.PEAK_DENSITY, "mass",
-                         "the largest density of the particle so far"),
-    "burn_fraction": Rule(History.BURN_FRACTION, "mass",
-                          "lambda with d lambda/dt = k (1 - lambda) (P / P_ref)^m "
-                          "(Particles.burn = (k, P_ref, m)), from 0"),
-    "peak_cell_pressure": Rule(History.PEAK_CELL_PRESSURE, "mass",
-                               "the largest pressure of the cell the particle is in "
-                               "(the grid's value along the particle's path)"),
-    "origin_x": Rule(History.ORIGIN_X, "mass",
-                     "the x where the particle's material started (a label)"),
-    "origin_y": Rule(History.ORIGIN_Y, "mass",
-                     "the y (or r) where the particle's material started"),
+    "peak_pressure": Rule("mass", "the largest pressure of the particle's own state so far"),
+    "peak_density": Rule("mass", "the largest density of the particle so far"),
+    "burn_fraction": Rule("mass", "lambda with d lambda/dt = k (1 - lambda) (P / P_ref)^m "
+                                  "(Particles.burn = (k, P_ref, m)), from 0"),
+    "peak_cell_pressure": Rule("mass", "the largest pressure of the cell the particle is in "
+                                       "(the grid's value along the particle's path)"),
+    "origin_x": Rule("mass", "the x where the particle's material started (a label)"),
+    "origin_y": Rule("mass", "the y (or r) where the particle's material started"),
 }
 
 
@@ -57,7 +51,6 @@ COMBINES = ("mass", "max")
 
 def parse(entry: str):
     """'name' or 'name:combine' -> (name, combine); raises SceneError in one line."""
-    from .scene import SceneError
     name, _, comb = entry.strip().partition(":")
     if name not in RULES:
         raise SceneError(f"history: got {name!r}, allowed one of {', '.join(RULES)}")
@@ -71,10 +64,3 @@ def parse(entry: str):
 def names(entries):
     return tuple(parse(e)[0] for e in entries)
 
-
-def codes(entries):
-    """Kernel codes and combine flags (1 = max) of the declared variables."""
-    import numpy as np
-    parsed = [parse(e) for e in entries]
-    return (np.array([int(RULES[n].code) for n, _ in parsed], np.int32),
-            np.array([c == "max" for _, c in parsed], np.int32))

@@ -11,6 +11,7 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Callable, Optional, Tuple, Union
 
+from .history import names as history_names
 from .eos import EOS, IdealGas, Material, ThreeTerm, Void, pressure  # noqa: F401
 from .shapes import (Annulus, Circle, Everywhere, HalfPlane, Predicate, Rect,  # noqa: F401
                      Shape)
@@ -225,11 +226,10 @@ class Particles:
     burn: Tuple[float, float, float] = (1.0, 1.0, 1.0)
 
     def __post_init__(self):
-        from .history import names
         if isinstance(self.history, str):
             object.__setattr__(self, "history", tuple(h for h in self.history.split(",") if h))
         object.__setattr__(self, "history", tuple(h.strip() for h in self.history))
-        base = names(self.history)
+        base = history_names(self.history)
         if len(set(base)) != len(base):
             raise SceneError(f"history: each variable once, got {', '.join(self.history)}")
         try:

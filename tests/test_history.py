@@ -218,3 +218,15 @@ def test_blast_peak_pressure_120():
     p60, _ = blast_peaks(60)
     p120, c120 = blast_peaks(120)
     assert p120 > 0.65 and (1 - p120) <= 0.8 * (1 - p60)
+
+
+def test_each_rule_has_its_kernel_switch_and_each_switch_a_rule():
+    # the rules are declared once (mmpc.history, pure Python); the kernel's switch is found by
+    # the rule's name (stages/history.py), so neither list can gain a name the other lacks
+    from mmpc import _plagrange
+    from mmpc.history import RULES
+    from mmpc.stages.history import kernel_codes
+    codes, combine = kernel_codes(tuple(RULES) + ("peak_pressure:max",))
+    assert list(codes[:-1]) == [int(_plagrange.History[n.upper()]) for n in RULES]
+    assert {h.name.lower() for h in _plagrange.History} == set(RULES)
+    assert list(combine) == [0] * len(RULES) + [1]

@@ -76,3 +76,26 @@ def test_region_velocity_callable_reaches_nodes():
     g = s.geom
     X, Y = np.meshgrid(g.xn, g.yn)
     assert np.array_equal(s.ux, X) and np.array_equal(s.uy, -Y)
+
+
+def test_the_scene_layer_imports_no_compiled_module():
+    # a user builds a scene (history variables and all) without loading a kernel: mmpc.scene's
+    # import graph is pure Python (history.py once loaded _plagrange for its codes)
+    import subprocess
+    import sys
+    code = """if True:
+        import importlib.machinery, sys
+        ext = tuple(importlib.machinery.EXTENSION_SUFFIXES)
+        def compiled():
+            return sorted(m for m, mod in list(sys.modules.items()) if m.startswith("mmpc")
+                          and str(getattr(mod, "__file__", "")).endswith(ext))
+        import mmpc.scene
+        from mmpc import Particles, Scene  # noqa: F401
+        Particles("mpm", ("a",), history=("peak_pressure:max", "burn_fraction"))
+        print(compiled())
+        import mmpc.solver  # the kernels: seen as compiled modules
+        print(len(compiled()) > 0)
+    """
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split("\n")[:2] == ["[]", "True"], r.stdout

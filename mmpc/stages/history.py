@@ -12,7 +12,7 @@ def kernel_codes(entries):
     """The declared variables' kernel switches (_plagrange.History, by the rule's name in
     upper case) and combine flags (1 = max)."""
     parsed = [parse(e) for e in entries]
-    return (np.array([int(getattr(_plagrange.History, n.upper())) for n, _ in parsed], np.int32),
+    return (np.array([int(_plagrange.History[n.upper()]) for n, _ in parsed], np.int32),
             np.array([c == "max" for _, c in parsed], np.int32))
 
 
