@@ -14,19 +14,16 @@ import numpy as np
 
 from mmpc import (Boundaries, Circle, Control, Everywhere, Grid, IdealGas, Material, Numerics,
                   Param, Particles, Region, Scene)
+from mmpc.params import cells, control_params, ppc
 from mmpc.exact import Sedov
 
 PARAMS = {
-    "nx": Param(200, "cells along x (the axis)", lo=1),
-    "ny": Param(200, "cells along r", lo=1),
-    "t_end": Param(100.0, "end time", lo=0.0, lo_open=True),
-    "cfl": Param(0.5, "Courant number", lo=0.0, hi=1.0, lo_open=True),
+    **cells(200, 200, x="cells along x (the axis)", y="cells along r"),
+    **control_params(100.0, 10),
     "size": Param(20.0, "box side (it must hold the hot sphere r = 0.1)", lo=0.2, hi=1e4),
     "materials": Param(2, "2: hot sphere and ambient; 1: one material painted twice",
                        choices=(1, 2)),
-    "remap_order": Param(2, "1 donor cell, 2 van Leer, 3 PPM", choices=(1, 2, 3)),
-    "outputs": Param(10, "snapshots after t = 0", lo=1),
-    "ppc": Param(4, "particles per cell in both materials (mpm, pic)", lo=1, hi=64),
+    "ppc": ppc(4, "both materials"),
     "ambient_energy": Param(0.0, "ambient internal energy as a fraction of the blast's",
                             lo=0.0, hi=1.0),
 }
@@ -58,8 +55,8 @@ def scene(p):
 def exact(scene):
     """Sedov with the energy as painted at t = 0: whole-space energy = 2 (the mirror half-space)
     x 2 pi (volumes are per radian) x the domain's."""
-    from mmpc.state import State
-    s0 = State(scene)
+    from mmpc.analysis import initial_state
+    s0 = initial_state(scene)
     return Sedov(E=4.0 * np.pi * (s0.internal_energy() + s0.kinetic_energy()), rho0=RHO,
                  gamma=GAMMA, nu=3)
 

@@ -12,16 +12,13 @@ import numpy as np
 
 from mmpc import (Boundaries, Boundary, Control, Effects, Everywhere, Grid, IdealGas, Material,
                   Numerics, Param, Particles, Rect, Region, Scene)
+from mmpc.params import GAS_DYNAMICS, cells, control_params, ppc
 
 PARAMS = {
-    "nx": Param(60, "cells along x", lo=1),
-    "ny": Param(60, "cells along y", lo=1),
-    "t_end": Param(7.08, "end time", lo=0.0, lo_open=True, hi=7.3),
-    "cfl": Param(0.5, "Courant number", lo=0.0, hi=1.0, lo_open=True),
-    "remap_order": Param(2, "1 donor cell, 2 van Leer, 3 PPM", choices=(1, 2, 3)),
-    "gas_dynamics": Param("auto", "auto (inferred), on or off", choices=("auto", "on", "off")),
-    "outputs": Param(4, "snapshots after t = 0", lo=1),
-    "ppc": Param(1, "particles per cell in the cross (mpm, pic)", lo=1, hi=64),
+    **cells(60, 60),
+    **control_params(7.08, 4, t_end_hi=7.3),
+    "gas_dynamics": GAS_DYNAMICS,
+    "ppc": ppc(1, "the cross"),
 }
 METHOD = "mpm"
 U = (1.0, 1.0)
@@ -52,12 +49,12 @@ def scene(p):
 
 def exact_fraction(geom, t):
     """The cross's volume fraction, shifted by u t: the arms painted exactly (as at t = 0)."""
-    from mmpc.state import cell_fractions
+    from mmpc.analysis import fractions
     h, v = arms(U[0] * t)
-    fh = cell_fractions(h, geom, 1)
-    fv = cell_fractions(v, geom, 1)
+    fh = fractions(h, geom)
+    fv = fractions(v, geom)
     c = CENTRE + U[0] * t
-    fc = cell_fractions(Rect(c - HALF_W, c + HALF_W, c - HALF_W, c + HALF_W), geom, 1)
+    fc = fractions(Rect(c - HALF_W, c + HALF_W, c - HALF_W, c + HALF_W), geom)
     return fh + fv - fc  # union = sum - intersection (the central square)
 
 

@@ -14,15 +14,14 @@ import numpy as np
 
 from mmpc import (Boundaries, Circle, Control, Effects, Everywhere, Grid, IdealGas, Material,
                   Param, Particles, Region, Scene)
+from mmpc.params import cells, control_params, ppc
 
 PARAMS = {
-    "nx": Param(64, "cells per side", lo=1),
-    "ny": Param(64, "cells per side", lo=1),
+    **cells(64, 64, x="cells per side", y="cells per side"),
     "period": Param(2.0, "T: the flow reverses at T / 2 and the disc is back at T",
                     lo=0.0, lo_open=True),
-    "cfl": Param(0.5, "Courant number", lo=0.0, hi=1.0, lo_open=True),
-    "ppc": Param(4, "particles per cell in the dye", lo=1, hi=64),
-    "outputs": Param(4, "snapshots after t = 0", lo=1),
+    **control_params(None, 4, remap_order=False),
+    "ppc": ppc(4, "the dye"),
 }
 METHOD = "mpm"
 CENTRE, RADIUS = (0.5, 0.75), 0.15
@@ -52,9 +51,9 @@ def scene(p):
 
 
 def analyse(state, scene):
-    from mmpc.state import cell_fractions
+    from mmpc.analysis import fractions
     g = state.geom
-    f0 = cell_fractions(Circle(*CENTRE, RADIUS), g, 16)
+    f0 = fractions(Circle(*CENTRE, RADIUS), g, 16)
     f = state.vf[(1,) + g.interior]
     area = g.vol[g.interior]
     err = float(np.sum(np.abs(f - f0) * area))

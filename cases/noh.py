@@ -13,18 +13,15 @@ import numpy as np
 
 from mmpc import (Boundaries, Boundary, Control, Everywhere, Grid, IdealGas, Material, Numerics,
                   Param, Region, Scene)
+from mmpc.params import cells, control_params
 from mmpc.exact import Noh
 
 PARAMS = {
-    "nx": Param(100, "cells along x", lo=1),
-    "ny": Param(2, "cells along y (planar strip; axisymmetric uses nx)", lo=1),
-    "t_end": Param(0.6, "end time", lo=0.0, lo_open=True),
-    "cfl": Param(0.5, "Courant number", lo=0.0, hi=1.0, lo_open=True),
+    **cells(100, 2, y="cells along y (planar strip; axisymmetric uses nx)"),
+    **control_params(0.6, 4),
     "geometry": Param("planar", "planar (1D strip), cylindrical (planar 2D, radial) or "
                       "axisymmetric (spherical)",
                       choices=("planar", "cylindrical", "axisymmetric")),
-    "remap_order": Param(2, "1 donor cell, 2 van Leer, 3 PPM", choices=(1, 2, 3)),
-    "outputs": Param(4, "snapshots after t = 0", lo=1),
 }
 GAMMA = 5.0 / 3.0
 

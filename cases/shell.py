@@ -13,15 +13,12 @@ import numpy as np
 
 from mmpc import (Annulus, Boundaries, Circle, Control, Everywhere, Grid, IdealGas, Material,
                   Numerics, Param, Particles, Region, Scene, ThreeTerm, Void)
+from mmpc.params import cells, control_params, ppc
 
 PARAMS = {
-    "nx": Param(110, "cells along x (the axis)", lo=1),
-    "ny": Param(110, "cells along r", lo=1),
-    "t_end": Param(0.45, "end time", lo=0.0, lo_open=True),
-    "cfl": Param(0.5, "Courant number", lo=0.0, hi=1.0, lo_open=True),
-    "remap_order": Param(2, "1 donor cell, 2 van Leer, 3 PPM", choices=(1, 2, 3)),
-    "outputs": Param(9, "snapshots after t = 0", lo=1),
-    "ppc": Param(1, "particles per cell in the gas and the shell (mpm, pic)", lo=1, hi=64),
+    **cells(110, 110, x="cells along x (the axis)", y="cells along r"),
+    **control_params(0.45, 9),
+    "ppc": ppc(1, "the gas and the shell"),
     "max_per_cell": Param(4, "merge above this many particles per cell", lo=1),
 }
 METHOD = "mpm"

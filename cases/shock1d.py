@@ -9,15 +9,12 @@ import numpy as np
 
 from mmpc import (Boundaries, Boundary, Control, Everywhere, Grid, IdealGas, Material, Numerics,
                   Param, Particles, Region, Scene)
+from mmpc.params import cells, control_params, ppc
 
 PARAMS = {
-    "nx": Param(100, "cells along x", lo=1),
-    "ny": Param(4, "cells along y", lo=1),
-    "t_end": Param(10.0, "end time", lo=0.0, lo_open=True),
-    "cfl": Param(0.5, "Courant number", lo=0.0, hi=1.0, lo_open=True),
-    "remap_order": Param(2, "1 donor cell, 2 van Leer, 3 PPM", choices=(1, 2, 3)),
-    "outputs": Param(10, "snapshots after t = 0", lo=1),
-    "ppc": Param(4, "particles per cell (mpm, pic)", lo=1, hi=64),
+    **cells(100, 4),
+    **control_params(10.0, 10),
+    "ppc": ppc(4),
 }
 METHOD = "mpm"
 GAMMA = 3.0

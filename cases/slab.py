@@ -11,14 +11,13 @@ import numpy as np
 
 from mmpc import (Boundaries, Boundary, Control, Everywhere, Grid, IdealGas, Material,
                   Param, Particles, Rect, Region, Scene)
-from mmpc.state import cell_fractions
+from mmpc.params import cells, control_params
+from mmpc.analysis import fractions
 
 PARAMS = {
-    "nx": Param(50, "cells along x", lo=1),
-    "t_end": Param(3.33, "end time", lo=0.0, lo_open=True, hi=6.9),
-    "cfl": Param(0.5, "Courant number", lo=0.0, hi=1.0, lo_open=True),
+    **cells(50),
+    **control_params(3.33, 2, t_end_hi=6.9, remap_order=False),
     "ppc": Param(1, "particles per cell, in a row along x", lo=1, hi=16),
-    "outputs": Param(2, "snapshots after t = 0", lo=1),
 }
 METHOD = "mpm"
 SLAB = (1.0, 3.0)
@@ -42,7 +41,7 @@ def scene(p):
 def analyse(state, scene):
     g = state.geom
     s = U[0] * state.t
-    exact = cell_fractions(Rect(SLAB[0] + s, SLAB[1] + s, -1.0, 2.0), g, 1)[0]
+    exact = fractions(Rect(SLAB[0] + s, SLAB[1] + s, -1.0, 2.0), g)[0]
     vf = state.vf[(1,) + g.interior][0]
     rho = state.rho[g.interior][0]
     return {"errors": {"max_vf_error": float(np.abs(vf - exact).max()),

@@ -8,15 +8,12 @@ import numpy as np
 
 from mmpc import (Boundaries, Control, Everywhere, Grid, HalfPlane, IdealGas, Material,
                   Numerics, Param, Region, Scene)
+from mmpc.params import cells, control_params
 from mmpc.exact import cell_average, riemann
 
 PARAMS = {
-    "nx": Param(200, "cells along x", lo=1),
-    "ny": Param(2, "cells along y", lo=1),
-    "t_end": Param(0.2, "end time", lo=0.0, lo_open=True),
-    "cfl": Param(0.5, "Courant number", lo=0.0, hi=1.0, lo_open=True),
-    "remap_order": Param(2, "1 donor cell, 2 van Leer, 3 PPM", choices=(1, 2, 3)),
-    "outputs": Param(4, "snapshots after t = 0", lo=1),
+    **cells(200, 2),
+    **control_params(0.2, 4),
 }
 LEFT, GL = (1.0, 0.0, 1.0), 1.4
 RIGHT, GR = (0.125, 0.0, 0.1), 5.0 / 3.0

@@ -10,17 +10,13 @@ import numpy as np
 
 from mmpc import (Boundaries, Boundary, Control, Everywhere, Grid, IdealGas, Material,
                   Numerics, Param, Particles, Rect, Region, Scene)
-from mmpc.state import cell_fractions
+from mmpc.params import cells, control_params, ppc
 
 PARAMS = {
-    "nx": Param(60, "cells along x", lo=1),
-    "ny": Param(60, "cells along y", lo=1),
-    "t_end": Param(7.08, "end time", lo=0.0, lo_open=True, hi=7.9),
-    "cfl": Param(0.5, "Courant number", lo=0.0, hi=1.0, lo_open=True),
-    "remap_order": Param(2, "1 donor cell, 2 van Leer, 3 PPM", choices=(1, 2, 3)),
-    "outputs": Param(4, "snapshots after t = 0", lo=1),
+    **cells(60, 60),
+    **control_params(7.08, 4, t_end_hi=7.9),
     "ratio": Param(10.0, "heavy / light density", lo=1e-6, hi=1e8),
-    "ppc": Param(1, "particles per cell in the heavy square (mpm, pic)", lo=1, hi=64),
+    "ppc": ppc(1, "the heavy square"),
 }
 METHOD = "grid"
 U, P = (1.0, 1.0), 1.0
@@ -49,11 +45,11 @@ def scene(p):
 
 
 def analyse(state, scene):
-    from mmpc.runner import cell_pressure
+    from mmpc.analysis import cell_pressure, fractions
     g = state.geom
     a, b = SQUARE
     s = U[0] * state.t
-    exact = cell_fractions(Rect(a + s, b + s, a + s, b + s), g, 1)
+    exact = fractions(Rect(a + s, b + s, a + s, b + s), g)
     vf = state.vf[(1,) + g.interior]
     mixed = int(np.sum((vf > 1e-12) & (vf < 1 - 1e-12)))
     perimeter_cells = 4 * (b - a) / scene.grid.dx

@@ -11,16 +11,13 @@ import numpy as np
 
 from mmpc import (Boundaries, Boundary, Control, Effects, Everywhere, Grid, IdealGas, Material,
                   Numerics, Param, Rect, Region, Scene)
-from mmpc.state import cell_fractions
+from mmpc.params import GAS_DYNAMICS, cells, control_params
+from mmpc.analysis import fractions
 
 PARAMS = {
-    "nx": Param(60, "cells along x", lo=1),
-    "ny": Param(60, "cells along y", lo=1),
-    "t_end": Param(7.08, "end time", lo=0.0, lo_open=True, hi=7.9),
-    "cfl": Param(0.5, "Courant number", lo=0.0, hi=1.0, lo_open=True),
-    "remap_order": Param(2, "1 donor cell, 2 van Leer, 3 PPM", choices=(1, 2, 3)),
-    "gas_dynamics": Param("auto", "auto (inferred), on or off", choices=("auto", "on", "off")),
-    "outputs": Param(4, "snapshots after t = 0", lo=1),
+    **cells(60, 60),
+    **control_params(7.08, 4, t_end_hi=7.9),
+    "gas_dynamics": GAS_DYNAMICS,
 }
 U = (1.0, 1.0)
 SQUARE = (1.0, 4.0)
@@ -46,7 +43,7 @@ def analyse(state, scene):
     g = state.geom
     a, b = SQUARE
     sx, sy = U[0] * state.t, U[1] * state.t
-    f = cell_fractions(Rect(a + sx, b + sx, a + sy, b + sy), g, 1)
+    f = fractions(Rect(a + sx, b + sx, a + sy, b + sy), g)
     exact = RHO_OUT + (RHO_IN - RHO_OUT) * f
     rho = state.rho[g.interior]
     area = g.vol[g.interior]

@@ -11,14 +11,12 @@ import numpy as np
 
 from mmpc import (Boundaries, Circle, Control, Effects, Everywhere, Grid, IdealGas, Material,
                   Param, Particles, Region, Scene)
+from mmpc.params import cells, control_params, ppc
 
 PARAMS = {
-    "nx": Param(40, "cells per side", lo=1),
-    "ny": Param(40, "cells per side", lo=1),
-    "t_end": Param(1.0, "end time (1 = one revolution)", lo=0.0, lo_open=True),
-    "cfl": Param(0.5, "Courant number", lo=0.0, hi=1.0, lo_open=True),
-    "ppc": Param(4, "particles per cell in the dye", lo=1, hi=64),
-    "outputs": Param(4, "snapshots after t = 0", lo=1),
+    **cells(40, 40, x="cells per side", y="cells per side"),
+    **control_params(1.0, 4, t_end_help="end time (1 = one revolution)", remap_order=False),
+    "ppc": ppc(4, "the dye"),
 }
 METHOD = "mpm"
 
@@ -44,16 +42,15 @@ def analyse(state, scene):
     """E = sum |f - f0| / sum f0 against the initial disc turned by the rotation to time t
     (exactly itself after whole revolutions: the measure is meant for t = 1, 2, ...), and the
     lag of the dye's volume centroid behind the rotation's angle 2 pi t (radians, > 0: behind)."""
-    from mmpc import Circle
-    from mmpc.state import G, cell_fractions
+    from mmpc.analysis import fractions
     g = state.geom
     t = state.t
     a = 2 * np.pi * t
     cx = 0.5 + 0.25 * (-np.sin(a))
     cy = 0.5 + 0.25 * np.cos(a)
-    f0 = cell_fractions(Circle(cx, cy, 0.15), g, 16)
+    f0 = fractions(Circle(cx, cy, 0.15), g, 16)
     f = state.vf[(1,) + g.interior]
-    X, Y = np.meshgrid(g.xc[G:G + g.nx], g.yc[G:G + g.ny])
+    X, Y = np.meshgrid(g.xc[g.interior[1]], g.yc[g.interior[0]])
 
     def angle(w):
         return np.arctan2(np.sum(w * (Y - 0.5)), np.sum(w * (X - 0.5)))

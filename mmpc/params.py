@@ -150,3 +150,40 @@ def resolve(declared: dict, overrides: dict) -> dict:
                              f"{', '.join(list(declared) + list(GENERIC))}")
         params[k] = declared[k].parse(k, v)
     return params
+
+
+# The declarations the cases share, each made here once (cases/*.py).
+CFL = Param(0.5, "Courant number", lo=0.0, hi=1.0, lo_open=True)
+REMAP_ORDER = Param(2, "1 donor cell, 2 van Leer, 3 PPM", choices=(1, 2, 3))
+GAS_DYNAMICS = Param("auto", "auto (inferred), on or off", choices=("auto", "on", "off"))
+
+
+def control_params(t_end: Optional[float], outputs: int, *, t_end_hi: Optional[float] = None,
+                   t_end_help: str = "end time", remap_order: bool = True) -> dict:
+    """A case's run-control parameters, in this order: t_end (its default and upper bound; None:
+    the case sets the end time itself), cfl, remap_order (unless False: a case whose remap
+    has no order to choose), outputs (the snapshots after t = 0); splat into PARAMS."""
+    out = {}
+    if t_end is not None:
+        out["t_end"] = Param(float(t_end), t_end_help, lo=0.0, lo_open=True, hi=t_end_hi)
+    out["cfl"] = CFL
+    if remap_order:
+        out["remap_order"] = REMAP_ORDER
+    out["outputs"] = Param(int(outputs), "snapshots after t = 0", lo=1)
+    return out
+
+
+def cells(nx: int, ny: Optional[int] = None, *, x: str = "cells along x",
+          y: str = "cells along y") -> dict:
+    """A case's grid resolution parameters nx (and ny, unless None), with their help; splat
+    into PARAMS."""
+    out = {"nx": Param(int(nx), x, lo=1)}
+    if ny is not None:
+        out["ny"] = Param(int(ny), y, lo=1)
+    return out
+
+
+def ppc(default: int, of: str = "", hi: int = 64) -> Param:
+    """Particles per cell at seeding (Particles.ppc) in `of` (the case's particle materials)."""
+    return Param(int(default), "particles per cell" + (f" in {of}" if of else "") + " (mpm, pic)",
+                 lo=1, hi=hi)

@@ -11,8 +11,8 @@ from . import io
 from .solver import Solver
 from .scene import Scene
 from .stages.boundaries import SIDES
+from .analysis import cell_pressure
 from .state import State
-from .state import cell_pressure as state_cell_pressure
 
 
 @dataclass
@@ -73,11 +73,6 @@ def snapshot_fields(state: State, scene: Scene):
     vel[..., 0] = state.ux[N]
     vel[..., 1] = state.uy[N]
     return cells, {"velocity": vel}
-
-
-def cell_pressure(state: State, scene: Scene):
-    """Sum over materials of vf * P(rho_m, e_m) on the interior cells."""
-    return state_cell_pressure(state, scene)[state.geom.interior]
 
 
 def material_totals(state: State):

@@ -17,8 +17,7 @@ import numpy as np
 from . import io
 from .solver import Solver
 from .io import folder
-from .results import (Output, Result, Snapshot, cell_pressure, fields_of,  # noqa: F401
-                      particles_of, provenance, summary, totals)
+from .results import Output, Result, Snapshot, summary, totals
 from .scene import Scene, SceneError, with_method
 
 CHECKPOINT = "checkpoint.npz"

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .geometry import G, Geometry  # noqa: F401 (mmpc.state.G, the ghost layers)
-from .paint import cell_fractions, node_velocity, paint  # noqa: F401 (used by case scripts)
+from .paint import paint
 from .scene import Scene, Void, pressure
 
 

@@ -99,3 +99,20 @@ def test_the_scene_layer_imports_no_compiled_module():
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert r.stdout.split("\n")[:2] == ["[]", "True"], r.stdout
+
+
+def test_the_cases_use_only_the_public_modules():
+    # a case script is what a user copies: it builds its scene from mmpc, its parameters from
+    # mmpc.params and its exact answers from mmpc.analysis and mmpc.exact, never from the
+    # modules the solver is made of (mmpc.state.G, cell_fractions, State did)
+    import ast
+    from mmpc.cases import CASES_DIR
+    public = {"mmpc", "mmpc.params", "mmpc.analysis", "mmpc.exact"}
+    for path in sorted(CASES_DIR.glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
+                     [node.module] if isinstance(node, ast.ImportFrom) and node.level == 0
+                     else [])
+            for name in names:
+                if name.split(".")[0] == "mmpc":
+                    assert name in public, f"{path.name} imports {name}"

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import _lagrange, _multi, _plagrange
-from ..state import node_velocity
+from ..paint import node_velocity
 
 UNSTEADY_SAMPLES = 101  # times at which a time-dependent frozen field's Courant limit is taken
 
