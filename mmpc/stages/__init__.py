@@ -81,6 +81,15 @@ def compressive(scene: Scene) -> bool:
     return scene.grid.geometry != "planar" and next(iter(vels))[1] != 0.0
 
 
+# the bodies of a sweep's stages, per direction
+SWEEP_BODIES = {
+    "x": dict(particles=particles.sweep_x, materials=remap.advect_materials_x,
+              cells=remap.advect_cells_x, book=remap.book_x, momentum=remap.advect_mom_x),
+    "y": dict(particles=particles.sweep_y, materials=remap.advect_materials_y,
+              cells=remap.advect_cells_y, book=remap.book_y, momentum=remap.advect_mom_y),
+}
+
+
 def plan(scene: Scene, gas: bool) -> Plan:
     """The stages of this scene's steps (gas: Solver.resolve_effects' choice)."""
     if not scene.effects.remap:  # the moving mesh's step (mmpc/moving_mesh.py)
@@ -133,22 +142,20 @@ def plan(scene: Scene, gas: bool) -> Plan:
     open_sides = any(not b.reflective for b in scene.boundaries.sides())
     book_needs = (("face_fluxes",) + (("material_fluxes",) if multi else ()) + pwork)
     sweeps = {}
-    for d in ("x", "y"):
+    for d, body in SWEEP_BODIES.items():
         if parts:
-            adv = Stage(f"particle_sweep_{d}", getattr(particles, f"sweep_{d}"),
+            adv = Stage(f"particle_sweep_{d}", body["particles"],
                         ("face_fluxes", "material_fluxes") + pwork)
         elif multi:
-            adv = Stage(f"advect_materials_{d}", getattr(remap, f"advect_materials_{d}"),
-                        ("material_sweep",))
+            adv = Stage(f"advect_materials_{d}", body["materials"], ("material_sweep",))
         else:
-            adv = Stage(f"advect_cells_{d}", getattr(remap, f"advect_cells_{d}"),
-                        ("face_fluxes",))
+            adv = Stage(f"advect_cells_{d}", body["cells"], ("face_fluxes",))
         st = [adv]
         if open_sides:
-            st.append(Stage(f"book_{d}", getattr(remap, f"book_{d}"), book_needs))
+            st.append(Stage(f"book_{d}", body["book"], book_needs))
         st.append(cells)
         if gas:
-            st.append(Stage(f"advect_mom_{d}", getattr(remap, f"advect_mom_{d}"),
+            st.append(Stage(f"advect_mom_{d}", body["momentum"],
                             ("momentum", NEW_VELOCITY, "face_fluxes")))
             if scene.numerics.ke_fix:
                 st += [Stage("ke_to_cells", remap.ke_to_cells, ("momentum",)),
