@@ -74,7 +74,7 @@ def test_wrong_arguments_are_one_line(kwargs, exc, word):
 
 def _readme_blocks():
     import re
-    from conftest import ROOT
+    from helpers import ROOT
     return re.findall(r"```python\n(.*?)```", (ROOT / "README.md").read_text(), re.S)
 
 
@@ -109,7 +109,7 @@ def test_the_wheel_lists_every_package():
     """Every folder of mmpc/ with an __init__.py ships (a package missing from pyproject.toml
     builds a wheel that fails at import; .ci/wheel runs it, this finds it in a second)."""
     import tomllib
-    from conftest import ROOT
+    from helpers import ROOT
     cfg = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
     listed = set(cfg["packages"])
     found = {".".join(p.parent.relative_to(ROOT).parts)

@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import ROOT
+from helpers import ROOT
 
 MMPC = [sys.executable, "-m", "mmpc.cli"]
 

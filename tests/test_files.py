@@ -8,7 +8,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from conftest import ROOT
+from helpers import ROOT
 
 MMPC = [sys.executable, "-m", "mmpc.cli"]
 

@@ -9,7 +9,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from conftest import ROOT
+from helpers import ROOT
 
 MMPC = [sys.executable, "-m", "mmpc.cli"]
 SMALL = ["--quiet", "--set", "nx=12", "--set", "ny=12", "--set", "outputs=1"]

@@ -14,7 +14,6 @@ from helpers import explain
 from mmpc import SceneError, cases
 from mmpc.solver import Solver
 from mmpc.stages.workspace import closure
-from mmpc.state import G
 
 
 def _combos():
@@ -50,6 +49,14 @@ def _argv(case, method, coverage, extra, n=8):
     return argv
 
 
+def _wrapped(plan, wrap):
+    """The plan with every stage st replaced by wrap(st)."""
+    return dataclasses.replace(
+        plan, dt=tuple(map(wrap, plan.dt)), lagrange=tuple(map(wrap, plan.lagrange)),
+        sweeps={d: tuple(map(wrap, v)) for d, v in plan.sweeps.items()},
+        after=tuple(map(wrap, plan.after)))
+
+
 def _recording(plan, ran):
     """The plan with every stage's body wrapped to append the stage's --explain line to ran."""
     def wrap(st):
@@ -57,10 +64,7 @@ def _recording(plan, ran):
             ran.append(st.explain())
             return st.body(solver, dt, first)
         return dataclasses.replace(st, body=body)
-    return dataclasses.replace(
-        plan, dt=tuple(map(wrap, plan.dt)), lagrange=tuple(map(wrap, plan.lagrange)),
-        sweeps={d: tuple(map(wrap, v)) for d, v in plan.sweeps.items()},
-        after=tuple(map(wrap, plan.after)))
+    return _wrapped(plan, wrap)
 
 
 @pytest.mark.parametrize("name,method,coverage,extra", _combos())
@@ -121,10 +125,7 @@ def _guarded(plan, ws):
             finally:
                 solver.ws = ws
         return dataclasses.replace(st, body=body)
-    return dataclasses.replace(
-        plan, dt=tuple(map(wrap, plan.dt)), lagrange=tuple(map(wrap, plan.lagrange)),
-        sweeps={d: tuple(map(wrap, v)) for d, v in plan.sweeps.items()},
-        after=tuple(map(wrap, plan.after)))
+    return _wrapped(plan, wrap)
 
 
 @pytest.mark.parametrize("name,method,coverage,extra", _combos())

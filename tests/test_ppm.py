@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.special import erf, erfc
 
-from conftest import run_case
+from helpers import run_case
 from mmpc import (Boundaries, Boundary, Control, Everywhere, Grid, IdealGas, Material, Numerics,
                   Region, Scene)
 from mmpc.checks import invariants

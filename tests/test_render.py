@@ -1,7 +1,7 @@
 """Off-screen rendering: the picture exists, has the asked size and is not blank."""
 import numpy as np
 
-from conftest import run_case
+from helpers import run_case
 
 
 def test_density_raster_png(tmp_path):

@@ -8,7 +8,7 @@ agree bit for bit."""
 import numpy as np
 import pytest
 
-from conftest import run_case
+from helpers import run_case
 from mmpc import _multi, _particles, _remap
 
 
@@ -20,9 +20,20 @@ def other_order(a):
     return np.ascontiguousarray(a)
 
 
+def ran(call):
+    """call, counting its calls in call.calls: a test that patches a kernel checks that the
+    stages called the patch (a stage holding the kernel by its own name would not)."""
+    def counted(*args):
+        counted.calls += 1
+        return call(*args)
+    counted.calls = 0
+    return counted
+
+
 def flipped_sweep(kernel):
     """particle_sweep with every array of its SweepGrid (all typed strided) of two or more axes
     in the other memory order; the results go back into the caller's arrays."""
+    @ran
     def call(grid, *args):
         given = grid.arrays
         new = {k: other_order(a) if a.ndim >= 2 else a for k, a in given.items()}
@@ -38,6 +49,7 @@ def flipped_mm(kernel):
     """advect_mm with every array of its Materials and SweepFaces and its cell volumes in the
     other memory order (its SweepWork is its own, C-contiguous); the results go back into the
     caller's arrays."""
+    @ran
     def call(first, order, mats, vol, faces, work, r0, r1):
         m = {k: other_order(a) for k, a in mats.arrays.items()}
         f = {k: other_order(a) for k, a in faces.arrays.items()}
@@ -67,9 +79,15 @@ def final(res):
 @pytest.mark.parametrize("method", ["grid", "mpm", "pic"])
 def test_the_walk_does_not_change_the_result(monkeypatch, method):
     ref = final(run_case("cross", method=method, nx=40, ny=40, t_end=2.0))
-    monkeypatch.setattr(_particles, "particle_sweep", flipped_sweep(_particles.particle_sweep))
-    monkeypatch.setattr(_multi, "advect_mm", flipped_mm(_multi.advect_mm))
-    got = final(run_case("cross", method=method, nx=40, ny=40, t_end=2.0))
+    sweep, mm = flipped_sweep(_particles.particle_sweep), flipped_mm(_multi.advect_mm)
+    monkeypatch.setattr(_particles, "particle_sweep", sweep)
+    monkeypatch.setattr(_multi, "advect_mm", mm)
+    res = run_case("cross", method=method, nx=40, ny=40, t_end=2.0)
+    got = final(res)
+    # every sweep went through the patch: two a step
+    patched = mm if method == "grid" else sweep
+    assert patched.calls == 2 * res.summary["steps"] > 0
+    assert len(ref) == len(got)
     for a, b in zip(ref, got):
         assert a.shape == b.shape
         assert np.array_equal(a, b)  # bit for bit: same arithmetic in the same order
@@ -79,6 +97,7 @@ def flipped_remap(kernel):
     """A single-material remap kernel with every array of two axes, the Direction's cell volumes
     too, in the other memory order (the x sweep then walks across its lines, the y sweep line by
     line); results back into the caller's arrays."""
+    @ran
     def call(*args):
         new = list(args)
         for i, a in enumerate(args):
@@ -101,9 +120,11 @@ def test_the_single_material_walk_does_not_change_the_result(monkeypatch, order)
     params = dict(method="grid", materials=1, nx=30, ny=26, t_end=20.0, remap_order=order)
     ref = run_case("blast", **params)
     assert "advect_cells_x" in ref.solver.plan.names()
-    monkeypatch.setattr(_remap, "advect_cells", flipped_remap(_remap.advect_cells))
-    monkeypatch.setattr(_remap, "advect_mom", flipped_remap(_remap.advect_mom))
+    cells, mom = flipped_remap(_remap.advect_cells), flipped_remap(_remap.advect_mom)
+    monkeypatch.setattr(_remap, "advect_cells", cells)
+    monkeypatch.setattr(_remap, "advect_mom", mom)
     got = run_case("blast", **params)
+    assert cells.calls == mom.calls == 2 * got.summary["steps"] > 0  # the patches ran
     for a, b in zip(final(ref), final(got)):
         assert np.array_equal(a, b)  # bit for bit: same arithmetic in the same order
 

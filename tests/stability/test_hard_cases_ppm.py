@@ -7,7 +7,7 @@ materials take the limited (order 2) correction (docs/decisions.md, "PPM remap")
 import numpy as np
 import pytest
 
-from conftest import run_case
+from helpers import run_case
 from hardcase import LONG, LONG_IDS, MASS_TOL, PIC_EMPTY, Watch, hard
 
 PPM = 3
