@@ -81,8 +81,10 @@ def test_region_velocity_callable_reaches_nodes():
 def test_the_scene_layer_imports_no_compiled_module():
     # a user builds a scene (history variables and all) without loading a kernel: mmpc.scene's
     # import graph is pure Python (history.py once loaded _plagrange for its codes)
+    import os
     import subprocess
     import sys
+    from helpers import ROOT
     code = """if True:
         import importlib.machinery, sys
         ext = tuple(importlib.machinery.EXTENSION_SUFFIXES)
@@ -90,15 +92,19 @@ def test_the_scene_layer_imports_no_compiled_module():
             return sorted(m for m, mod in list(sys.modules.items()) if m.startswith("mmpc")
                           and str(getattr(mod, "__file__", "")).endswith(ext))
         import mmpc.scene
+        print(mmpc.scene.__file__)
         from mmpc import Particles, Scene  # noqa: F401
         Particles("mpm", ("a",), history=("peak_pressure:max", "burn_fraction"))
         print(compiled())
         import mmpc.solver  # the kernels: seen as compiled modules
         print(len(compiled()) > 0)
     """
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    env = dict(os.environ, PYTHONPATH=str(ROOT))  # this checkout's mmpc
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
     assert r.returncode == 0, r.stderr
-    assert r.stdout.split("\n")[:2] == ["[]", "True"], r.stdout
+    where, loaded, kernels = r.stdout.split("\n")[:3]
+    assert where == str(ROOT / "mmpc" / "scene.py")
+    assert (loaded, kernels) == ("[]", "True"), r.stdout
 
 
 def test_the_cases_use_only_the_public_modules():
