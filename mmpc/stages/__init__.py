@@ -136,7 +136,7 @@ def plan(scene: Scene, gas: bool) -> Plan:
             lag.append(Stage("particles_move", particles.move, pwork))
         if compressive(scene):
             lag += [Stage("advect_compression", lagrange.advect_compression, ("face_fluxes",)),
-                    halo_cells("halo_rho", ("rho",) + mats[1:2])]
+                    halo_cells("halo_rho", ("rho",) + (("rho_m",) if multi else ()))]
         if hist:
             lag.append(Stage("particles_history", history.update))
     open_sides = any(not b.reflective for b in scene.boundaries.sides())
@@ -159,7 +159,7 @@ def plan(scene: Scene, gas: bool) -> Plan:
                             ("momentum", NEW_VELOCITY, "face_fluxes")))
             if scene.numerics.ke_fix:
                 st += [Stage("ke_to_cells", remap.ke_to_cells, ("momentum",)),
-                       halo_cells("halo_e", ("e",) + mats[2:3])]
+                       halo_cells("halo_e", ("e",) + (("e_m",) if multi else ()))]
             st.append(new_nodes)
         sweeps[d] = tuple(st)
     after = []
