@@ -57,7 +57,7 @@ def cmd_run(args):
                                  f"run recorded in {args.restart} as it was set up)")
         out = folder.run_folder(args.restart, restart=True)
         arrays, meta = folder.read_checkpoint(out)
-        case = cases.restart_case(meta, float(arrays["_t"]), sets)
+        case = cases.restart_case(meta, float(arrays["_t"]), sets, where=out)
         del arrays
     else:
         if args.case is None:
@@ -71,8 +71,8 @@ def cmd_run(args):
         from .solver import Solver, resolve_effects
         gas, why = resolve_effects(scene)
         print(f"# gas dynamics {'on' if gas else 'off'} ({why})")
-        for name in Solver.stage_names(scene):
-            print(name)
+        for line in Solver.explain(scene):
+            print(line)
         return 0
     check_budget(scene, out)
     try:

@@ -11,8 +11,8 @@ from . import io
 from .solver import Solver
 from .scene import Scene
 from .stages.boundaries import SIDES
+from .analysis import cell_pressure
 from .state import State
-from .state import cell_pressure as state_cell_pressure
 
 
 @dataclass
@@ -73,11 +73,6 @@ def snapshot_fields(state: State, scene: Scene):
     vel[..., 0] = state.ux[N]
     vel[..., 1] = state.uy[N]
     return cells, {"velocity": vel}
-
-
-def cell_pressure(state: State, scene: Scene):
-    """Sum over materials of vf * P(rho_m, e_m) on the interior cells."""
-    return state_cell_pressure(state, scene)[state.geom.interior]
 
 
 def material_totals(state: State):
@@ -167,7 +162,7 @@ def totals(solver: Solver):
     return s.mass(), s.internal_energy() + s.kinetic_energy(), material_totals(s)
 
 
-def summary(solver: Solver, scene: Scene, *, method, case, wall, interrupted, totals0, n_initial,
+def summary(solver: Solver, scene: Scene, *, case, wall, interrupted, totals0, n_initial,
             analyse=None, monitor=None, command=None, stopped_by=None) -> dict:
     """summary.json's contents (docs: the contract); analyse's failure is recorded, not raised."""
     s = solver.state
@@ -188,7 +183,7 @@ def summary(solver: Solver, scene: Scene, *, method, case, wall, interrupted, to
     g = s.geom
     rho = s.rho[g.interior]
     summary = {
-        "case": case or scene.name, "method": scene.particles.method if part else method,
+        "case": case or scene.name, "method": scene.method,
         "geometry": scene.grid.geometry,
         "nx": scene.grid.nx, "ny": scene.grid.ny, "t_end": scene.control.t_end, "t": s.t,
         "steps": s.step, "wall_s": round(wall, 4), "complete": not interrupted,

@@ -7,9 +7,11 @@ is made of can be imported from here (and from mmpc).
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Callable, Optional, Tuple, Union
 
+from .history import names as history_names
 from .eos import EOS, IdealGas, Material, ThreeTerm, Void, pressure  # noqa: F401
 from .shapes import (Annulus, Circle, Everywhere, HalfPlane, Predicate, Rect,  # noqa: F401
                      Shape)
@@ -224,11 +226,10 @@ class Particles:
     burn: Tuple[float, float, float] = (1.0, 1.0, 1.0)
 
     def __post_init__(self):
-        from .history import names
         if isinstance(self.history, str):
             object.__setattr__(self, "history", tuple(h for h in self.history.split(",") if h))
         object.__setattr__(self, "history", tuple(h.strip() for h in self.history))
-        base = names(self.history)
+        base = history_names(self.history)
         if len(set(base)) != len(base):
             raise SceneError(f"history: each variable once, got {', '.join(self.history)}")
         try:
@@ -341,3 +342,24 @@ class Scene:
 
     def material_index(self, name: str) -> int:
         return [m.name for m in self.materials].index(name)
+
+    @property
+    def method(self) -> str:
+        """The method that runs: the particle method of the declared particle materials, grid
+        where there are none (what the checkpoint and summary.json record)."""
+        return self.particles.method if self.particles.materials else "grid"
+
+
+def with_method(scene: Scene, method: str) -> Scene:
+    """The scene with its particle materials under `method` (grid, mpm, pic) in place of its
+    own: `--method`, `mmpc.run(method=)`, `mmpc.run_case(method=)` and a restart."""
+    _choice("method", method, METHODS)
+    if method != "grid" and not scene.particles.materials:
+        raise SceneError(f"--method {method}: case {scene.name!r} declares no particle "
+                         "materials, allowed: grid")
+    if method == scene.particles.method:
+        return scene
+    # (PIC's own void goes with PIC: the new scene gains it again if it is PIC)
+    materials = tuple(m for m in scene.materials if m.name != PIC_VOID)
+    return dataclasses.replace(scene, materials=materials, particles=dataclasses.replace(
+        scene.particles, method=method))

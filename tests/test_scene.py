@@ -76,3 +76,49 @@ def test_region_velocity_callable_reaches_nodes():
     g = s.geom
     X, Y = np.meshgrid(g.xn, g.yn)
     assert np.array_equal(s.ux, X) and np.array_equal(s.uy, -Y)
+
+
+def test_the_scene_layer_imports_no_compiled_module():
+    # a user builds a scene (history variables and all) without loading a kernel: mmpc.scene's
+    # import graph is pure Python (history.py once loaded _plagrange for its codes)
+    import os
+    import subprocess
+    import sys
+    from helpers import ROOT
+    code = """if True:
+        import importlib.machinery, sys
+        ext = tuple(importlib.machinery.EXTENSION_SUFFIXES)
+        def compiled():
+            return sorted(m for m, mod in list(sys.modules.items()) if m.startswith("mmpc")
+                          and str(getattr(mod, "__file__", "")).endswith(ext))
+        import mmpc.scene
+        print(mmpc.scene.__file__)
+        from mmpc import Particles, Scene  # noqa: F401
+        Particles("mpm", ("a",), history=("peak_pressure:max", "burn_fraction"))
+        print(compiled())
+        import mmpc.solver  # the kernels: seen as compiled modules
+        print(len(compiled()) > 0)
+    """
+    env = dict(os.environ, PYTHONPATH=str(ROOT))  # this checkout's mmpc
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert r.returncode == 0, r.stderr
+    where, loaded, kernels = r.stdout.split("\n")[:3]
+    assert where == str(ROOT / "mmpc" / "scene.py")
+    assert (loaded, kernels) == ("[]", "True"), r.stdout
+
+
+def test_the_cases_use_only_the_public_modules():
+    # a case script is what a user copies: it builds its scene from mmpc, its parameters from
+    # mmpc.params and its exact answers from mmpc.analysis and mmpc.exact, never from the
+    # modules the solver is made of (mmpc.state.G, cell_fractions, State did)
+    import ast
+    from mmpc.cases import CASES_DIR
+    public = {"mmpc", "mmpc.params", "mmpc.analysis", "mmpc.exact"}
+    for path in sorted(CASES_DIR.glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
+                     [node.module] if isinstance(node, ast.ImportFrom) and node.level == 0
+                     else [])
+            for name in names:
+                if name.split(".")[0] == "mmpc":
+                    assert name in public, f"{path.name} imports {name}"
