@@ -255,15 +255,13 @@ cdef inline void settle(double V0, double M0, double through_v, double through_m
     cell's volume). A remnant -- below REMNANT of what passed through, or below 1e-12 of the
     cell, where the quotients are noise -- gets rn, en bounded by b (widen) and the volume
     mm / rn: mass exact, the energy changed by the remnant's mass times the correction. No mass:
-    rn = en = 0, and no volume where the material had mass (a void keeps its volume)."""
+    rn = en = 0."""
     cdef double r
     if vm[0] < 0.0:
         vm[0] = 0.0
     if mm[0] <= 0.0:
         rn[0] = 0.0
         en[0] = 0.0
-        if M0 > 0.0 or through_m > 0.0:
-            vm[0] = 0.0  # matter whose mass has all left (not a void): no volume either
         return
     if (vm[0] > REMNANT() * (V0 + through_v) and mm[0] > REMNANT() * (M0 + through_m)
             and vm[0] > 1e-12 * vcell) or b[1] < b[0]:

@@ -859,6 +859,12 @@ cdef void _cells(SweepGrid g, double[:, :, ::1] prev, bint first, int method, Py
                     # it (their sums join its content)
                     M0 = grid_material(pv, vpost, pV[m, r, j], pM[m, r, j], pE[m, r, j], prev,
                                        vf, rho_m, e_m, fv, fm, fe, m, r, j, &vmm, &mmm, &emm)
+                    if method == PIC and mmm <= 0.0 and vmm > 0.0 and (
+                            M0 > 0.0 or fm[m, r, j] != 0.0 or fm[m, r, j + 1] != 0.0):
+                        # PIC: matter whose mass has all left (its faces took it at a density
+                        # above its own) keeps no volume either
+                        vmm = 0.0
+                        vf[m, r, j] = 0.0
                     if pV[m, r, j] > 0.0:
                         gone[m, r, j] = 1  # (0 from the sums above)
                     if is_pmat[m] and ng <= j < NC - ng and mmm > 0.0:
