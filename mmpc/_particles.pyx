@@ -226,8 +226,9 @@ cdef double SLIVER = 1e-12
 cdef double PWEIGHT = 0.25
 # room the sweep needs per face beyond one split per particle and face side: a slab from the
 # nearest particle per filling stage (four classes and the last) and one particle per material
-# entering from the grid form (conflict b); solver.Solver.particle_sweep reserves it
+# entering from the grid form (conflict b); stages/particles.py reserves it (SWEEP_FACE_ROOM)
 cdef Py_ssize_t FACE_ROOM = 5
+SWEEP_FACE_ROOM = FACE_ROOM
 # under PIC the grid materials of a cell with particles keep at least this share of the cell
 # (the particles take the rest; _cells)
 cdef double PIC_GRID_MIN = 1e-6

@@ -7,11 +7,15 @@ import numpy as np
 from . import _particles
 
 FIELDS = {"x": np.float64, "y": np.float64, "wx": np.float64, "wy": np.float64,
-          "sx": np.float64, "sy": np.float64, "pk": np.int32, "pi": np.int32, "mat": np.int32,
+          "pk": np.int32, "pi": np.int32, "mat": np.int32,
           "vol": np.float64, "rho": np.float64, "e": np.float64, "pid": np.int64,
           "lin": np.int64}
-# x, y: the centre of the box a particle stands for, wx, wy: its widths, sx, sy: their strain
-# in the step's Lagrangian stage (docs/method.md, "Particles as boxes")
+# x, y: the centre of the box a particle stands for, wx, wy: its widths (docs/method.md,
+# "Particles as boxes"); the run state of a particle, as checkpoints hold it
+SCRATCH = {"sx": np.float64, "sy": np.float64}
+# sx, sy: the boxes' strain in the step's Lagrangian stage, made by the move and read by the
+# step's first sweep (kept beside the particles, since a sweep's splits copy them; never
+# carried from one step to the next, so not in a checkpoint)
 
 
 class ParticleStore:
@@ -25,7 +29,7 @@ class ParticleStore:
         self.cap = cap
         from .history import names
         self.history = names(history)  # the variables' names (their combine rules: Solver)
-        for name, dt in FIELDS.items():
+        for name, dt in {**FIELDS, **SCRATCH}.items():
             setattr(self, name, np.zeros(cap, dt))
         self.h = np.zeros((len(self.history), cap))
         self.hg = np.zeros((len(self.history),) + tuple(grid_shape or (0, 0, 0)))
@@ -48,7 +52,7 @@ class ParticleStore:
         if need <= self.cap:
             return
         cap = max(need, 2 * self.cap)
-        for name in FIELDS:
+        for name in (*FIELDS, *SCRATCH):
             a = getattr(self, name)
             b = np.zeros(cap, a.dtype)
             b[:self.n] = a[:self.n]
@@ -62,7 +66,7 @@ class ParticleStore:
     def keep(self, mask):
         """Keep the particles where mask (length n) is true, in order."""
         k = int(mask.sum())
-        for name in FIELDS:
+        for name in (*FIELDS, *SCRATCH):
             a = getattr(self, name)
             a[:k] = a[:self.n][mask]
         if self.nh:
@@ -77,6 +81,8 @@ class ParticleStore:
             if name in ("pid", "lin"):
                 continue
             getattr(self, name)[self.n:self.n + m] = cols.get(name, 1.0)
+        for name in SCRATCH:
+            getattr(self, name)[self.n:self.n + m] = 1.0
         if self.nh:
             self.h[:, self.n:self.n + m] = 0.0 if h is None else h
         self.pid[self.n:self.n + m] = np.arange(self.next_id, self.next_id + m)

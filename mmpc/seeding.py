@@ -90,8 +90,8 @@ def _add_boxes(state, store, m, k, i, boxes, h=None):
     X, Y, WX, WY, C = boxes
     vm = state.vf[m][k, i] * g.vol[k, i]
     vol = _volumes(state, Y, vm[C], WX * WY, C)
-    store.add(h=h if h is None else h[:, C], x=X, y=Y, wx=WX, wy=WY, sx=np.ones_like(X),
-              sy=np.ones_like(X), pk=k[C], pi=i[C], mat=np.full(len(X), m), vol=vol,
+    store.add(h=h if h is None else h[:, C], x=X, y=Y, wx=WX, wy=WY,
+              pk=k[C], pi=i[C], mat=np.full(len(X), m), vol=vol,
               rho=state.rho_m[m][k[C], i[C]], e=state.e_m[m][k[C], i[C]])
 
 

@@ -208,14 +208,20 @@ def _small(name, extra=None, method=None, coverage=None):
     return _case(name, method, coverage, extra or {}, n=12).scene
 
 
-# the boxes' strain of the step's Lagrangian stage: the move writes it for every particle before
-# any read, and a daughter split in the step's second sweep carries a copy of a slot's leftover
-# (mmpc/_particles.pyx): not run state, so not compared
-STEP_SCRATCH = ("p_sx", "p_sy")
-
-
 def _final(h):
-    return {k: np.array(v) for k, v in h.checkpoint().items() if k not in STEP_SCRATCH}
+    return {k: np.array(v) for k, v in h.checkpoint().items()}
+
+
+def test_the_checkpoint_holds_no_step_scratch():
+    """The boxes' strain of a step's Lagrangian stage (mmpc/particles.py SCRATCH) is made by
+    the move before any read: not run state, so not in a checkpoint (a restart is bit for bit
+    without it: tests/test_hostile.py, tests/test_api.py)."""
+    from mmpc.particles import FIELDS, SCRATCH
+    h = Solver(_small("cross", method="mpm"))
+    h.step(h.choose_dt(1.0))
+    keys = h.checkpoint().keys()
+    assert not any(f"p_{name}" in keys for name in SCRATCH)
+    assert all(f"p_{name}" in keys for name in FIELDS)
 
 
 def _same(a, b):
