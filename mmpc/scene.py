@@ -295,6 +295,10 @@ class Scene:
             if r.material not in names:
                 raise SceneError(f"region material: unknown material {r.material!r}, "
                                  f"allowed one of {', '.join(names)}")
+            if isinstance(self.materials[names.index(r.material)].eos, IdealGas) and r.e < 0:
+                # P = (gamma - 1) rho e: an ideal gas's energy below 0 is a negative pressure
+                raise SceneError(f"region {r.material}: e: got {r.e!r}, allowed [0.0, inf) "
+                                 "(an ideal gas)")
         g = self.grid
         for side, b in zip(("left", "right", "bottom", "top"), self.boundaries.sides()):
             if b.kind == "axis" and not (side == "bottom" and g.geometry == "axisymmetric"
@@ -310,6 +314,10 @@ class Scene:
             if b.kind == "inflow" and isinstance(
                     self.materials[names.index(b.material or names[0])].eos, Void):
                 raise SceneError(f"boundary {side}: void cannot flow in")
+            if b.kind == "inflow" and isinstance(
+                    self.materials[names.index(b.material or names[0])].eos, IdealGas) and b.e < 0:
+                raise SceneError(f"boundary {side}: e: got {b.e!r}, allowed [0.0, inf) (an "
+                                 "ideal gas)")
         if self.particles.active and self.particles.coverage == "band" and len(names) < 2:
             raise SceneError("particles: band coverage needs an interface, and this scene has "
                              "one material; use coverage all")

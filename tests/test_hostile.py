@@ -129,8 +129,11 @@ def test_a_folder_with_another_runs_files_needs_overwrite(tmp_path):
 
 
 def test_a_failing_analyse_keeps_the_summary(tmp_path):
+    # (the blast on 3 x 3 cells failed so; its hot sphere covers no cell, which is refused now)
     out = tmp_path / "b"
-    r = mmpc("run", "blast", "--out", out, "--quiet", "--set", "nx=3", "--set", "ny=3")
+    script = write_script(tmp_path / "fails.py", body=SCRIPT + "\n\ndef analyse(state, scene):"
+                          "\n    raise ZeroDivisionError('no blast')\n")
+    r = mmpc("run", script, "--out", out, "--quiet", "--set", "nx=8")
     assert r.returncode == 0, r.stderr
     s = json.loads((out / "summary.json").read_text())
     assert s["complete"] and "analyse_failed" in s and s["errors"] == {}
@@ -309,3 +312,42 @@ def test_check_runs_the_particle_invariants_and_the_summary_says_what_ran(tmp_pa
     r = mmpc("run", "cross", "--out", tmp_path / "bad", "--check", *SMALL)
     assert r.returncode == 1 and "sum of particle volumes" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
+
+
+BAD_SCENE = '''
+"""A scene that cannot be run (tests/test_hostile.py)."""
+import math
+import mmpc
+from mmpc import Param
+
+PARAMS = {"nx": Param(8, "cells", lo=1)}
+
+
+def scene(p):
+    return mmpc.Scene(
+        name="bad", grid=mmpc.Grid(0.0, 1.0, 0.0, 1.0, p.nx, p.nx),
+        materials=[mmpc.Material("gas", mmpc.IdealGas(1.4)),
+                   mmpc.Material("dye", mmpc.IdealGas(1.4))],
+        regions=[REGIONS], control=mmpc.Control(t_end=0.1, outputs=1), EXTRA)
+'''
+
+
+def refused_scene(tmp_path, regions, *words, extra="", name="bad.py"):
+    """The scene with these regions, run from a script: one line naming words, status 2,
+    nothing written."""
+    script = tmp_path / name
+    script.write_text(textwrap.dedent(BAD_SCENE).replace("REGIONS", regions).replace(
+        ", EXTRA", extra))
+    out = tmp_path / "o"
+    line = refused(mmpc("run", script, "--out", out, "--quiet"), *words)
+    assert not out.exists()
+    return line
+
+
+def test_an_ideal_gas_with_negative_energy_is_refused(tmp_path):
+    refused_scene(tmp_path, 'mmpc.Region(mmpc.Everywhere(), "gas", 1.0, -2.5)',
+                  "region gas", "e: got -2.5", "[0.0, inf)")
+    inflow = (',\n        boundaries=mmpc.Boundaries(left=mmpc.Boundary("inflow", "gas", 1.0, '
+              '-1.0), right="outflow")')
+    refused_scene(tmp_path, 'mmpc.Region(mmpc.Everywhere(), "gas", 1.0, 2.5)',
+                  "boundary left", "e: got -1.0", "[0.0, inf)", extra=inflow)
