@@ -13,8 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .geometry import G, Geometry  # noqa: F401 (mmpc.state.G, the ghost layers)
-from .paint import paint
-from .scene import Scene, Void, pressure
+from .paint import cell_fractions, paint
+from .scene import Everywhere, Scene, SceneError, Void, pressure
 
 
 CHECKPOINT_SCHEMA = 2  # the layout of State.checkpoint (1: books and step in the metadata)
@@ -111,7 +111,9 @@ class State:
         return s
 
     def paint(self, scene: Scene):
-        """Paint the regions in order into volume fractions, masses and energies (mmpc/paint.py)."""
+        """Paint the regions in order into volume fractions, masses and energies (mmpc/paint.py),
+        once the regions are known to cover every cell (check_coverage)."""
+        check_coverage(scene, self.geom)
         paint(self, scene)
 
     # ------------------------------------------------------------------ totals
@@ -154,6 +156,43 @@ class State:
         corners = (u2[ks:ke, is_:ie] + u2[ks + 1:ke + 1, is_:ie]
                    + u2[ks:ke, is_ + 1:ie + 1] + u2[ks + 1:ke + 1, is_ + 1:ie + 1])
         return m * corners / 8.0
+
+
+def check_coverage(scene: Scene, geom: Geometry):
+    """Refuse (SceneError, one line) a region that covers no cell of the grid, and regions that
+    leave cells uncovered (their volume fractions would sum to 0), naming how many and one.
+    A cell centre inside a shape settles it; only shapes that hold no centre, or cells no
+    centre of which is held, are sampled as painting samples them (cell_fractions)."""
+    g = geom
+    X, Y = np.meshgrid(g.xc[G:G + g.nx], g.yc[G:G + g.ny])
+    covered = np.zeros(X.shape, bool)
+    fractions = {}
+
+    def fraction(j, r):
+        if j not in fractions:
+            fractions[j] = cell_fractions(r.shape, g, scene.numerics.subsample)
+        return fractions[j]
+
+    for j, r in enumerate(scene.regions):
+        if isinstance(r.shape, Everywhere):
+            covered[...] = True
+            continue
+        inside = np.broadcast_to(np.asarray(r.shape.contains(X, Y), bool), X.shape)
+        if not inside.any() and not (fraction(j, r) > 0).any():
+            gr = scene.grid
+            raise SceneError(f"region {j + 1} ({r.material}, {r.shape}): covers no cell of "
+                             f"the grid [{gr.x0}, {gr.x1}] x [{gr.y0}, {gr.y1}]")
+        covered |= inside
+    if covered.all():
+        return
+    for j, r in enumerate(scene.regions):
+        covered |= fraction(j, r) > 0
+    n = int((~covered).sum())
+    if n:
+        k, i = (int(a[0]) for a in np.nonzero(~covered))
+        raise SceneError(f"regions: {n} of {covered.size} cells are covered by no region, "
+                         f"e.g. cell ({i}, {k}) at ({X[k, i]:.6g}, {Y[k, i]:.6g}); start with a "
+                         "region over Everywhere()")
 
 
 def cell_pressure(state: "State", scene: Scene) -> np.ndarray:

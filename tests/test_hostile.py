@@ -351,3 +351,31 @@ def test_an_ideal_gas_with_negative_energy_is_refused(tmp_path):
               '-1.0), right="outflow")')
     refused_scene(tmp_path, 'mmpc.Region(mmpc.Everywhere(), "gas", 1.0, 2.5)',
                   "boundary left", "e: got -1.0", "[0.0, inf)", extra=inflow)
+
+
+def test_regions_that_leave_cells_uncovered_are_refused(tmp_path):
+    line = refused_scene(tmp_path, 'mmpc.Region(mmpc.Rect(0.0, 0.5, 0.0, 1.0), "gas", 1.0, 1.0)',
+                         "32 of 64 cells", "covered by no region", "cell (4, 0)")
+    assert "Everywhere()" in line
+    # a disc and a half-plane that leave a corner: sampled as painting samples them
+    refused_scene(tmp_path, 'mmpc.Region(mmpc.HalfPlane(1.0, 1.0, 1.0), "gas", 1.0, 1.0), '
+                  'mmpc.Region(mmpc.Circle(1.0, 1.0, 0.3), "dye", 1.0, 1.0)', "of 64 cells",
+                  "covered by no region")
+
+
+def test_a_region_that_covers_no_cell_is_refused(tmp_path):
+    refused_scene(tmp_path, 'mmpc.Region(mmpc.Everywhere(), "gas", 1.0, 1.0), '
+                  'mmpc.Region(mmpc.Circle(3.0, 0.5, 0.2), "dye", 2.0, 1.0)',
+                  "region 2 (dye", "Circle", "covers no cell", "[0.0, 1.0] x [0.0, 1.0]")
+
+
+def test_regions_that_cover_the_grid_between_them_are_accepted():
+    # no Everywhere(): two rectangles and a disc reaching just into a cell (one sample point)
+    from mmpc import Circle, Control, Grid, IdealGas, Material, Rect, Region, Scene
+    from mmpc.state import State
+    sc = Scene(grid=Grid(0.0, 1.0, 0.0, 1.0, 4, 4), materials=[Material("gas", IdealGas(1.4))],
+               regions=[Region(Rect(0.0, 0.5, 0.0, 1.0), "gas", 1.0, 1.0),
+                        Region(Rect(0.5, 1.0, 0.0, 1.0), "gas", 2.0, 1.0),
+                        Region(Circle(1.1, 0.5, 0.11), "gas", 3.0, 1.0)],
+               control=Control(t_end=0.1))
+    assert State(sc).mass() > 0

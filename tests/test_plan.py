@@ -29,8 +29,17 @@ def _combos():
     return out
 
 
+# on 8 x 8 cells the blast's hot sphere (r = 0.1) in its 20 x 20 box covers no cell (refused)
+TINY = {"blast": {"size": 2.0}}
+
+
+def _tiny(name, n):
+    return {**{k: n for k in ("nx", "ny") if k in cases.prepare(name).params},
+            **TINY.get(name, {})}
+
+
 def _case(name, method, coverage, extra, n=8):
-    small = {k: n for k in ("nx", "ny") if k in cases.prepare(name).params}
+    small = _tiny(name, n)
     try:
         return cases.prepare(name, {**small, **extra}, method, coverage)
     except SceneError:
@@ -39,8 +48,7 @@ def _case(name, method, coverage, extra, n=8):
 
 def _argv(case, method, coverage, extra, n=8):
     argv = [case]
-    for k, v in {**{k: n for k in ("nx", "ny") if k in cases.prepare(case).params},
-                 **extra}.items():
+    for k, v in {**_tiny(case, n), **extra}.items():
         argv += ["--set", f"{k}={v}"]
     if method:
         argv += ["--method", method]
