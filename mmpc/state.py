@@ -14,7 +14,7 @@ import numpy as np
 
 from .geometry import G, Geometry  # noqa: F401 (mmpc.state.G, the ghost layers)
 from .paint import cell_fractions, paint
-from .scene import Everywhere, Scene, SceneError, Void, pressure
+from .scene import Everywhere, Scene, SceneError, Void, pressure, unsteady
 
 
 CHECKPOINT_SCHEMA = 2  # the layout of State.checkpoint (1: books and step in the metadata)
@@ -112,8 +112,10 @@ class State:
 
     def paint(self, scene: Scene):
         """Paint the regions in order into volume fractions, masses and energies (mmpc/paint.py),
-        once the regions are known to cover every cell (check_coverage)."""
+        once the regions are known to cover every cell (check_coverage) and their velocity
+        functions to give finite real velocities at the nodes (check_velocities)."""
         check_coverage(scene, self.geom)
+        check_velocities(scene, self.geom)
         paint(self, scene)
 
     # ------------------------------------------------------------------ totals
@@ -193,6 +195,60 @@ def check_coverage(scene: Scene, geom: Geometry):
         raise SceneError(f"regions: {n} of {covered.size} cells are covered by no region, "
                          f"e.g. cell ({i}, {k}) at ({X[k, i]:.6g}, {Y[k, i]:.6g}); start with a "
                          "region over Everywhere()")
+
+
+VELOCITY_TIMES = 5  # the times in [0, t_end] a velocity f(x, y, t) is tried at before a run
+
+
+def check_velocities(scene: Scene, geom: Geometry):
+    """Refuse (SceneError, one line) a region's velocity function that raises or does not give
+    a pair (ux, uy) of finite real numbers or node arrays, tried at the nodes as painting and
+    the frozen field evaluate it: f(x, y) once, f(x, y, t) at VELOCITY_TIMES times from 0 to
+    t_end."""
+    X, Y = np.meshgrid(geom.xn, geom.yn)
+    for j, r in enumerate(scene.regions):
+        f = r.velocity
+        if not callable(f):
+            continue
+        timed = unsteady(f)
+        code = getattr(f, "__code__", None)
+        name = (f"region {j + 1} ({r.material}): velocity {getattr(f, '__name__', 'f')}"
+                f"(x, y{', t' if timed else ''})"
+                + (f" of {code.co_filename}:{code.co_firstlineno}" if code else ""))
+        for t in (np.linspace(0.0, scene.control.t_end, VELOCITY_TIMES) if timed else (0.0,)):
+            where = name + (f" at t = {t:.6g}" if timed else "")
+            try:
+                with np.errstate(all="ignore"):
+                    out = f(X, Y, t) if timed else f(X, Y)
+            except Exception as e:
+                raise SceneError(f"{where} raised {type(e).__name__}: {e}") from None
+            _check_velocity_value(where, out, X.shape)
+
+
+def _check_velocity_value(where, out, shape):
+    what = type(out).__name__ + (f" of shape {np.shape(out)}" if hasattr(out, "shape") else "")
+    try:
+        pair = list(out) if not isinstance(out, (str, bytes)) else None
+    except TypeError:
+        pair = None
+    if pair is None or len(pair) != 2:
+        raise SceneError(f"{where}: expected a pair (ux, uy) of numbers or node arrays, got "
+                         f"{what}")
+    for c, v in zip(("ux", "uy"), pair):
+        a = np.asarray(v) if not isinstance(v, (str, bytes)) else np.asarray(v, object)
+        if a.dtype.kind == "c":
+            raise SceneError(f"{where}: {c} is complex, expected real numbers")
+        if a.dtype.kind not in "iuf":
+            raise SceneError(f"{where}: {c}: expected numbers, got {type(v).__name__}")
+        try:
+            np.broadcast_to(a, shape)
+        except ValueError:
+            raise SceneError(f"{where}: {c} has shape {a.shape}, expected a number or the "
+                             f"nodes' shape {shape}") from None
+        bad = int(np.size(a) - np.count_nonzero(np.isfinite(a)))
+        if bad:
+            raise SceneError(f"{where}: {c} is not finite (nan or inf) at {bad} of "
+                             f"{np.size(a)} points")
 
 
 def cell_pressure(state: "State", scene: Scene) -> np.ndarray:

@@ -13,6 +13,8 @@ class SceneError(ValueError):
 
 def _num(name: str, v, *, lo=None, hi=None, lo_open=False, hi_open=False, integer=False):
     """Check one number; return it as float (or int). Message: 'name: got v, allowed ...'."""
+    if isinstance(v, (complex, np.complexfloating)):
+        raise SceneError(f"{name}: expected a real number, got {v!r} (complex)")
     if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
         raise SceneError(f"{name}: expected a number, got {v!r}")
     if integer and not float(v).is_integer():

@@ -332,11 +332,11 @@ def scene(p):
 '''
 
 
-def refused_scene(tmp_path, regions, *words, extra="", name="bad.py"):
-    """The scene with these regions, run from a script: one line naming words, status 2,
-    nothing written."""
+def refused_scene(tmp_path, regions, *words, extra="", name="bad.py", body=BAD_SCENE):
+    """The scene with these regions, run from a script (BAD_SCENE or body, its form): one line
+    naming words, status 2, nothing written."""
     script = tmp_path / name
-    script.write_text(textwrap.dedent(BAD_SCENE).replace("REGIONS", regions).replace(
+    script.write_text(textwrap.dedent(body).replace("REGIONS", regions).replace(
         ", EXTRA", extra))
     out = tmp_path / "o"
     line = refused(mmpc("run", script, "--out", out, "--quiet"), *words)
@@ -379,3 +379,40 @@ def test_regions_that_cover_the_grid_between_them_are_accepted():
                         Region(Circle(1.1, 0.5, 0.11), "gas", 3.0, 1.0)],
                control=Control(t_end=0.1))
     assert State(sc).mass() > 0
+
+
+@pytest.mark.parametrize("body,words", [
+    ("return 1.0, 1j * x", ["uy is complex"]),
+    ("return np.array([x, x])[:, :3]", ["ux has shape", "the nodes' shape"]),
+    ("return x", ["expected a pair (ux, uy)", "ndarray of shape"]),
+    ("return None", ["expected a pair (ux, uy)", "NoneType"]),
+    ("return 'ab'", ["expected a pair (ux, uy)", "str"]),
+    ("return 'a', 0.0", ["ux: expected numbers", "str"]),
+    ("return None, 0.0", ["ux: expected numbers", "NoneType"]),
+    ("return 0.0 * x, x / 0.0", ["uy is not finite"]),
+    ("return 1.0 / 0.0, 0.0", ["raised ZeroDivisionError"]),
+    ("return 0.0, float('nan')", ["uy is not finite"]),
+])
+def test_a_bad_velocity_function_is_refused_before_anything_is_written(tmp_path, body, words):
+    fn = "def swirl(x, y):\n    import numpy as np\n    " + body + "\n\n\n"
+    script = BAD_SCENE.replace("def scene(p):", fn + "def scene(p):")
+    line = refused_scene(tmp_path, 'mmpc.Region(mmpc.Everywhere(), "gas", 1.0, 1.0, '
+                         'velocity=swirl)', "region 1 (gas): velocity swirl(x, y) of",
+                         "bad.py", *words, body=script)
+    assert " at t = " not in line
+
+
+def test_a_time_dependent_velocity_is_tried_over_the_run_before_it_starts(tmp_path):
+    # fine at t = 0, broken from t = 0.05 on (t_end = 0.1): refused before anything is written
+    fn = ("def pulse(x, y, t):\n    if t > 0.04:\n        raise ValueError('too late')\n"
+          "    return 0.0 * x, 0.0 * y\n\n\n")
+    script = BAD_SCENE.replace("def scene(p):", fn + "def scene(p):")
+    refused_scene(tmp_path, 'mmpc.Region(mmpc.Everywhere(), "gas", 1.0, 1.0, velocity=pulse)',
+                  "velocity pulse(x, y, t)", "at t = 0.05", "raised ValueError: too late",
+                  body=script)
+
+
+def test_a_complex_velocity_pair_is_refused():
+    from mmpc import Everywhere, Region, SceneError
+    with pytest.raises(SceneError, match=r"velocity\[0\]: expected a real number, got 1j"):
+        Region(Everywhere(), "gas", 1.0, 1.0, velocity=(1j, 0.0))
