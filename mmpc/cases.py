@@ -92,6 +92,11 @@ def load_case(name_or_path):
     if not isinstance(getattr(mod, "PARAMS", None), dict) or not all(
             isinstance(p, Param) for p in mod.PARAMS.values()):
         raise SceneError(f"case {path}: PARAMS must be a dict of mmpc.Param")
+    for k, prm in mod.PARAMS.items():  # a default its own range refuses is the script's error
+        try:
+            prm.parse(k, prm.default)
+        except SceneError as e:
+            raise SceneError(f"case {path}: the default of parameter {e}") from None
     if not callable(getattr(mod, "scene", None)):
         raise SceneError(f"case {path}: scene must be a function")
     mod.__mmpc_path__ = path

@@ -416,3 +416,23 @@ def test_a_complex_velocity_pair_is_refused():
     from mmpc import Everywhere, Region, SceneError
     with pytest.raises(SceneError, match=r"velocity\[0\]: expected a real number, got 1j"):
         Region(Everywhere(), "gas", 1.0, 1.0, velocity=(1j, 0.0))
+
+
+@pytest.mark.parametrize("param,words", [
+    ('Param(2, "cells", lo=4)', ["parameter nx: got 2, allowed [4, inf)"]),
+    ('Param(8.0, "size", lo=0.0, hi=1.0)', ["parameter nx: got 8.0, allowed [0.0, 1.0]"]),
+    ('Param(0.0, "size", lo=0.0, lo_open=True)', ["parameter nx: got 0.0, allowed (0.0, inf)"]),
+    ('Param("b", "kind", choices=("a", "c"))', ["parameter nx: got 'b', allowed one of a, c"]),
+])
+def test_a_parameter_default_outside_its_own_range_is_refused_when_loaded(tmp_path, param,
+                                                                         words):
+    script = tmp_path / "default.py"
+    script.write_text(BAD_SCENE.replace('Param(8, "cells", lo=1)', param).replace(
+        "REGIONS", 'mmpc.Region(mmpc.Everywhere(), "gas", 1.0, 1.0)').replace(", EXTRA", ""))
+    from mmpc import SceneError, cases
+    with pytest.raises(SceneError, match="default.py: the default of"):
+        cases.load_case(script)
+    refused(mmpc("run", script, "--out", tmp_path / "o"), "default.py", *words)
+    refused(mmpc("cases", "--params", script), "default.py", *words)
+    assert not (tmp_path / "o").exists()
+
