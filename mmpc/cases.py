@@ -89,6 +89,9 @@ def load_case(name_or_path):
         raise
     except Exception as e:  # the user's script: say where, in one line
         raise SceneError(f"case {path}: loading it failed: {type(e).__name__}: {e}") from None
+    except SystemExit as e:  # (not an Exception: it would end mmpc with the script's status)
+        raise SceneError(f"case {path}: loading it called sys.exit({_code(e)}); a case "
+                         "script defines PARAMS and scene(p) and does not exit") from None
     if not isinstance(getattr(mod, "PARAMS", None), dict) or not all(
             isinstance(p, Param) for p in mod.PARAMS.values()):
         raise SceneError(f"case {path}: PARAMS must be a dict of mmpc.Param")
@@ -101,6 +104,11 @@ def load_case(name_or_path):
         raise SceneError(f"case {path}: scene must be a function")
     mod.__mmpc_path__ = path
     return mod
+
+
+def _code(e: SystemExit) -> str:
+    """The argument sys.exit was given, as the script wrote it ('' for none)."""
+    return "" if e.code is None else repr(e.code)
 
 
 def script_hash(path) -> str:
@@ -177,6 +185,9 @@ def _call_scene(mod, values: dict):
         raise
     except Exception as e:
         raise SceneError(f"case {where}: scene() failed: {type(e).__name__}: {e}") from None
+    except SystemExit as e:
+        raise SceneError(f"case {where}: scene() called sys.exit({_code(e)}); it returns an "
+                         "mmpc.Scene") from None
     if not isinstance(sc, Scene):
         raise SceneError(f"case {where}: scene() must return an mmpc.Scene, got "
                          f"{type(sc).__name__}")

@@ -436,3 +436,16 @@ def test_a_parameter_default_outside_its_own_range_is_refused_when_loaded(tmp_pa
     refused(mmpc("cases", "--params", script), "default.py", *words)
     assert not (tmp_path / "o").exists()
 
+
+
+@pytest.mark.parametrize("where,code", [("top", "0"), ("top", ""), ("scene", "3")])
+def test_sys_exit_in_a_case_script_is_one_line_naming_it(tmp_path, where, code):
+    body = BAD_SCENE.replace("import math", "import math\nimport sys")
+    if where == "top":
+        body += f"\n\nsys.exit({code})\n"
+        words = [f"exit.py: loading it called sys.exit({code})", "does not exit"]
+    else:
+        body = body.replace("def scene(p):\n", f"def scene(p):\n    sys.exit({code})\n")
+        words = ["exit.py: scene() called sys.exit(3)"]
+    refused_scene(tmp_path, 'mmpc.Region(mmpc.Everywhere(), "gas", 1.0, 1.0)', *words,
+                  name="exit.py", body=body)
