@@ -13,8 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .geometry import G, Geometry  # noqa: F401 (mmpc.state.G, the ghost layers)
-from .paint import paint
-from .scene import Scene, Void, pressure
+from .paint import cell_fractions, paint
+from .scene import Everywhere, Scene, SceneError, Void, pressure, unsteady
 
 
 CHECKPOINT_SCHEMA = 2  # the layout of State.checkpoint (1: books and step in the metadata)
@@ -111,7 +111,11 @@ class State:
         return s
 
     def paint(self, scene: Scene):
-        """Paint the regions in order into volume fractions, masses and energies (mmpc/paint.py)."""
+        """Paint the regions in order into volume fractions, masses and energies (mmpc/paint.py),
+        once the regions are known to cover every cell (check_coverage) and their velocity
+        functions to give finite real velocities at the nodes (check_velocities)."""
+        check_coverage(scene, self.geom)
+        check_velocities(scene, self.geom)
         paint(self, scene)
 
     # ------------------------------------------------------------------ totals
@@ -154,6 +158,97 @@ class State:
         corners = (u2[ks:ke, is_:ie] + u2[ks + 1:ke + 1, is_:ie]
                    + u2[ks:ke, is_ + 1:ie + 1] + u2[ks + 1:ke + 1, is_ + 1:ie + 1])
         return m * corners / 8.0
+
+
+def check_coverage(scene: Scene, geom: Geometry):
+    """Refuse (SceneError, one line) a region that covers no cell of the grid, and regions that
+    leave cells uncovered (their volume fractions would sum to 0), naming how many and one.
+    A cell centre inside a shape settles it; only shapes that hold no centre, or cells no
+    centre of which is held, are sampled as painting samples them (cell_fractions)."""
+    g = geom
+    X, Y = np.meshgrid(g.xc[G:G + g.nx], g.yc[G:G + g.ny])
+    covered = np.zeros(X.shape, bool)
+    fractions = {}
+
+    def fraction(j, r):
+        if j not in fractions:
+            fractions[j] = cell_fractions(r.shape, g, scene.numerics.subsample)
+        return fractions[j]
+
+    for j, r in enumerate(scene.regions):
+        if isinstance(r.shape, Everywhere):
+            covered[...] = True
+            continue
+        inside = np.broadcast_to(np.asarray(r.shape.contains(X, Y), bool), X.shape)
+        if not inside.any() and not (fraction(j, r) > 0).any():
+            gr = scene.grid
+            raise SceneError(f"region {j + 1} ({r.material}, {r.shape}): covers no cell of "
+                             f"the grid [{gr.x0}, {gr.x1}] x [{gr.y0}, {gr.y1}]")
+        covered |= inside
+    if covered.all():
+        return
+    for j, r in enumerate(scene.regions):
+        covered |= fraction(j, r) > 0
+    n = int((~covered).sum())
+    if n:
+        k, i = (int(a[0]) for a in np.nonzero(~covered))
+        raise SceneError(f"regions: {n} of {covered.size} cells are covered by no region, "
+                         f"e.g. cell ({i}, {k}) at ({X[k, i]:.6g}, {Y[k, i]:.6g}); start with a "
+                         "region over Everywhere()")
+
+
+VELOCITY_TIMES = 5  # the times in [0, t_end] a velocity f(x, y, t) is tried at before a run
+
+
+def check_velocities(scene: Scene, geom: Geometry):
+    """Refuse (SceneError, one line) a region's velocity function that raises or does not give
+    a pair (ux, uy) of finite real numbers or node arrays, tried at the nodes as painting and
+    the frozen field evaluate it: f(x, y) once, f(x, y, t) at VELOCITY_TIMES times from 0 to
+    t_end."""
+    X, Y = np.meshgrid(geom.xn, geom.yn)
+    for j, r in enumerate(scene.regions):
+        f = r.velocity
+        if not callable(f):
+            continue
+        timed = unsteady(f)
+        code = getattr(f, "__code__", None)
+        name = (f"region {j + 1} ({r.material}): velocity {getattr(f, '__name__', 'f')}"
+                f"(x, y{', t' if timed else ''})"
+                + (f" of {code.co_filename}:{code.co_firstlineno}" if code else ""))
+        for t in (np.linspace(0.0, scene.control.t_end, VELOCITY_TIMES) if timed else (0.0,)):
+            where = name + (f" at t = {t:.6g}" if timed else "")
+            try:
+                with np.errstate(all="ignore"):
+                    out = f(X, Y, t) if timed else f(X, Y)
+            except Exception as e:
+                raise SceneError(f"{where} raised {type(e).__name__}: {e}") from None
+            _check_velocity_value(where, out, X.shape)
+
+
+def _check_velocity_value(where, out, shape):
+    what = type(out).__name__ + (f" of shape {np.shape(out)}" if hasattr(out, "shape") else "")
+    try:
+        pair = list(out) if not isinstance(out, (str, bytes)) else None
+    except TypeError:
+        pair = None
+    if pair is None or len(pair) != 2:
+        raise SceneError(f"{where}: expected a pair (ux, uy) of numbers or node arrays, got "
+                         f"{what}")
+    for c, v in zip(("ux", "uy"), pair):
+        a = np.asarray(v) if not isinstance(v, (str, bytes)) else np.asarray(v, object)
+        if a.dtype.kind == "c":
+            raise SceneError(f"{where}: {c} is complex, expected real numbers")
+        if a.dtype.kind not in "iuf":
+            raise SceneError(f"{where}: {c}: expected numbers, got {type(v).__name__}")
+        try:
+            np.broadcast_to(a, shape)
+        except ValueError:
+            raise SceneError(f"{where}: {c} has shape {a.shape}, expected a number or the "
+                             f"nodes' shape {shape}") from None
+        bad = int(np.size(a) - np.count_nonzero(np.isfinite(a)))
+        if bad:
+            raise SceneError(f"{where}: {c} is not finite (nan or inf) at {bad} of "
+                             f"{np.size(a)} points")
 
 
 def cell_pressure(state: "State", scene: Scene) -> np.ndarray:

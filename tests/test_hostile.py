@@ -129,8 +129,11 @@ def test_a_folder_with_another_runs_files_needs_overwrite(tmp_path):
 
 
 def test_a_failing_analyse_keeps_the_summary(tmp_path):
+    # (the blast on 3 x 3 cells failed so; its hot sphere covers no cell, which is refused now)
     out = tmp_path / "b"
-    r = mmpc("run", "blast", "--out", out, "--quiet", "--set", "nx=3", "--set", "ny=3")
+    script = write_script(tmp_path / "fails.py", body=SCRIPT + "\n\ndef analyse(state, scene):"
+                          "\n    raise ZeroDivisionError('no blast')\n")
+    r = mmpc("run", script, "--out", out, "--quiet", "--set", "nx=8")
     assert r.returncode == 0, r.stderr
     s = json.loads((out / "summary.json").read_text())
     assert s["complete"] and "analyse_failed" in s and s["errors"] == {}
@@ -309,3 +312,140 @@ def test_check_runs_the_particle_invariants_and_the_summary_says_what_ran(tmp_pa
     r = mmpc("run", "cross", "--out", tmp_path / "bad", "--check", *SMALL)
     assert r.returncode == 1 and "sum of particle volumes" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
+
+
+BAD_SCENE = '''
+"""A scene that cannot be run (tests/test_hostile.py)."""
+import math
+import mmpc
+from mmpc import Param
+
+PARAMS = {"nx": Param(8, "cells", lo=1)}
+
+
+def scene(p):
+    return mmpc.Scene(
+        name="bad", grid=mmpc.Grid(0.0, 1.0, 0.0, 1.0, p.nx, p.nx),
+        materials=[mmpc.Material("gas", mmpc.IdealGas(1.4)),
+                   mmpc.Material("dye", mmpc.IdealGas(1.4))],
+        regions=[REGIONS], control=mmpc.Control(t_end=0.1, outputs=1), EXTRA)
+'''
+
+
+def refused_scene(tmp_path, regions, *words, extra="", name="bad.py", body=BAD_SCENE):
+    """The scene with these regions, run from a script (BAD_SCENE or body, its form): one line
+    naming words, status 2, nothing written."""
+    script = tmp_path / name
+    script.write_text(textwrap.dedent(body).replace("REGIONS", regions).replace(
+        ", EXTRA", extra))
+    out = tmp_path / "o"
+    line = refused(mmpc("run", script, "--out", out, "--quiet"), *words)
+    assert not out.exists()
+    return line
+
+
+def test_an_ideal_gas_with_negative_energy_is_refused(tmp_path):
+    refused_scene(tmp_path, 'mmpc.Region(mmpc.Everywhere(), "gas", 1.0, -2.5)',
+                  "region gas", "e: got -2.5", "[0.0, inf)")
+    inflow = (',\n        boundaries=mmpc.Boundaries(left=mmpc.Boundary("inflow", "gas", 1.0, '
+              '-1.0), right="outflow")')
+    refused_scene(tmp_path, 'mmpc.Region(mmpc.Everywhere(), "gas", 1.0, 2.5)',
+                  "boundary left", "e: got -1.0", "[0.0, inf)", extra=inflow)
+
+
+def test_regions_that_leave_cells_uncovered_are_refused(tmp_path):
+    line = refused_scene(tmp_path, 'mmpc.Region(mmpc.Rect(0.0, 0.5, 0.0, 1.0), "gas", 1.0, 1.0)',
+                         "32 of 64 cells", "covered by no region", "cell (4, 0)")
+    assert "Everywhere()" in line
+    # a disc and a half-plane that leave a corner: sampled as painting samples them
+    refused_scene(tmp_path, 'mmpc.Region(mmpc.HalfPlane(1.0, 1.0, 1.0), "gas", 1.0, 1.0), '
+                  'mmpc.Region(mmpc.Circle(1.0, 1.0, 0.3), "dye", 1.0, 1.0)', "of 64 cells",
+                  "covered by no region")
+
+
+def test_a_region_that_covers_no_cell_is_refused(tmp_path):
+    refused_scene(tmp_path, 'mmpc.Region(mmpc.Everywhere(), "gas", 1.0, 1.0), '
+                  'mmpc.Region(mmpc.Circle(3.0, 0.5, 0.2), "dye", 2.0, 1.0)',
+                  "region 2 (dye", "Circle", "covers no cell", "[0.0, 1.0] x [0.0, 1.0]")
+
+
+def test_regions_that_cover_the_grid_between_them_are_accepted():
+    # no Everywhere(): two rectangles and a disc reaching just into a cell (one sample point)
+    from mmpc import Circle, Control, Grid, IdealGas, Material, Rect, Region, Scene
+    from mmpc.state import State
+    sc = Scene(grid=Grid(0.0, 1.0, 0.0, 1.0, 4, 4), materials=[Material("gas", IdealGas(1.4))],
+               regions=[Region(Rect(0.0, 0.5, 0.0, 1.0), "gas", 1.0, 1.0),
+                        Region(Rect(0.5, 1.0, 0.0, 1.0), "gas", 2.0, 1.0),
+                        Region(Circle(1.1, 0.5, 0.11), "gas", 3.0, 1.0)],
+               control=Control(t_end=0.1))
+    assert State(sc).mass() > 0
+
+
+@pytest.mark.parametrize("body,words", [
+    ("return 1.0, 1j * x", ["uy is complex"]),
+    ("return np.array([x, x])[:, :3]", ["ux has shape", "the nodes' shape"]),
+    ("return x", ["expected a pair (ux, uy)", "ndarray of shape"]),
+    ("return None", ["expected a pair (ux, uy)", "NoneType"]),
+    ("return 'ab'", ["expected a pair (ux, uy)", "str"]),
+    ("return 'a', 0.0", ["ux: expected numbers", "str"]),
+    ("return None, 0.0", ["ux: expected numbers", "NoneType"]),
+    ("return 0.0 * x, x / 0.0", ["uy is not finite"]),
+    ("return 1.0 / 0.0, 0.0", ["raised ZeroDivisionError"]),
+    ("return 0.0, float('nan')", ["uy is not finite"]),
+])
+def test_a_bad_velocity_function_is_refused_before_anything_is_written(tmp_path, body, words):
+    fn = "def swirl(x, y):\n    import numpy as np\n    " + body + "\n\n\n"
+    script = BAD_SCENE.replace("def scene(p):", fn + "def scene(p):")
+    line = refused_scene(tmp_path, 'mmpc.Region(mmpc.Everywhere(), "gas", 1.0, 1.0, '
+                         'velocity=swirl)', "region 1 (gas): velocity swirl(x, y) of",
+                         "bad.py", *words, body=script)
+    assert " at t = " not in line
+
+
+def test_a_time_dependent_velocity_is_tried_over_the_run_before_it_starts(tmp_path):
+    # fine at t = 0, broken from t = 0.05 on (t_end = 0.1): refused before anything is written
+    fn = ("def pulse(x, y, t):\n    if t > 0.04:\n        raise ValueError('too late')\n"
+          "    return 0.0 * x, 0.0 * y\n\n\n")
+    script = BAD_SCENE.replace("def scene(p):", fn + "def scene(p):")
+    refused_scene(tmp_path, 'mmpc.Region(mmpc.Everywhere(), "gas", 1.0, 1.0, velocity=pulse)',
+                  "velocity pulse(x, y, t)", "at t = 0.05", "raised ValueError: too late",
+                  body=script)
+
+
+def test_a_complex_velocity_pair_is_refused():
+    from mmpc import Everywhere, Region, SceneError
+    with pytest.raises(SceneError, match=r"velocity\[0\]: expected a real number, got 1j"):
+        Region(Everywhere(), "gas", 1.0, 1.0, velocity=(1j, 0.0))
+
+
+@pytest.mark.parametrize("param,words", [
+    ('Param(2, "cells", lo=4)', ["parameter nx: got 2, allowed [4, inf)"]),
+    ('Param(8.0, "size", lo=0.0, hi=1.0)', ["parameter nx: got 8.0, allowed [0.0, 1.0]"]),
+    ('Param(0.0, "size", lo=0.0, lo_open=True)', ["parameter nx: got 0.0, allowed (0.0, inf)"]),
+    ('Param("b", "kind", choices=("a", "c"))', ["parameter nx: got 'b', allowed one of a, c"]),
+])
+def test_a_parameter_default_outside_its_own_range_is_refused_when_loaded(tmp_path, param,
+                                                                         words):
+    script = tmp_path / "default.py"
+    script.write_text(BAD_SCENE.replace('Param(8, "cells", lo=1)', param).replace(
+        "REGIONS", 'mmpc.Region(mmpc.Everywhere(), "gas", 1.0, 1.0)').replace(", EXTRA", ""))
+    from mmpc import SceneError, cases
+    with pytest.raises(SceneError, match="default.py: the default of"):
+        cases.load_case(script)
+    refused(mmpc("run", script, "--out", tmp_path / "o"), "default.py", *words)
+    refused(mmpc("cases", "--params", script), "default.py", *words)
+    assert not (tmp_path / "o").exists()
+
+
+
+@pytest.mark.parametrize("where,code", [("top", "0"), ("top", ""), ("scene", "3")])
+def test_sys_exit_in_a_case_script_is_one_line_naming_it(tmp_path, where, code):
+    body = BAD_SCENE.replace("import math", "import math\nimport sys")
+    if where == "top":
+        body += f"\n\nsys.exit({code})\n"
+        words = [f"exit.py: loading it called sys.exit({code})", "does not exit"]
+    else:
+        body = body.replace("def scene(p):\n", f"def scene(p):\n    sys.exit({code})\n")
+        words = ["exit.py: scene() called sys.exit(3)"]
+    refused_scene(tmp_path, 'mmpc.Region(mmpc.Everywhere(), "gas", 1.0, 1.0)', *words,
+                  name="exit.py", body=body)
