@@ -69,13 +69,27 @@ def machine_line(sizes: str) -> str:
 
 def parser(doc: str, default_doc: Path) -> argparse.ArgumentParser:
     """A script's options: its docstring's first line as the description, --quick (small
-    sizes, for the test) and --doc (the document the block goes to; `--doc -` writes none)."""
+    sizes, for the test) and --doc (the document the block goes to; `--doc -` writes none).
+    A quick run writes no document unless --doc names one: its numbers are not the ones the
+    committed tables are from."""
     ap = argparse.ArgumentParser(description=doc.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="small sizes (seconds)")
-    ap.add_argument("--doc", default=str(default_doc),
+    default_doc = Path(default_doc)
+    shown = default_doc.relative_to(ROOT) if default_doc.is_relative_to(ROOT) else default_doc
+    ap.add_argument("--quick", action="store_true",
+                    help="small sizes (seconds); writes no document unless --doc is given")
+    ap.add_argument("--doc", default=None,
                     help=f"document to write the block into (default "
-                         f"{default_doc.relative_to(ROOT)}; '-' for none)")
+                         f"{shown}, none with --quick; '-' for none)")
+    ap.set_defaults(default_doc=str(default_doc))
     return ap
+
+
+def target(args) -> str:
+    """The document a script's block goes to: --doc, else none for a quick run, else the
+    script's own document ('-': none)."""
+    if args.doc is not None:
+        return args.doc
+    return "-" if args.quick else args.default_doc
 
 
 class Table:
@@ -99,10 +113,11 @@ class Table:
 
 def publish(args, script_name: str, sizes: str, table: Table) -> None:
     """Write the block (the machine line, then the table, which is printed already) into
-    args.doc (unless '-'), and print the machine line."""
+    the document target() names, and print the machine line."""
     line = machine_line(sizes)
     md = "\n".join([line, ""] + table.lines)
     print(line, flush=True)
-    if args.doc != "-":
-        write_block(args.doc, script_name, md)
-        print(f"wrote the bench/{script_name}.py block of {args.doc}")
+    doc = target(args)
+    if doc != "-":
+        write_block(doc, script_name, md)
+        print(f"wrote the bench/{script_name}.py block of {doc}")

@@ -37,6 +37,20 @@ def test_a_quick_run_writes_its_block_and_keeps_the_rest_of_the_doc(tmp_path):
     assert all(v > 0 for v in ns)
 
 
+def test_a_quick_run_writes_no_document_unless_asked(tmp_path, capsys):
+    """`./run bench grind --quick` must not put quick numbers into the committed tables: a
+    quick run writes its script's default document only when --doc names it."""
+    doc = tmp_path / "performance.md"
+    doc.write_text("# Performance\n")
+    table = _doc.Table("a")
+    table.row(1)
+    for argv, written in ((["--quick"], False), (["--quick", "--doc", str(doc)], True),
+                          ([], True), (["--doc", "-"], False)):
+        doc.write_text("# Performance\n")
+        _doc.publish(_doc.parser("x.\n", doc).parse_args(argv), "x", "sizes", table)
+        assert ("bench/x.py: begin" in doc.read_text()) == written, argv
+
+
 def test_a_doc_without_the_block_gets_it_appended_and_a_broken_one_is_refused(tmp_path):
     doc = tmp_path / "d.md"
     doc.write_text("# Title\n\nprose\n")
