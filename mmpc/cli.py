@@ -90,13 +90,22 @@ def cmd_run(args):
         state = "complete" if s["complete"] else "interrupted (checkpoint written)"
         if s.get("stopped_by"):
             state = f"stopped by {s['stopped_by']} (checkpoint written; --restart {out})"
+        if s.get("analyse_failed"):
+            state += ", but its analysis failed (no errors against the exact solution)"
         print(f"{case_name}: t = {s['t']:.6g}, {s['steps']} steps, {s['wall_s']:.2f} s, {state}")
         if s["errors"]:
             print("errors: " + json.dumps(s["errors"]))
         print(f"output: {out}")
     # stopped by a signal: the shell's convention, 128 + the signal's number
     stopped = res.summary.get("stopped_by")
-    return 128 + int(getattr(signal, stopped)) if stopped else 0
+    if stopped:
+        return 128 + int(getattr(signal, stopped))
+    if res.summary.get("analyse_failed"):  # docs/decisions.md: the run's files whole, status 1
+        sys.stderr.write(f"mmpc: analysis failed: {res.summary['analyse_failed']}; the run "
+                         f"is complete and its files are written ({out}/summary.json records "
+                         f"analyse_failed)\n")
+        return 1
+    return 0
 
 
 class RunFailed(Exception):
@@ -210,6 +219,13 @@ def main(argv=None):
     except BrokenPipeError:  # `mmpc cases | head -1`: the reader left; not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except Exception as e:
+        from .runner import RunBroke
+        if not isinstance(e, RunBroke):
+            raise
+        # a scene's function failed later in the run (not a refusal): one line, status 1
+        sys.stderr.write(f"mmpc: run failed: {e}\n")
+        return 1
 
 
 if __name__ == "__main__":

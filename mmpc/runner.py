@@ -225,24 +225,17 @@ class Run:
             show(solver, dt, t_before)
 
         t0 = time.perf_counter()
+        if self.out is not None and not restart:
+            # a checkpoint from the start: a run that breaks in its first steps keeps one
+            self.save_checkpoint(0.0)
         interrupted, stopped_by = False, None
-        with self._signals():
-            while self.n_out < len(outputs):
-                if self.advance(outputs[self.n_out], after_step):
-                    self.n_out += 1
-                    if self.on_output is not None:
-                        self.on_output(Snapshot(solver.state.t, solver))
-                    if self.writer is not None:
-                        self.writer.write(solver.state, scene, solver.part, solver.moving_mesh)
-                        # with every snapshot a checkpoint: a run killed later restarts here
-                        if self.n_out < len(outputs):
-                            self.save_checkpoint(time.perf_counter() - t0 + self.wall_before)
-                if self.n_out < len(outputs) and (self.max_steps <= 0
-                                                  or self.signal is not None):
-                    interrupted = True
-                    if self.max_steps > 0:
-                        stopped_by = signal.Signals(self.signal).name
-                    break
+        try:
+            with self._signals():
+                interrupted, stopped_by = self._loop(outputs, after_step, t0)
+        except (OSError, SceneError):  # the disk, a folder: said by the caller
+            raise
+        except Exception as e:  # a break in the middle of the run: one line, files kept
+            raise self._broke(e, time.perf_counter() - t0 + self.wall_before, bar) from e
         wall = time.perf_counter() - t0 + self.wall_before
         if bar is not None:
             bar.close()
@@ -253,6 +246,88 @@ class Run:
             self.save_checkpoint(wall)
             io.write_json(self.out / "summary.json", summ)
         return Result(solver.state, summ, solver)
+
+    def _loop(self, outputs, after_step, t0):
+        """Advance output time by output time; returns (interrupted, stopped_by)."""
+        solver, scene = self.solver, self.scene
+        interrupted, stopped_by = False, None
+        while self.n_out < len(outputs):
+            if self.advance(outputs[self.n_out], after_step):
+                self.n_out += 1
+                if self.on_output is not None:
+                    self.on_output(Snapshot(solver.state.t, solver))
+                if self.writer is not None:
+                    self.writer.write(solver.state, scene, solver.part, solver.moving_mesh)
+                    # with every snapshot a checkpoint: a run killed later restarts here
+                    if self.n_out < len(outputs):
+                        self.save_checkpoint(time.perf_counter() - t0 + self.wall_before)
+            if self.n_out < len(outputs) and (self.max_steps <= 0
+                                              or self.signal is not None):
+                interrupted = True
+                if self.max_steps > 0:
+                    stopped_by = signal.Signals(self.signal).name
+                break
+        return interrupted, stopped_by
+
+    def _broke(self, e: Exception, wall: float, bar) -> Exception:
+        """The exception a run that broke in its middle raises: one line saying what broke,
+        when, and what is kept. The last checkpoint (the start's or the last output's) is left
+        as it was; summary.json records the failure (`failed`) at the state the run stopped
+        in."""
+        if bar is not None:
+            bar.close()
+        s = self.solver.state
+        what = str(e) if isinstance(e, FloatingPointError) else \
+            f"{type(e).__name__}: {e}{_origin(e)}"
+        when = "" if f"step {s.step}" in what else f" (in step {s.step}, from t = {s.t:.6g})"
+        msg = what + when
+        if self.out is not None:
+            kept = _checkpoint_time(self.out)
+            msg += (f"; the checkpoint in {self.out} holds t = {kept:.6g}, summary.json records "
+                    f"the failure" if kept is not None else "")
+            try:
+                summ = summary(self.solver, self.scene, case=self.case, wall=wall,
+                               interrupted=True, totals0=self.totals0,
+                               n_initial=self.n_initial, monitor=self.monitor,
+                               command=self.command)
+            except Exception:  # the state is too broken to sum up: what is known
+                summ = {"case": self.case or self.scene.name, "method": self.scene.method,
+                        "t_end": self.scene.control.t_end, "t": s.t, "steps": s.step,
+                        "complete": False}
+            summ["failed"] = what + when
+            try:
+                io.write_json(self.out / "summary.json", summ)
+            except OSError:
+                pass
+        cls = FloatingPointError if isinstance(e, FloatingPointError) else RunBroke
+        return cls(msg)
+
+
+class RunBroke(RuntimeError):
+    """A run that broke in its middle on an error that is not a non-finite number (a scene's
+    velocity function that raises at a later time, ...): one line, the checkpoint kept."""
+
+
+def _origin(e: Exception) -> str:
+    """Where in the user's code (a case script, a notebook) an exception was raised: the
+    innermost frame outside mmpc and the libraries, as ' in FILE:LINE (NAME)'."""
+    import os
+    import traceback
+    pkg = str(Path(__file__).resolve().parent) + os.sep
+    lib = os.sep + "site-packages" + os.sep
+    for fr in reversed(traceback.extract_tb(e.__traceback__)):
+        f = str(Path(fr.filename).resolve()) if not fr.filename.startswith("<") else fr.filename
+        if not f.startswith(pkg) and lib not in f and "/lib/python" not in f:
+            return f" in {fr.filename}:{fr.lineno} ({fr.name})"
+    return ""
+
+
+def _checkpoint_time(out: Path):
+    try:
+        arrays, _ = folder.read_checkpoint(out)
+        return float(arrays["_t"])
+    except Exception:
+        return None
 
 
 def _progress_bar(progress, scene, solver):

@@ -161,4 +161,8 @@ def test_a_run_that_turns_nan_stops_with_one_line_and_status_1(tmp_path, monkeyp
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 1
     assert len(err) == 1 and "not finite" in err[0] and "step 3" in err[0]
-    assert not (tmp_path / "r" / "summary.json").exists()
+    # the summary says it broke (never "complete"); the start's checkpoint is kept whole
+    s = json.loads((tmp_path / "r" / "summary.json").read_text())
+    assert not s["complete"] and "not finite" in s["failed"]
+    from mmpc.io import folder
+    assert float(folder.read_checkpoint(tmp_path / "r")[0]["_t"]) == 0.0

@@ -128,17 +128,6 @@ def test_a_folder_with_another_runs_files_needs_overwrite(tmp_path):
     assert meta["step"] == 1
 
 
-def test_a_failing_analyse_keeps_the_summary(tmp_path):
-    # (the blast on 3 x 3 cells failed so; its hot sphere covers no cell, which is refused now)
-    out = tmp_path / "b"
-    script = write_script(tmp_path / "fails.py", body=SCRIPT + "\n\ndef analyse(state, scene):"
-                          "\n    raise ZeroDivisionError('no blast')\n")
-    r = mmpc("run", script, "--out", out, "--quiet", "--set", "nx=8")
-    assert r.returncode == 0, r.stderr
-    s = json.loads((out / "summary.json").read_text())
-    assert s["complete"] and "analyse_failed" in s and s["errors"] == {}
-
-
 def test_restart_refuses_what_it_cannot_honour(tmp_path):
     run = tmp_path / "run"
     assert mmpc("run", "sod", "--out", run, "--quiet", "--set", "nx=12",
@@ -449,3 +438,72 @@ def test_sys_exit_in_a_case_script_is_one_line_naming_it(tmp_path, where, code):
         words = ["exit.py: scene() called sys.exit(3)"]
     refused_scene(tmp_path, 'mmpc.Region(mmpc.Everywhere(), "gas", 1.0, 1.0)', *words,
                   name="exit.py", body=body)
+
+
+LATE = '''
+"""A frozen flow whose velocity f(x, y, t) breaks between the times it is tried at."""
+import mmpc
+from mmpc import Param
+
+PARAMS = {"after": Param(0.06, "the time from which it raises", lo=0.0)}
+
+
+def push(x, y, t):
+    # the times tried before the run and for the Courant limit are multiples of 0.001; the
+    # steps' midpoints (dt = 0.5 / 16 / 1) are not
+    if t >= AFTER and abs(t * 1000 - round(t * 1000)) > 1e-6:
+        raise ValueError(f"no wind at {t}")
+    return 1.0 + 0.0 * x, 0.0 * y
+
+
+def scene(p):
+    return mmpc.Scene(
+        name="late", grid=mmpc.Grid(0.0, 1.0, 0.0, 1.0, 16, 16),
+        materials=[mmpc.Material("gas", mmpc.IdealGas(1.4))],
+        regions=[mmpc.Region(mmpc.Everywhere(), "gas", 1.0, 1.0, velocity=push)],
+        control=mmpc.Control(t_end=0.1, cfl=0.5, outputs=2),
+        boundaries=mmpc.Boundaries("outflow", "outflow", "outflow", "outflow"),
+        effects=mmpc.Effects(gas_dynamics=False))
+'''
+
+
+@pytest.mark.parametrize("after,kept", [(0.0, 0.0), (0.06, 0.05)])
+def test_a_velocity_that_breaks_during_the_run_is_one_line_with_a_checkpoint(tmp_path, after,
+                                                                            kept):
+    """Broken in the first step (after=0) or after the first output (t = 0.05): one line naming
+    the function and the time, status 1, the last checkpoint (the start's, or the output's)
+    and a summary.json that records the failure; no lock left behind."""
+    from mmpc.io import folder
+    script = tmp_path / "late.py"
+    script.write_text(LATE.replace("AFTER", repr(after)))
+    out = tmp_path / "o"
+    r = mmpc("run", script, "--out", out, "--quiet")
+    assert r.returncode == 1, (r.stdout, r.stderr)
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
+    for w in ("run failed", "ValueError: no wind", "late.py", "(push)", f"holds t = {kept:g}"):
+        assert w in lines[0], lines[0]
+    arrays, _ = folder.read_checkpoint(out)
+    assert float(arrays["_t"]) == kept
+    s = json.loads((out / "summary.json").read_text())
+    assert not s["complete"] and "no wind" in s["failed"]
+    assert s["t"] >= kept
+    assert not (out / folder.LOCK).exists() or (out / folder.LOCK).read_text() == ""
+    # the checkpoint is whole: a restart takes it (and breaks again at the same time)
+    r = mmpc("run", "--restart", out, "--quiet")
+    assert r.returncode == 1 and "no wind" in r.stderr
+
+
+def test_a_failing_analyse_says_so_on_the_last_line_with_status_1(tmp_path):
+    """docs/decisions.md: a complete run whose analysis raised is status 1, and its line says
+    the analysis failed instead of a bare "complete"."""
+    out = tmp_path / "b"
+    script = write_script(tmp_path / "fails.py", body=SCRIPT + "\n\ndef analyse(state, scene):"
+                          "\n    raise ZeroDivisionError('no blast')\n")
+    r = mmpc("run", script, "--out", out, "--set", "nx=8")
+    assert r.returncode == 1, r.stderr
+    assert "analysis failed" in r.stdout.splitlines()[0]
+    line = r.stderr.strip()
+    assert "\n" not in line and "analysis failed: ZeroDivisionError: no blast" in line
+    s = json.loads((out / "summary.json").read_text())  # the summary is kept all the same
+    assert s["complete"] and "analyse_failed" in s and s["errors"] == {}
