@@ -111,6 +111,23 @@ def test_a_second_run_into_a_locked_folder_is_refused_naming_the_pid(tmp_path):
     assert mmpc("run", "sod", "--out", out, *SMALL).returncode == 0  # free again
 
 
+def test_a_busy_folder_names_the_run_also_after_it_has_written(tmp_path):
+    """Once the first run has written its snapshots and checkpoint, a second run (new, with
+    --overwrite, or a restart) is still told which run is writing, not to --overwrite it."""
+    from mmpc.io import folder
+    out = tmp_path / "shared"
+    assert mmpc("run", "sod", "--out", out, *SMALL, "--max-steps", "2").returncode == 0
+    before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}
+    with folder.lock(out):  # this process plays the first run, its files written
+        for extra in ([], ["--overwrite"]):
+            line = refused(mmpc("run", "sod", "--out", out, *SMALL, *extra), "another run")
+            assert f"pid {os.getpid()}" in line
+        assert f"pid {os.getpid()}" in refused(mmpc("run", "--restart", out), "another run")
+        assert {p.name: p.stat().st_mtime_ns for p in out.iterdir()
+                if p.name != folder.LOCK} == {k: v for k, v in before.items()
+                                              if k != folder.LOCK}
+
+
 def test_a_folder_with_another_runs_files_needs_overwrite(tmp_path):
     out = tmp_path / "r"
     assert mmpc("run", "sod", "--out", out, "--quiet", "--set", "nx=12").returncode == 0

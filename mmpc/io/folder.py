@@ -37,6 +37,8 @@ def run_folder(out, *, overwrite: bool = False, restart: bool = False,
             raise SceneError(f"{flag}: {out} is under {parent}, which is a file")
     if out.exists() and not out.is_dir():
         raise SceneError(f"{flag}: {out} is a file, not a folder")
+    if out.is_dir():  # a run writing into it: named first, whatever it has written so far
+        _refuse_if_locked(out, flag)
     if restart:
         if not out.is_dir():
             raise SceneError(f"{flag}: no such run folder {out}")
@@ -74,6 +76,31 @@ def clear_run_files(out):
         p.unlink()
 
 
+def _busy(out, flag, fd):
+    pid = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
+    return SceneError(f"{flag}: another run (pid {pid}) is writing into {out}; wait for it or "
+                      f"choose another --out")
+
+
+def _refuse_if_locked(out: Path, flag: str):
+    """Refuse a folder whose lock another process holds (naming its pid); a lock file nobody
+    holds (a run that ended) is free."""
+    try:
+        fd = os.open(Path(out) / LOCK, os.O_RDONLY)
+    except OSError:
+        return  # no lock file (or unreadable: the lock itself says so later)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except OSError as e:
+            if e.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                raise _busy(out, flag, fd) from None
+            raise
+        fcntl.flock(fd, fcntl.LOCK_UN)
+    finally:
+        os.close(fd)
+
+
 @contextmanager
 def lock(out):
     """Hold the folder's lock for the run (released when the process ends, even killed);
@@ -86,9 +113,7 @@ def lock(out):
         except OSError as e:
             if e.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
                 raise
-            pid = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
-            raise SceneError(f"--out: another run (pid {pid}) is writing into {out}; wait for "
-                             f"it or choose another --out") from None
+            raise _busy(out, "--out", fd) from None
         os.ftruncate(fd, 0)
         os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
         try:
