@@ -511,6 +511,22 @@ def test_a_velocity_that_breaks_during_the_run_is_one_line_with_a_checkpoint(tmp
     assert r.returncode == 1 and "no wind" in r.stderr
 
 
+def test_overwrite_clears_the_previous_runs_pictures_and_export(tmp_path):
+    out = tmp_path / "r"
+    assert mmpc("run", "sod", "--out", out, *SMALL).returncode == 0
+    assert mmpc("render", out).returncode == 0
+    assert mmpc("export", out, "--format", "vtu").returncode == 0
+    assert mmpc("export", out).returncode == 0
+    mine = out / "export" / "notes.txt"  # not mmpc's: kept, and so is its folder
+    assert (out / "density.png").is_file() and (out / "export" / "grid.h5").is_file()
+    assert mmpc("run", "sod", "--out", out, *SMALL, "--overwrite").returncode == 0
+    assert not list(out.glob("*.png")) and not (out / "export").exists()
+    assert mmpc("export", out).returncode == 0
+    mine.write_text("x")
+    assert mmpc("run", "sod", "--out", out, *SMALL, "--overwrite").returncode == 0
+    assert sorted(p.name for p in (out / "export").iterdir()) == ["notes.txt"]
+
+
 def test_a_failing_analyse_says_so_on_the_last_line_with_status_1(tmp_path):
     """docs/decisions.md: a complete run whose analysis raised is status 1, and its line says
     the analysis failed instead of a bare "complete"."""

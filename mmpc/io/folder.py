@@ -18,8 +18,15 @@ RUN_FILES = ("run.pvd", "summary.json", CHECKPOINT, "grid_*.vtr", "grid_*.vts",
              "particles_*.vtp", ".*.tmp*")
 
 
-def run_files(out: Path):
-    return sorted({p for pat in RUN_FILES for p in Path(out).glob(pat) if p.is_file()})
+# what `mmpc render` and `mmpc export` write into a run folder by default (its PNGs, export/):
+# the previous run's pictures and exports go with it on --overwrite
+EXPORT = "export"
+POST_FILES = ("*.png", f"{EXPORT}/grid.xdmf", f"{EXPORT}/grid.h5", f"{EXPORT}/*.vtu",
+              f"{EXPORT}/*.pvd", f"{EXPORT}/.*.tmp*")
+
+
+def run_files(out: Path, patterns=RUN_FILES):
+    return sorted({p for pat in patterns for p in Path(out).glob(pat) if p.is_file()})
 
 
 def run_folder(out, *, overwrite: bool = False, restart: bool = False,
@@ -72,8 +79,14 @@ def _writable(out: Path, flag: str):
 
 
 def clear_run_files(out):
-    for p in run_files(out):
+    """Remove the previous run's files and what was made from them (POST_FILES); an export/
+    left empty goes too (one holding anything else is kept)."""
+    for p in run_files(out, RUN_FILES + POST_FILES):
         p.unlink()
+    try:
+        (Path(out) / EXPORT).rmdir()
+    except OSError:
+        pass
 
 
 def _busy(out, flag, fd):
