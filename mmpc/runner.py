@@ -73,6 +73,11 @@ def run(scene: Scene, out=None, *, method: Optional[str] = None,
     threads: of the line-parallel sweeps (the results do not depend on it); None: the
     environment's MMPC_THREADS, else 1.
     """
+    if not isinstance(scene, Scene):
+        hint = (f" (a case by name or script: mmpc.run_case({scene!r}))"
+                if isinstance(scene, (str, Path)) else "")
+        raise TypeError(f"mmpc.run: scene: expected an mmpc.Scene, got "
+                        f"{type(scene).__name__}{hint}")
     if method is not None:
         scene = with_method(scene, method)
     r = Run(scene, Path(out) if out is not None else None,
@@ -131,6 +136,12 @@ class Run:
             self.solver, meta = _restore(scene, self.out, self.threads)
             # outputs already passed (the same as the saved count unless t_end changed)
             self.n_out = sum(1 for o in scene.control.output_times() if o <= self.solver.state.t)
+            for entry in meta["entries"]:  # the series the restart extends must be whole
+                for name in entry[1:]:
+                    if name and not (self.out / name).is_file():
+                        raise SceneError(f"--restart: the snapshot {self.out / name} of the "
+                                         f"run's series is missing (run.pvd would list it); "
+                                         f"put it back, or rerun without --restart")
             self.writer = Output(self.out, meta["entries"])
             self.totals0 = (meta["mass0"], meta["energy0"], meta["materials0"])
             self.n_initial, self.wall_before = meta["particles"]["initial"], meta["wall_s"]

@@ -54,8 +54,6 @@ def _cwd(path):
 def export(run_dir, fmt="xdmf", out=None):
     """Write the series of run_dir as XDMF (+HDF5) time series or one .vtu per snapshot into
     `out` (default run_dir/export). Returns the files written."""
-    import meshio
-    from mmpc.io import read_points, write_pvd
     from mmpc.scene import SceneError
     if fmt not in ("xdmf", "vtu"):
         raise SceneError(f"--format: got {fmt!r}, allowed one of xdmf, vtu")
@@ -64,11 +62,34 @@ def export(run_dir, fmt="xdmf", out=None):
     out = Path(out).resolve() if out else run_dir / "export"
     if out.exists() and not out.is_dir():
         raise SceneError(f"--out: {out} is a file, not a folder")
+    parts = _particle_files(run_dir, series)
+    for _, f in list(series) + list(parts):  # every snapshot there before any file is written
+        if not Path(f).is_file():
+            raise SceneError(f"snapshot {f} is missing (run.pvd lists it); nothing exported")
+    made = not out.exists()
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise SceneError(f"--out: cannot make the folder {out} ({e.strerror})") from None
-    parts = _particle_files(run_dir, series)
+    before = {f: f.stat().st_mtime_ns for f in out.iterdir() if f.is_file()}
+    try:
+        return _export(out, fmt, series, parts)
+    except BaseException:  # a snapshot that reads back damaged, a full disk: nothing partial
+        for f in out.iterdir():  # what this export wrote or rewrote goes
+            if f.is_file() and before.get(f) != f.stat().st_mtime_ns:
+                f.unlink()
+        if made:
+            try:
+                out.rmdir()
+            except OSError:
+                pass
+        raise
+
+
+def _export(out, fmt, series, parts):
+    import meshio
+    from mmpc.io import read_points, write_pvd
+    from mmpc.scene import SceneError
     written, indexes = [], []  # returned as indexes (.pvd) + data files, each in time order
 
     def write_vtu(name, files, mesh_of):  # one .vtu a snapshot, and a .pvd of their times

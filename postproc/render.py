@@ -44,9 +44,7 @@ def render_raster(run_dir, field="density", particles=False, out=None, size=(800
     run_dir = Path(run_dir)
     series = run_series(run_dir)
     t, last = series[-1]
-    out = Path(out) if out else run_dir / f"{field}.png"
-    if out.parent and not out.parent.is_dir():
-        raise SceneError(f"--out: no such folder {out.parent}")
+    out = _out_path(out, run_dir, field)
     import pyvista as pv
     from mmpc.io.vtk import quiet_vtk
     pv.OFF_SCREEN = True
@@ -123,9 +121,41 @@ def render_raster(run_dir, field="density", particles=False, out=None, size=(800
     cb = fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=cmap), cax=cax)
     cb.set_label(field + (" (log)" if log else ""))
     fig.tight_layout()
-    fig.savefig(out, dpi=dpi)
+    _save(fig, out, dpi)
     plt.close(fig)
     return out
+
+
+def _out_path(out, run_dir, field) -> Path:
+    """The PNG to write: --out, or FIELD.png in a folder --out names (the run folder by
+    default), ".png" added to a name without a suffix; one line if it cannot be written
+    there (no such folder, read-only, not a file system that takes files)."""
+    import os
+    from mmpc.scene import SceneError
+    out = Path(out) if out else Path(run_dir)
+    if out.is_dir():
+        out = out / f"{field}.png"
+    elif not out.suffix:
+        out = out.with_name(out.name + ".png")
+    if not out.parent.is_dir():
+        raise SceneError(f"--out: no such folder {out.parent}")
+    if out.exists() and not out.is_file():
+        raise SceneError(f"--out: {out} is not a file")
+    probe = out.with_name(f".{out.stem}.probe{os.getpid()}.png")
+    try:
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as e:
+        raise SceneError(f"--out: cannot write into {out.parent} ({e.strerror})") from None
+    return out
+
+
+def _save(fig, out, dpi):
+    from mmpc.scene import SceneError
+    try:
+        fig.savefig(out, dpi=dpi)
+    except OSError as e:  # the folder went, the disk filled
+        raise SceneError(f"--out: cannot write {out} ({e.strerror})") from None
 
 
 def _line_plot(mesh, pts, field, on_particles, title, out, size):
@@ -150,6 +180,6 @@ def _line_plot(mesh, pts, field, on_particles, title, out, size):
     ax.set_ylabel(field)
     ax.set_title(title, fontsize=10)
     fig.tight_layout()
-    fig.savefig(out, dpi=dpi)
+    _save(fig, out, dpi)
     plt.close(fig)
     return out

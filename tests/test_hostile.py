@@ -540,3 +540,69 @@ def test_a_failing_analyse_says_so_on_the_last_line_with_status_1(tmp_path):
     assert "\n" not in line and "analysis failed: ZeroDivisionError: no blast" in line
     s = json.loads((out / "summary.json").read_text())  # the summary is kept all the same
     assert s["complete"] and "analyse_failed" in s and s["errors"] == {}
+
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory):
+    """A finished 12^2 sod run to render and export (read only: tests copy it to change it)."""
+    out = tmp_path_factory.mktemp("small") / "sod"
+    assert mmpc("run", "sod", "--out", out, *SMALL, "--set", "outputs=2").returncode == 0
+    return out
+
+
+def test_render_into_a_folder_that_takes_no_files_is_one_line(small_run, tmp_path):
+    refused(mmpc("render", small_run, "--out", "/proc/a.png"), "--out", "cannot write", "/proc")
+    refused(mmpc("render", small_run, "--out", small_run / "density.png" / "x.png"), "--out")
+    # decided (docs/decisions.md): a folder as --out gets FIELD.png inside it, a name without
+    # a suffix gets .png (the path printed is the one written)
+    r = mmpc("render", small_run, "--out", tmp_path)
+    assert r.returncode == 0 and r.stdout.strip() == str(tmp_path / "density.png")
+    assert (tmp_path / "density.png").stat().st_size > 0
+    assert not (tmp_path.parent / f"{tmp_path.name}.png").exists()
+    r = mmpc("render", small_run, "--out", tmp_path / "pic")
+    assert r.returncode == 0 and (tmp_path / "pic.png").is_file()
+
+
+def test_a_run_into_a_folder_that_cannot_be_made_says_so(tmp_path):
+    # not "0 MiB is free": /proc takes no new folders, and that is the reason given
+    line = refused(mmpc("run", "sod", "--out", "/proc/x", *SMALL), "--out", "cannot create",
+                   "/proc/x")
+    assert "MiB" not in line and not os.path.exists("/proc/x")
+
+
+def test_mmpc_run_of_a_name_is_a_type_error_naming_run_case():
+    import mmpc as lib
+    with pytest.raises(TypeError, match=r"expected an mmpc.Scene, got str.*run_case\('x'\)"):
+        lib.run("x")
+
+
+@pytest.mark.parametrize("fmt", ["xdmf", "vtu"])
+def test_export_with_a_snapshot_missing_leaves_nothing_partial(small_run, tmp_path, fmt):
+    import shutil
+    run = tmp_path / "run"
+    shutil.copytree(small_run, run)
+    (run / "grid_0002.vtr").unlink()
+    refused(mmpc("export", run, "--format", fmt), "grid_0002.vtr", "missing")
+    assert not (run / "export").exists()
+    # one that reads back damaged is found while writing: what was written goes again
+    shutil.copy(run / "grid_0001.vtr", run / "grid_0002.vtr")
+    (run / "grid_0001.vtr").write_bytes(b"<VTKFile")
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "keep.txt").write_text("x")
+    refused(mmpc("export", run, "--format", fmt, "--out", out), "grid_0001.vtr")
+    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+
+
+def test_a_restart_with_a_snapshot_deleted_is_refused(tmp_path):
+    run = tmp_path / "run"
+    assert mmpc("run", "sod", "--out", run, "--quiet", "--set", "nx=12",
+                "--max-steps", "40").returncode == 0
+    from mmpc.io import folder
+    _, meta = folder.read_checkpoint(run)
+    assert len(meta["entries"]) >= 2, meta["entries"]  # the test needs a snapshot past t = 0
+    gone = run / meta["entries"][1][1]
+    gone.unlink()
+    before = (run / "run.pvd").read_text()
+    refused(mmpc("run", "--restart", run), "--restart", gone.name, "missing")
+    assert (run / "run.pvd").read_text() == before

@@ -59,7 +59,8 @@ def run_folder(out, *, overwrite: bool = False, restart: bool = False,
             names = ", ".join(p.name for p in held[:3]) + (", ..." if len(held) > 3 else "")
             raise SceneError(f"{flag}: {out} holds another run's files ({names}); give "
                              f"--overwrite to clear them, or another --out")
-    if dry:
+    if dry:  # nothing made: can it be? (before the disk estimate reads the free space there)
+        _creatable(out, flag)
         return out
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -67,6 +68,22 @@ def run_folder(out, *, overwrite: bool = False, restart: bool = False,
         raise SceneError(f"{flag}: cannot create {out} ({e.strerror})") from None
     _writable(out, flag)
     return out
+
+
+def _creatable(out: Path, flag: str):
+    """The folder exists and takes files, or can be made: tried in its nearest existing
+    ancestor with a probe folder made and removed."""
+    if out.is_dir():
+        _writable(out, flag)
+        return
+    base = next((a for a in out.absolute().parents if a.exists()), None)
+    probe = (base or Path("/")) / f".mmpc.probe{os.getpid()}"
+    try:
+        probe.mkdir()
+        probe.rmdir()
+    except OSError as e:
+        raise SceneError(f"{flag}: cannot create {out}: {base} does not take new folders "
+                         f"({e.strerror})") from None
 
 
 def _writable(out: Path, flag: str):
