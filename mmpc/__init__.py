@@ -4,10 +4,27 @@ ground for the monotone particle method. `import mmpc` gives the scene, `mmpc.ru
 The scene layer (mmpc.scene and what it is made of) is pure Python: importing mmpc or
 mmpc.scene loads no compiled kernel; run, run_case, Result, Snapshot and the readers are
 imported on first use (docs/decisions.md, "The scene layer imports no kernel")."""
-from .scene import (Annulus, Boundaries, Boundary, Circle, Control, Effects, Everywhere, Grid,
-                    HalfPlane, IdealGas, Material, Numerics, Particles, Predicate, Rect, Region,
-                    Scene, SceneError, ThreeTerm, Void)
-from .params import Param
+
+
+def _interrupted_while_importing():
+    """Ctrl-C while the `mmpc` command imports (numpy, before mmpc.cli.main can catch it): one
+    line and the shell's 130, as main() gives later; in a library import the caller
+    re-raises."""
+    import os
+    import sys
+    if os.path.basename(sys.argv[0] if sys.argv else "") == "mmpc":
+        sys.stderr.write("mmpc: interrupted\n")
+        raise SystemExit(130) from None
+
+
+try:
+    from .scene import (Annulus, Boundaries, Boundary, Circle, Control, Effects, Everywhere,
+                        Grid, HalfPlane, IdealGas, Material, Numerics, Particles, Predicate,
+                        Rect, Region, Scene, SceneError, ThreeTerm, Void)
+    from .params import Param
+except KeyboardInterrupt:
+    _interrupted_while_importing()
+    raise
 
 __version__ = "0.1.0"
 __all__ = ["Annulus", "Boundaries", "Boundary", "Circle", "Control", "Effects", "Everywhere",

@@ -11,9 +11,15 @@ import signal
 import sys
 from pathlib import Path
 
-from .scene import SceneError
+from . import _interrupted_while_importing
 
-from .cases import COVERAGES, METHODS
+try:
+    from .scene import SceneError
+
+    from .cases import COVERAGES, METHODS
+except KeyboardInterrupt:
+    _interrupted_while_importing()
+    raise
 
 
 class _Parser(argparse.ArgumentParser):
@@ -81,7 +87,8 @@ def cmd_run(args):
                   case=case.name, monitor=case.monitor(), overwrite=args.overwrite,
                   on_step=particle_invariants if args.check else None,
                   script=case.path, command=["mmpc"] + list(sys.argv[1:]),
-                  threads=args.threads if args.threads is not None else env_threads())
+                  threads=args.threads if args.threads is not None else env_threads(),
+                  long_run=args.long_run)
     except OSError as e:  # disk full, a folder removed under the run: say what is intact
         raise RunFailed(_write_failure(e, Path(out))) from None
     case_name = case.name
@@ -155,6 +162,14 @@ def cmd_figures(args):
 
 
 def main(argv=None):
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:  # Ctrl-C outside a run's steps (imports, painting): one line
+        sys.stderr.write("mmpc: interrupted\n")
+        return 130
+
+
+def _main(argv):
     p = _Parser(prog="mmpc", description="2D multi-material Lagrange-remap gas dynamics (MPM).")
     sub = p.add_subparsers(dest="cmd", required=True, parser_class=_Parser)
     c = sub.add_parser("cases", help="list the cases")
@@ -176,6 +191,9 @@ def main(argv=None):
     r.add_argument("--threads", type=int,
                    help="threads for the line-parallel sweeps (default: MMPC_THREADS, else 1); "
                         "the results do not depend on it")
+    r.add_argument("--long-run", action="store_true",
+                   help="run although the first time step says it needs more than 1e7 steps "
+                        "(refused otherwise)")
     r.add_argument("--check", action="store_true",
                    help="check the invariants (finite, fractions sum to 1, ...) every step")
     r.set_defaults(fn=cmd_run)

@@ -21,6 +21,10 @@ from .results import Output, Result, Snapshot, summary, totals
 from .scene import Scene, SceneError, with_method
 
 CHECKPOINT = "checkpoint.npz"
+# a run whose first stable time step says it needs more steps than this is refused before it
+# starts (`mmpc run --long-run`, run(long_run=True): run it all the same); 1e7 steps is days
+# on this machine for the smallest grids
+STEP_LIMIT = 1e7
 
 
 def _restore(scene, out, threads):
@@ -52,7 +56,7 @@ def run(scene: Scene, out=None, *, method: Optional[str] = None,
         analyse: Optional[Callable] = None, on_step: Optional[Callable] = None,
         case: Optional[str] = None, monitor=None, on_output: Optional[Callable] = None,
         overwrite: bool = False, script=None, command=None,
-        threads: Optional[int] = None) -> Result:
+        threads: Optional[int] = None, long_run: bool = False) -> Result:
     """Run `scene` to its t_end (or for max_steps steps) and return the final state and summary.
 
     out: run folder for run.pvd, snapshots, checkpoint and summary.json (None: write nothing);
@@ -72,6 +76,9 @@ def run(scene: Scene, out=None, *, method: Optional[str] = None,
     summary (no script: the run came from a Python scene, which `mmpc run --restart` says).
     threads: of the line-parallel sweeps (the results do not depend on it); None: the
     environment's MMPC_THREADS, else 1.
+    long_run: run even if the first stable time step says the run needs more than STEP_LIMIT
+    steps (refused otherwise, before anything is written, as is a non-finite initial pressure
+    or sound speed).
     """
     if not isinstance(scene, Scene):
         hint = (f" (a case by name or script: mmpc.run_case({scene!r}))"
@@ -84,7 +91,7 @@ def run(scene: Scene, out=None, *, method: Optional[str] = None,
             max_steps=max_steps if max_steps is not None else scene.control.max_steps,
             progress=progress, analyse=analyse, on_step=on_step, case=case, monitor=monitor,
             on_output=on_output, script=script, command=command,
-            threads=env_threads() if threads is None else threads)
+            threads=env_threads() if threads is None else threads, long_run=long_run)
     if out is None:
         return r.go(restart)
     made = not r.out.exists()
@@ -121,6 +128,7 @@ class Run:
     script: Any = None
     command: Any = None
     threads: int = 1
+    long_run: bool = False
     solver: Optional[Solver] = field(default=None, repr=False)
     writer: Optional[Output] = None
     n_out: int = 0
@@ -145,8 +153,11 @@ class Run:
             self.writer = Output(self.out, meta["entries"])
             self.totals0 = (meta["mass0"], meta["energy0"], meta["materials0"])
             self.n_initial, self.wall_before = meta["particles"]["initial"], meta["wall_s"]
+            self.check_start()
             return
-        self.solver = solver = Solver(scene, threads=self.threads)
+        with np.errstate(over="ignore", invalid="ignore"):  # an overflow: check_start says it
+            self.solver = solver = Solver(scene, threads=self.threads)
+        self.check_start()  # before anything is written
         if self.out is not None:
             self.writer = Output(self.out)
             self.writer.write(solver.state, scene, solver.part, solver.moving_mesh)
@@ -154,6 +165,41 @@ class Run:
             self.on_output(Snapshot(solver.state.t, solver))
         self.totals0 = totals(solver)
         self.n_initial = solver.part.n if solver.part is not None else 0
+
+    def check_start(self):
+        """Refuse (SceneError, one line) a start the steps cannot go on from: a pressure or
+        sound speed that is not finite (an EOS's constants that overflow), a stable time step
+        that is not positive, or one that says the run needs more than STEP_LIMIT steps
+        (unless long_run, or a step budget below the limit). The stable dt is the one the first step
+        computes again (the same numbers from the same state)."""
+        solver, scene = self.solver, self.scene
+        s = solver.state
+        with np.errstate(all="ignore"):
+            dt = solver._stable_dt()
+        if solver.gas:
+            I = s.geom.interior
+            for name, a in (("pressure", s.p), ("sound speed", s.cs)):
+                bad = ~np.isfinite(a[I])
+                if bad.any():
+                    k, i = (int(v[0]) for v in np.nonzero(bad))
+                    here = [m.name for j, m in enumerate(scene.materials)
+                            if s.vf[j][I][k, i] > 0]
+                    raise SceneError(f"the initial {name} is not finite in {int(bad.sum())} "
+                                     f"of {bad.size} cells (cell ({i}, {k}), material "
+                                     f"{', '.join(here)}): check the equation of state's "
+                                     f"constants and the region's rho and e")
+        if not (dt > 0 and math.isfinite(dt)):
+            raise SceneError(f"the initial stable time step is {dt!r} (the sound speed or the "
+                             f"velocity is out of range): check the equation of state's "
+                             f"constants and the regions' states")
+        need = (scene.control.t_end - s.t) / dt
+        # (the default step budget, Control.max_steps, is the limit itself: a run that would
+        # stop there unfinished after days is refused too; --max-steps below it is meant)
+        if need > STEP_LIMIT and self.max_steps >= STEP_LIMIT and not self.long_run:
+            raise SceneError(f"the run needs about {need:.3g} steps (t_end - t = "
+                             f"{scene.control.t_end - s.t:.6g} over the first stable time step "
+                             f"{dt:.3g}), above the limit of {STEP_LIMIT:.0e}: a smaller t_end "
+                             f"or a larger cfl, or --long-run if it is meant")
 
     def advance(self, target, after_step) -> bool:
         """Steps until t lands on target (True), or the step budget runs out or a signal

@@ -606,3 +606,66 @@ def test_a_restart_with_a_snapshot_deleted_is_refused(tmp_path):
     before = (run / "run.pvd").read_text()
     refused(mmpc("run", "--restart", run), "--restart", gone.name, "missing")
     assert (run / "run.pvd").read_text() == before
+
+
+@pytest.mark.parametrize("eos,words", [
+    # rho0 c0^2 overflows: the pressure is inf (before: status 1 "time step 0.0" after the
+    # first snapshot was written)
+    ("mmpc.ThreeTerm(rho0=1.0, c0=1e200, n=4.0, gamma=1.4)", ["initial pressure", "not finite",
+                                                              "64 of 64 cells", "material gas"]),
+    # (rho / rho0)^n overflows for a tiny rho0
+    ("mmpc.ThreeTerm(rho0=1e-300, c0=1.0, n=7.0, gamma=1.4)", ["not finite", "material gas"]),
+])
+def test_an_eos_that_overflows_at_the_start_is_refused_before_writing(tmp_path, eos, words):
+    body = BAD_SCENE.replace('mmpc.Material("gas", mmpc.IdealGas(1.4))',
+                             f'mmpc.Material("gas", {eos})')
+    refused_scene(tmp_path, 'mmpc.Region(mmpc.Everywhere(), "gas", 1.0, 1.0)', *words,
+                  body=body)
+
+
+@pytest.mark.parametrize("sets", [["cfl=1e-12"], ["t_end=1e12"]])
+def test_a_run_that_would_never_end_is_refused_with_its_estimate(tmp_path, sets):
+    """The first stable time step gives the steps the run needs: above 1e7 it is refused in one
+    line with the estimate, nothing written; --long-run (or a --max-steps budget) runs it."""
+    out = tmp_path / "o"
+    args = ["run", "sod", "--out", out, "--quiet", "--set", "nx=12"]
+    for kv in sets:
+        args += ["--set", kv]
+    line = refused(mmpc(*args), "the run needs about", "steps", "above the limit of 1e+07",
+                   "--long-run")
+    # the estimate is (t_end - t) / dt: at least 1e10 either way (sod's dt is ~1e-3 at 12 cells)
+    assert float(line.split("about ")[1].split(" ")[0]) > 1e10
+    assert not out.exists()
+    r = mmpc(*args, "--long-run", "--max-steps", "3")
+    assert r.returncode == 0, r.stderr
+    assert json.loads((out / "summary.json").read_text())["steps"] == 3
+
+
+def test_ctrl_c_outside_the_steps_is_one_line_and_130(monkeypatch):
+    from mmpc import cli
+
+    def interrupted(args):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(cli, "cmd_cases", interrupted)
+    r = mmpc("cases")
+    assert r.returncode == 130 and r.stderr == "mmpc: interrupted\n", r
+
+
+@pytest.mark.parametrize("where", ["mmpc.scene", "mmpc.cases"])
+def test_ctrl_c_while_the_command_imports_is_one_line_and_130(where):
+    """The console script imports mmpc (numpy) before main() runs: a Ctrl-C there, played by an
+    import hook raising KeyboardInterrupt at `where`, is one line and status 130."""
+    code = textwrap.dedent(f"""
+        import sys
+        class Hook:
+            def find_spec(self, name, path=None, target=None):
+                if name == {where!r}:
+                    raise KeyboardInterrupt
+        sys.meta_path.insert(0, Hook())
+        sys.argv[0] = "/usr/local/bin/mmpc"
+        from mmpc.cli import main
+        sys.exit(main(["cases"]))
+    """)
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT,
+                       timeout=60)
+    assert r.returncode == 130 and r.stderr == "mmpc: interrupted\n", (r.returncode, r.stderr)
