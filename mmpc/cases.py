@@ -118,7 +118,9 @@ def script_hash(path) -> str:
 
 
 def describe(mod) -> str:
-    return (mod.__doc__ or "").strip().splitlines()[0] if mod.__doc__ else ""
+    """The docstring's first paragraph, on one line."""
+    doc = (mod.__doc__ or "").strip()
+    return " ".join(doc.split("\n\n")[0].split()) if doc else ""
 
 
 def resolve_params(mod, overrides: dict) -> dict:

@@ -41,6 +41,11 @@ def cmd_cases(args):
         for k, p in mod.PARAMS.items():
             extra = f" (one of {', '.join(map(str, p.choices))})" if p.choices else ""
             print(f"  {k} = {p.default!r}  {p.help}{extra}")
+        generic = {k: p for k, p in cases.GENERIC.items() if k not in mod.PARAMS}
+        if generic:
+            print("every case also takes:")
+            for k, p in generic.items():
+                print(f"  {k} = {p.default!r}  {p.help}")
         return 0
     for name in cases.list_cases():
         print(f"{name:10s} {cases.describe(cases.load_case(name))}")
