@@ -11,9 +11,15 @@ import signal
 import sys
 from pathlib import Path
 
-from .scene import SceneError
+from . import _interrupted_while_importing
 
-from .cases import COVERAGES, METHODS
+try:
+    from .scene import SceneError
+
+    from .cases import COVERAGES, METHODS
+except KeyboardInterrupt:
+    _interrupted_while_importing()
+    raise
 
 
 class _Parser(argparse.ArgumentParser):
@@ -35,6 +41,11 @@ def cmd_cases(args):
         for k, p in mod.PARAMS.items():
             extra = f" (one of {', '.join(map(str, p.choices))})" if p.choices else ""
             print(f"  {k} = {p.default!r}  {p.help}{extra}")
+        generic = {k: p for k, p in cases.GENERIC.items() if k not in mod.PARAMS}
+        if generic:
+            print("every case also takes:")
+            for k, p in generic.items():
+                print(f"  {k} = {p.default!r}  {p.help}")
         return 0
     for name in cases.list_cases():
         print(f"{name:10s} {cases.describe(cases.load_case(name))}")
@@ -81,7 +92,8 @@ def cmd_run(args):
                   case=case.name, monitor=case.monitor(), overwrite=args.overwrite,
                   on_step=particle_invariants if args.check else None,
                   script=case.path, command=["mmpc"] + list(sys.argv[1:]),
-                  threads=args.threads if args.threads is not None else env_threads())
+                  threads=args.threads if args.threads is not None else env_threads(),
+                  long_run=args.long_run)
     except OSError as e:  # disk full, a folder removed under the run: say what is intact
         raise RunFailed(_write_failure(e, Path(out))) from None
     case_name = case.name
@@ -90,13 +102,22 @@ def cmd_run(args):
         state = "complete" if s["complete"] else "interrupted (checkpoint written)"
         if s.get("stopped_by"):
             state = f"stopped by {s['stopped_by']} (checkpoint written; --restart {out})"
+        if s.get("analyse_failed"):
+            state += ", but its analysis failed (no errors against the exact solution)"
         print(f"{case_name}: t = {s['t']:.6g}, {s['steps']} steps, {s['wall_s']:.2f} s, {state}")
         if s["errors"]:
             print("errors: " + json.dumps(s["errors"]))
         print(f"output: {out}")
     # stopped by a signal: the shell's convention, 128 + the signal's number
     stopped = res.summary.get("stopped_by")
-    return 128 + int(getattr(signal, stopped)) if stopped else 0
+    if stopped:
+        return 128 + int(getattr(signal, stopped))
+    if res.summary.get("analyse_failed"):  # docs/decisions.md: the run's files whole, status 1
+        sys.stderr.write(f"mmpc: analysis failed: {res.summary['analyse_failed']}; the run "
+                         f"is complete and its files are written ({out}/summary.json records "
+                         f"analyse_failed)\n")
+        return 1
+    return 0
 
 
 class RunFailed(Exception):
@@ -146,6 +167,14 @@ def cmd_figures(args):
 
 
 def main(argv=None):
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:  # Ctrl-C outside a run's steps (imports, painting): one line
+        sys.stderr.write("mmpc: interrupted\n")
+        return 130
+
+
+def _main(argv):
     p = _Parser(prog="mmpc", description="2D multi-material Lagrange-remap gas dynamics (MPM).")
     sub = p.add_subparsers(dest="cmd", required=True, parser_class=_Parser)
     c = sub.add_parser("cases", help="list the cases")
@@ -167,6 +196,9 @@ def main(argv=None):
     r.add_argument("--threads", type=int,
                    help="threads for the line-parallel sweeps (default: MMPC_THREADS, else 1); "
                         "the results do not depend on it")
+    r.add_argument("--long-run", action="store_true",
+                   help="run although the first time step says it needs more than 1e7 steps "
+                        "(refused otherwise)")
     r.add_argument("--check", action="store_true",
                    help="check the invariants (finite, fractions sum to 1, ...) every step")
     r.set_defaults(fn=cmd_run)
@@ -210,6 +242,13 @@ def main(argv=None):
     except BrokenPipeError:  # `mmpc cases | head -1`: the reader left; not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except Exception as e:
+        from .runner import RunBroke
+        if not isinstance(e, RunBroke):
+            raise
+        # a scene's function failed later in the run (not a refusal): one line, status 1
+        sys.stderr.write(f"mmpc: run failed: {e}\n")
+        return 1
 
 
 if __name__ == "__main__":

@@ -21,6 +21,10 @@ from .results import Output, Result, Snapshot, summary, totals
 from .scene import Scene, SceneError, with_method
 
 CHECKPOINT = "checkpoint.npz"
+# a run whose first stable time step says it needs more steps than this is refused before it
+# starts (`mmpc run --long-run`, run(long_run=True): run it all the same); 1e7 steps is days
+# on this machine for the smallest grids
+STEP_LIMIT = 1e7
 
 
 def _restore(scene, out, threads):
@@ -52,7 +56,7 @@ def run(scene: Scene, out=None, *, method: Optional[str] = None,
         analyse: Optional[Callable] = None, on_step: Optional[Callable] = None,
         case: Optional[str] = None, monitor=None, on_output: Optional[Callable] = None,
         overwrite: bool = False, script=None, command=None,
-        threads: Optional[int] = None) -> Result:
+        threads: Optional[int] = None, long_run: bool = False) -> Result:
     """Run `scene` to its t_end (or for max_steps steps) and return the final state and summary.
 
     out: run folder for run.pvd, snapshots, checkpoint and summary.json (None: write nothing);
@@ -72,14 +76,22 @@ def run(scene: Scene, out=None, *, method: Optional[str] = None,
     summary (no script: the run came from a Python scene, which `mmpc run --restart` says).
     threads: of the line-parallel sweeps (the results do not depend on it); None: the
     environment's MMPC_THREADS, else 1.
+    long_run: run even if the first stable time step says the run needs more than STEP_LIMIT
+    steps (refused otherwise, before anything is written, as is a non-finite initial pressure
+    or sound speed).
     """
+    if not isinstance(scene, Scene):
+        hint = (f" (a case by name or script: mmpc.run_case({scene!r}))"
+                if isinstance(scene, (str, Path)) else "")
+        raise TypeError(f"mmpc.run: scene: expected an mmpc.Scene, got "
+                        f"{type(scene).__name__}{hint}")
     if method is not None:
         scene = with_method(scene, method)
     r = Run(scene, Path(out) if out is not None else None,
             max_steps=max_steps if max_steps is not None else scene.control.max_steps,
             progress=progress, analyse=analyse, on_step=on_step, case=case, monitor=monitor,
             on_output=on_output, script=script, command=command,
-            threads=env_threads() if threads is None else threads)
+            threads=env_threads() if threads is None else threads, long_run=long_run)
     if out is None:
         return r.go(restart)
     made = not r.out.exists()
@@ -116,6 +128,7 @@ class Run:
     script: Any = None
     command: Any = None
     threads: int = 1
+    long_run: bool = False
     solver: Optional[Solver] = field(default=None, repr=False)
     writer: Optional[Output] = None
     n_out: int = 0
@@ -131,11 +144,20 @@ class Run:
             self.solver, meta = _restore(scene, self.out, self.threads)
             # outputs already passed (the same as the saved count unless t_end changed)
             self.n_out = sum(1 for o in scene.control.output_times() if o <= self.solver.state.t)
+            for entry in meta["entries"]:  # the series the restart extends must be whole
+                for name in entry[1:]:
+                    if name and not (self.out / name).is_file():
+                        raise SceneError(f"--restart: the snapshot {self.out / name} of the "
+                                         f"run's series is missing (run.pvd would list it); "
+                                         f"put it back, or rerun without --restart")
             self.writer = Output(self.out, meta["entries"])
             self.totals0 = (meta["mass0"], meta["energy0"], meta["materials0"])
             self.n_initial, self.wall_before = meta["particles"]["initial"], meta["wall_s"]
+            self.check_start()
             return
-        self.solver = solver = Solver(scene, threads=self.threads)
+        with np.errstate(over="ignore", invalid="ignore"):  # an overflow: check_start says it
+            self.solver = solver = Solver(scene, threads=self.threads)
+        self.check_start()  # before anything is written
         if self.out is not None:
             self.writer = Output(self.out)
             self.writer.write(solver.state, scene, solver.part, solver.moving_mesh)
@@ -143,6 +165,41 @@ class Run:
             self.on_output(Snapshot(solver.state.t, solver))
         self.totals0 = totals(solver)
         self.n_initial = solver.part.n if solver.part is not None else 0
+
+    def check_start(self):
+        """Refuse (SceneError, one line) a start the steps cannot go on from: a pressure or
+        sound speed that is not finite (an EOS's constants that overflow), a stable time step
+        that is not positive, or one that says the run needs more than STEP_LIMIT steps
+        (unless long_run, or a step budget below the limit). The stable dt is the one the first step
+        computes again (the same numbers from the same state)."""
+        solver, scene = self.solver, self.scene
+        s = solver.state
+        with np.errstate(all="ignore"):
+            dt = solver._stable_dt()
+        if solver.gas:
+            I = s.geom.interior
+            for name, a in (("pressure", s.p), ("sound speed", s.cs)):
+                bad = ~np.isfinite(a[I])
+                if bad.any():
+                    k, i = (int(v[0]) for v in np.nonzero(bad))
+                    here = [m.name for j, m in enumerate(scene.materials)
+                            if s.vf[j][I][k, i] > 0]
+                    raise SceneError(f"the initial {name} is not finite in {int(bad.sum())} "
+                                     f"of {bad.size} cells (cell ({i}, {k}), material "
+                                     f"{', '.join(here)}): check the equation of state's "
+                                     f"constants and the region's rho and e")
+        if not (dt > 0 and math.isfinite(dt)):
+            raise SceneError(f"the initial stable time step is {dt!r} (the sound speed or the "
+                             f"velocity is out of range): check the equation of state's "
+                             f"constants and the regions' states")
+        need = (scene.control.t_end - s.t) / dt
+        # (the default step budget, Control.max_steps, is the limit itself: a run that would
+        # stop there unfinished after days is refused too; --max-steps below it is meant)
+        if need > STEP_LIMIT and self.max_steps >= STEP_LIMIT and not self.long_run:
+            raise SceneError(f"the run needs about {need:.3g} steps (t_end - t = "
+                             f"{scene.control.t_end - s.t:.6g} over the first stable time step "
+                             f"{dt:.3g}), above the limit of {STEP_LIMIT:.0e}: a smaller t_end "
+                             f"or a larger cfl, or --long-run if it is meant")
 
     def advance(self, target, after_step) -> bool:
         """Steps until t lands on target (True), or the step budget runs out or a signal
@@ -225,24 +282,17 @@ class Run:
             show(solver, dt, t_before)
 
         t0 = time.perf_counter()
+        if self.out is not None and not restart:
+            # a checkpoint from the start: a run that breaks in its first steps keeps one
+            self.save_checkpoint(0.0)
         interrupted, stopped_by = False, None
-        with self._signals():
-            while self.n_out < len(outputs):
-                if self.advance(outputs[self.n_out], after_step):
-                    self.n_out += 1
-                    if self.on_output is not None:
-                        self.on_output(Snapshot(solver.state.t, solver))
-                    if self.writer is not None:
-                        self.writer.write(solver.state, scene, solver.part, solver.moving_mesh)
-                        # with every snapshot a checkpoint: a run killed later restarts here
-                        if self.n_out < len(outputs):
-                            self.save_checkpoint(time.perf_counter() - t0 + self.wall_before)
-                if self.n_out < len(outputs) and (self.max_steps <= 0
-                                                  or self.signal is not None):
-                    interrupted = True
-                    if self.max_steps > 0:
-                        stopped_by = signal.Signals(self.signal).name
-                    break
+        try:
+            with self._signals():
+                interrupted, stopped_by = self._loop(outputs, after_step, t0)
+        except (OSError, SceneError):  # the disk, a folder: said by the caller
+            raise
+        except Exception as e:  # a break in the middle of the run: one line, files kept
+            raise self._broke(e, time.perf_counter() - t0 + self.wall_before, bar) from e
         wall = time.perf_counter() - t0 + self.wall_before
         if bar is not None:
             bar.close()
@@ -253,6 +303,88 @@ class Run:
             self.save_checkpoint(wall)
             io.write_json(self.out / "summary.json", summ)
         return Result(solver.state, summ, solver)
+
+    def _loop(self, outputs, after_step, t0):
+        """Advance output time by output time; returns (interrupted, stopped_by)."""
+        solver, scene = self.solver, self.scene
+        interrupted, stopped_by = False, None
+        while self.n_out < len(outputs):
+            if self.advance(outputs[self.n_out], after_step):
+                self.n_out += 1
+                if self.on_output is not None:
+                    self.on_output(Snapshot(solver.state.t, solver))
+                if self.writer is not None:
+                    self.writer.write(solver.state, scene, solver.part, solver.moving_mesh)
+                    # with every snapshot a checkpoint: a run killed later restarts here
+                    if self.n_out < len(outputs):
+                        self.save_checkpoint(time.perf_counter() - t0 + self.wall_before)
+            if self.n_out < len(outputs) and (self.max_steps <= 0
+                                              or self.signal is not None):
+                interrupted = True
+                if self.max_steps > 0:
+                    stopped_by = signal.Signals(self.signal).name
+                break
+        return interrupted, stopped_by
+
+    def _broke(self, e: Exception, wall: float, bar) -> Exception:
+        """The exception a run that broke in its middle raises: one line saying what broke,
+        when, and what is kept. The last checkpoint (the start's or the last output's) is left
+        as it was; summary.json records the failure (`failed`) at the state the run stopped
+        in."""
+        if bar is not None:
+            bar.close()
+        s = self.solver.state
+        what = str(e) if isinstance(e, FloatingPointError) else \
+            f"{type(e).__name__}: {e}{_origin(e)}"
+        when = "" if f"step {s.step}" in what else f" (in step {s.step}, from t = {s.t:.6g})"
+        msg = what + when
+        if self.out is not None:
+            kept = _checkpoint_time(self.out)
+            msg += (f"; the checkpoint in {self.out} holds t = {kept:.6g}, summary.json records "
+                    f"the failure" if kept is not None else "")
+            try:
+                summ = summary(self.solver, self.scene, case=self.case, wall=wall,
+                               interrupted=True, totals0=self.totals0,
+                               n_initial=self.n_initial, monitor=self.monitor,
+                               command=self.command)
+            except Exception:  # the state is too broken to sum up: what is known
+                summ = {"case": self.case or self.scene.name, "method": self.scene.method,
+                        "t_end": self.scene.control.t_end, "t": s.t, "steps": s.step,
+                        "complete": False}
+            summ["failed"] = what + when
+            try:
+                io.write_json(self.out / "summary.json", summ)
+            except OSError:
+                pass
+        cls = FloatingPointError if isinstance(e, FloatingPointError) else RunBroke
+        return cls(msg)
+
+
+class RunBroke(RuntimeError):
+    """A run that broke in its middle on an error that is not a non-finite number (a scene's
+    velocity function that raises at a later time, ...): one line, the checkpoint kept."""
+
+
+def _origin(e: Exception) -> str:
+    """Where in the user's code (a case script, a notebook) an exception was raised: the
+    innermost frame outside mmpc and the libraries, as ' in FILE:LINE (NAME)'."""
+    import os
+    import traceback
+    pkg = str(Path(__file__).resolve().parent) + os.sep
+    lib = os.sep + "site-packages" + os.sep
+    for fr in reversed(traceback.extract_tb(e.__traceback__)):
+        f = str(Path(fr.filename).resolve()) if not fr.filename.startswith("<") else fr.filename
+        if not f.startswith(pkg) and lib not in f and "/lib/python" not in f:
+            return f" in {fr.filename}:{fr.lineno} ({fr.name})"
+    return ""
+
+
+def _checkpoint_time(out: Path):
+    try:
+        arrays, _ = folder.read_checkpoint(out)
+        return float(arrays["_t"])
+    except Exception:
+        return None
 
 
 def _progress_bar(progress, scene, solver):

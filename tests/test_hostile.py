@@ -111,6 +111,23 @@ def test_a_second_run_into_a_locked_folder_is_refused_naming_the_pid(tmp_path):
     assert mmpc("run", "sod", "--out", out, *SMALL).returncode == 0  # free again
 
 
+def test_a_busy_folder_names_the_run_also_after_it_has_written(tmp_path):
+    """Once the first run has written its snapshots and checkpoint, a second run (new, with
+    --overwrite, or a restart) is still told which run is writing, not to --overwrite it."""
+    from mmpc.io import folder
+    out = tmp_path / "shared"
+    assert mmpc("run", "sod", "--out", out, *SMALL, "--max-steps", "2").returncode == 0
+    before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}
+    with folder.lock(out):  # this process plays the first run, its files written
+        for extra in ([], ["--overwrite"]):
+            line = refused(mmpc("run", "sod", "--out", out, *SMALL, *extra), "another run")
+            assert f"pid {os.getpid()}" in line
+        assert f"pid {os.getpid()}" in refused(mmpc("run", "--restart", out), "another run")
+        assert {p.name: p.stat().st_mtime_ns for p in out.iterdir()
+                if p.name != folder.LOCK} == {k: v for k, v in before.items()
+                                              if k != folder.LOCK}
+
+
 def test_a_folder_with_another_runs_files_needs_overwrite(tmp_path):
     out = tmp_path / "r"
     assert mmpc("run", "sod", "--out", out, "--quiet", "--set", "nx=12").returncode == 0
@@ -126,17 +143,6 @@ def test_a_folder_with_another_runs_files_needs_overwrite(tmp_path):
                 "--max-steps", "1").returncode == 0
     _, meta = __import__("mmpc.io", fromlist=["x"]).load_checkpoint(out / "checkpoint.npz")
     assert meta["step"] == 1
-
-
-def test_a_failing_analyse_keeps_the_summary(tmp_path):
-    # (the blast on 3 x 3 cells failed so; its hot sphere covers no cell, which is refused now)
-    out = tmp_path / "b"
-    script = write_script(tmp_path / "fails.py", body=SCRIPT + "\n\ndef analyse(state, scene):"
-                          "\n    raise ZeroDivisionError('no blast')\n")
-    r = mmpc("run", script, "--out", out, "--quiet", "--set", "nx=8")
-    assert r.returncode == 0, r.stderr
-    s = json.loads((out / "summary.json").read_text())
-    assert s["complete"] and "analyse_failed" in s and s["errors"] == {}
 
 
 def test_restart_refuses_what_it_cannot_honour(tmp_path):
@@ -449,3 +455,217 @@ def test_sys_exit_in_a_case_script_is_one_line_naming_it(tmp_path, where, code):
         words = ["exit.py: scene() called sys.exit(3)"]
     refused_scene(tmp_path, 'mmpc.Region(mmpc.Everywhere(), "gas", 1.0, 1.0)', *words,
                   name="exit.py", body=body)
+
+
+LATE = '''
+"""A frozen flow whose velocity f(x, y, t) breaks between the times it is tried at."""
+import mmpc
+from mmpc import Param
+
+PARAMS = {"after": Param(0.06, "the time from which it raises", lo=0.0)}
+
+
+def push(x, y, t):
+    # the times tried before the run and for the Courant limit are multiples of 0.001; the
+    # steps' midpoints (dt = 0.5 / 16 / 1) are not
+    if t >= AFTER and abs(t * 1000 - round(t * 1000)) > 1e-6:
+        raise ValueError(f"no wind at {t}")
+    return 1.0 + 0.0 * x, 0.0 * y
+
+
+def scene(p):
+    return mmpc.Scene(
+        name="late", grid=mmpc.Grid(0.0, 1.0, 0.0, 1.0, 16, 16),
+        materials=[mmpc.Material("gas", mmpc.IdealGas(1.4))],
+        regions=[mmpc.Region(mmpc.Everywhere(), "gas", 1.0, 1.0, velocity=push)],
+        control=mmpc.Control(t_end=0.1, cfl=0.5, outputs=2),
+        boundaries=mmpc.Boundaries("outflow", "outflow", "outflow", "outflow"),
+        effects=mmpc.Effects(gas_dynamics=False))
+'''
+
+
+@pytest.mark.parametrize("after,kept", [(0.0, 0.0), (0.06, 0.05)])
+def test_a_velocity_that_breaks_during_the_run_is_one_line_with_a_checkpoint(tmp_path, after,
+                                                                            kept):
+    """Broken in the first step (after=0) or after the first output (t = 0.05): one line naming
+    the function and the time, status 1, the last checkpoint (the start's, or the output's)
+    and a summary.json that records the failure; no lock left behind."""
+    from mmpc.io import folder
+    script = tmp_path / "late.py"
+    script.write_text(LATE.replace("AFTER", repr(after)))
+    out = tmp_path / "o"
+    r = mmpc("run", script, "--out", out, "--quiet")
+    assert r.returncode == 1, (r.stdout, r.stderr)
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
+    for w in ("run failed", "ValueError: no wind", "late.py", "(push)", f"holds t = {kept:g}"):
+        assert w in lines[0], lines[0]
+    arrays, _ = folder.read_checkpoint(out)
+    assert float(arrays["_t"]) == kept
+    s = json.loads((out / "summary.json").read_text())
+    assert not s["complete"] and "no wind" in s["failed"]
+    assert s["t"] >= kept
+    assert not (out / folder.LOCK).exists() or (out / folder.LOCK).read_text() == ""
+    # the checkpoint is whole: a restart takes it (and breaks again at the same time)
+    r = mmpc("run", "--restart", out, "--quiet")
+    assert r.returncode == 1 and "no wind" in r.stderr
+
+
+def test_overwrite_clears_the_previous_runs_pictures_and_export(tmp_path):
+    out = tmp_path / "r"
+    assert mmpc("run", "sod", "--out", out, *SMALL).returncode == 0
+    assert mmpc("render", out).returncode == 0
+    assert mmpc("export", out, "--format", "vtu").returncode == 0
+    assert mmpc("export", out).returncode == 0
+    mine = out / "export" / "notes.txt"  # not mmpc's: kept, and so is its folder
+    assert (out / "density.png").is_file() and (out / "export" / "grid.h5").is_file()
+    assert mmpc("run", "sod", "--out", out, *SMALL, "--overwrite").returncode == 0
+    assert not list(out.glob("*.png")) and not (out / "export").exists()
+    assert mmpc("export", out).returncode == 0
+    mine.write_text("x")
+    assert mmpc("run", "sod", "--out", out, *SMALL, "--overwrite").returncode == 0
+    assert sorted(p.name for p in (out / "export").iterdir()) == ["notes.txt"]
+
+
+def test_a_failing_analyse_says_so_on_the_last_line_with_status_1(tmp_path):
+    """docs/decisions.md: a complete run whose analysis raised is status 1, and its line says
+    the analysis failed instead of a bare "complete"."""
+    out = tmp_path / "b"
+    script = write_script(tmp_path / "fails.py", body=SCRIPT + "\n\ndef analyse(state, scene):"
+                          "\n    raise ZeroDivisionError('no blast')\n")
+    r = mmpc("run", script, "--out", out, "--set", "nx=8")
+    assert r.returncode == 1, r.stderr
+    assert "analysis failed" in r.stdout.splitlines()[0]
+    line = r.stderr.strip()
+    assert "\n" not in line and "analysis failed: ZeroDivisionError: no blast" in line
+    s = json.loads((out / "summary.json").read_text())  # the summary is kept all the same
+    assert s["complete"] and "analyse_failed" in s and s["errors"] == {}
+
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory):
+    """A finished 12^2 sod run to render and export (read only: tests copy it to change it)."""
+    out = tmp_path_factory.mktemp("small") / "sod"
+    assert mmpc("run", "sod", "--out", out, *SMALL, "--set", "outputs=2").returncode == 0
+    return out
+
+
+def test_render_into_a_folder_that_takes_no_files_is_one_line(small_run, tmp_path):
+    refused(mmpc("render", small_run, "--out", "/proc/a.png"), "--out", "cannot write", "/proc")
+    refused(mmpc("render", small_run, "--out", small_run / "density.png" / "x.png"), "--out")
+    # decided (docs/decisions.md): a folder as --out gets FIELD.png inside it, a name without
+    # a suffix gets .png (the path printed is the one written)
+    r = mmpc("render", small_run, "--out", tmp_path)
+    assert r.returncode == 0 and r.stdout.strip() == str(tmp_path / "density.png")
+    assert (tmp_path / "density.png").stat().st_size > 0
+    assert not (tmp_path.parent / f"{tmp_path.name}.png").exists()
+    r = mmpc("render", small_run, "--out", tmp_path / "pic")
+    assert r.returncode == 0 and (tmp_path / "pic.png").is_file()
+
+
+def test_a_run_into_a_folder_that_cannot_be_made_says_so(tmp_path):
+    # not "0 MiB is free": /proc takes no new folders, and that is the reason given
+    line = refused(mmpc("run", "sod", "--out", "/proc/x", *SMALL), "--out", "cannot create",
+                   "/proc/x")
+    assert "MiB" not in line and not os.path.exists("/proc/x")
+
+
+def test_mmpc_run_of_a_name_is_a_type_error_naming_run_case():
+    import mmpc as lib
+    with pytest.raises(TypeError, match=r"expected an mmpc.Scene, got str.*run_case\('x'\)"):
+        lib.run("x")
+
+
+@pytest.mark.parametrize("fmt", ["xdmf", "vtu"])
+def test_export_with_a_snapshot_missing_leaves_nothing_partial(small_run, tmp_path, fmt):
+    import shutil
+    run = tmp_path / "run"
+    shutil.copytree(small_run, run)
+    (run / "grid_0002.vtr").unlink()
+    refused(mmpc("export", run, "--format", fmt), "grid_0002.vtr", "missing")
+    assert not (run / "export").exists()
+    # one that reads back damaged is found while writing: what was written goes again
+    shutil.copy(run / "grid_0001.vtr", run / "grid_0002.vtr")
+    (run / "grid_0001.vtr").write_bytes(b"<VTKFile")
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "keep.txt").write_text("x")
+    refused(mmpc("export", run, "--format", fmt, "--out", out), "grid_0001.vtr")
+    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+
+
+def test_a_restart_with_a_snapshot_deleted_is_refused(tmp_path):
+    run = tmp_path / "run"
+    assert mmpc("run", "sod", "--out", run, "--quiet", "--set", "nx=12",
+                "--max-steps", "40").returncode == 0
+    from mmpc.io import folder
+    _, meta = folder.read_checkpoint(run)
+    assert len(meta["entries"]) >= 2, meta["entries"]  # the test needs a snapshot past t = 0
+    gone = run / meta["entries"][1][1]
+    gone.unlink()
+    before = (run / "run.pvd").read_text()
+    refused(mmpc("run", "--restart", run), "--restart", gone.name, "missing")
+    assert (run / "run.pvd").read_text() == before
+
+
+@pytest.mark.parametrize("eos,words", [
+    # rho0 c0^2 overflows: the pressure is inf (before: status 1 "time step 0.0" after the
+    # first snapshot was written)
+    ("mmpc.ThreeTerm(rho0=1.0, c0=1e200, n=4.0, gamma=1.4)", ["initial pressure", "not finite",
+                                                              "64 of 64 cells", "material gas"]),
+    # (rho / rho0)^n overflows for a tiny rho0
+    ("mmpc.ThreeTerm(rho0=1e-300, c0=1.0, n=7.0, gamma=1.4)", ["not finite", "material gas"]),
+])
+def test_an_eos_that_overflows_at_the_start_is_refused_before_writing(tmp_path, eos, words):
+    body = BAD_SCENE.replace('mmpc.Material("gas", mmpc.IdealGas(1.4))',
+                             f'mmpc.Material("gas", {eos})')
+    refused_scene(tmp_path, 'mmpc.Region(mmpc.Everywhere(), "gas", 1.0, 1.0)', *words,
+                  body=body)
+
+
+@pytest.mark.parametrize("sets", [["cfl=1e-12"], ["t_end=1e12"]])
+def test_a_run_that_would_never_end_is_refused_with_its_estimate(tmp_path, sets):
+    """The first stable time step gives the steps the run needs: above 1e7 it is refused in one
+    line with the estimate, nothing written; --long-run (or a --max-steps budget) runs it."""
+    out = tmp_path / "o"
+    args = ["run", "sod", "--out", out, "--quiet", "--set", "nx=12"]
+    for kv in sets:
+        args += ["--set", kv]
+    line = refused(mmpc(*args), "the run needs about", "steps", "above the limit of 1e+07",
+                   "--long-run")
+    # the estimate is (t_end - t) / dt: at least 1e10 either way (sod's dt is ~1e-3 at 12 cells)
+    assert float(line.split("about ")[1].split(" ")[0]) > 1e10
+    assert not out.exists()
+    r = mmpc(*args, "--long-run", "--max-steps", "3")
+    assert r.returncode == 0, r.stderr
+    assert json.loads((out / "summary.json").read_text())["steps"] == 3
+
+
+def test_ctrl_c_outside_the_steps_is_one_line_and_130(monkeypatch):
+    from mmpc import cli
+
+    def interrupted(args):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(cli, "cmd_cases", interrupted)
+    r = mmpc("cases")
+    assert r.returncode == 130 and r.stderr == "mmpc: interrupted\n", r
+
+
+@pytest.mark.parametrize("where", ["mmpc.scene", "mmpc.cases"])
+def test_ctrl_c_while_the_command_imports_is_one_line_and_130(where):
+    """The console script imports mmpc (numpy) before main() runs: a Ctrl-C there, played by an
+    import hook raising KeyboardInterrupt at `where`, is one line and status 130."""
+    code = textwrap.dedent(f"""
+        import sys
+        class Hook:
+            def find_spec(self, name, path=None, target=None):
+                if name == {where!r}:
+                    raise KeyboardInterrupt
+        sys.meta_path.insert(0, Hook())
+        sys.argv[0] = "/usr/local/bin/mmpc"
+        from mmpc.cli import main
+        sys.exit(main(["cases"]))
+    """)
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT,
+                       timeout=60)
+    assert r.returncode == 130 and r.stderr == "mmpc: interrupted\n", (r.returncode, r.stderr)

@@ -18,8 +18,15 @@ RUN_FILES = ("run.pvd", "summary.json", CHECKPOINT, "grid_*.vtr", "grid_*.vts",
              "particles_*.vtp", ".*.tmp*")
 
 
-def run_files(out: Path):
-    return sorted({p for pat in RUN_FILES for p in Path(out).glob(pat) if p.is_file()})
+# what `mmpc render` and `mmpc export` write into a run folder by default (its PNGs, export/):
+# the previous run's pictures and exports go with it on --overwrite
+EXPORT = "export"
+POST_FILES = ("*.png", f"{EXPORT}/grid.xdmf", f"{EXPORT}/grid.h5", f"{EXPORT}/*.vtu",
+              f"{EXPORT}/*.pvd", f"{EXPORT}/.*.tmp*")
+
+
+def run_files(out: Path, patterns=RUN_FILES):
+    return sorted({p for pat in patterns for p in Path(out).glob(pat) if p.is_file()})
 
 
 def run_folder(out, *, overwrite: bool = False, restart: bool = False,
@@ -37,6 +44,8 @@ def run_folder(out, *, overwrite: bool = False, restart: bool = False,
             raise SceneError(f"{flag}: {out} is under {parent}, which is a file")
     if out.exists() and not out.is_dir():
         raise SceneError(f"{flag}: {out} is a file, not a folder")
+    if out.is_dir():  # a run writing into it: named first, whatever it has written so far
+        _refuse_if_locked(out, flag)
     if restart:
         if not out.is_dir():
             raise SceneError(f"{flag}: no such run folder {out}")
@@ -50,7 +59,8 @@ def run_folder(out, *, overwrite: bool = False, restart: bool = False,
             names = ", ".join(p.name for p in held[:3]) + (", ..." if len(held) > 3 else "")
             raise SceneError(f"{flag}: {out} holds another run's files ({names}); give "
                              f"--overwrite to clear them, or another --out")
-    if dry:
+    if dry:  # nothing made: can it be? (before the disk estimate reads the free space there)
+        _creatable(out, flag)
         return out
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -58,6 +68,22 @@ def run_folder(out, *, overwrite: bool = False, restart: bool = False,
         raise SceneError(f"{flag}: cannot create {out} ({e.strerror})") from None
     _writable(out, flag)
     return out
+
+
+def _creatable(out: Path, flag: str):
+    """The folder exists and takes files, or can be made: tried in its nearest existing
+    ancestor with a probe folder made and removed."""
+    if out.is_dir():
+        _writable(out, flag)
+        return
+    base = next((a for a in out.absolute().parents if a.exists()), None)
+    probe = (base or Path("/")) / f".mmpc.probe{os.getpid()}"
+    try:
+        probe.mkdir()
+        probe.rmdir()
+    except OSError as e:
+        raise SceneError(f"{flag}: cannot create {out}: {base} does not take new folders "
+                         f"({e.strerror})") from None
 
 
 def _writable(out: Path, flag: str):
@@ -70,8 +96,39 @@ def _writable(out: Path, flag: str):
 
 
 def clear_run_files(out):
-    for p in run_files(out):
+    """Remove the previous run's files and what was made from them (POST_FILES); an export/
+    left empty goes too (one holding anything else is kept)."""
+    for p in run_files(out, RUN_FILES + POST_FILES):
         p.unlink()
+    try:
+        (Path(out) / EXPORT).rmdir()
+    except OSError:
+        pass
+
+
+def _busy(out, flag, fd):
+    pid = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
+    return SceneError(f"{flag}: another run (pid {pid}) is writing into {out}; wait for it or "
+                      f"choose another --out")
+
+
+def _refuse_if_locked(out: Path, flag: str):
+    """Refuse a folder whose lock another process holds (naming its pid); a lock file nobody
+    holds (a run that ended) is free."""
+    try:
+        fd = os.open(Path(out) / LOCK, os.O_RDONLY)
+    except OSError:
+        return  # no lock file (or unreadable: the lock itself says so later)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except OSError as e:
+            if e.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                raise _busy(out, flag, fd) from None
+            raise
+        fcntl.flock(fd, fcntl.LOCK_UN)
+    finally:
+        os.close(fd)
 
 
 @contextmanager
@@ -86,9 +143,7 @@ def lock(out):
         except OSError as e:
             if e.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
                 raise
-            pid = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
-            raise SceneError(f"--out: another run (pid {pid}) is writing into {out}; wait for "
-                             f"it or choose another --out") from None
+            raise _busy(out, "--out", fd) from None
         os.ftruncate(fd, 0)
         os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
         try:
