@@ -1,6 +1,7 @@
 # Boundary (ghost-layer) kernels. Sides are numbered 0 left, 1 right, 2 bottom, 3 top; each
 # kernel takes a mode per side (CellMode, NodeMode) and a value per side (for the fixed modes).
-# Each fills around a block given by its index ranges (Setup.cells, Setup.nodes: the whole grid):
+# Each fills around a block given by its index ranges (Setup.cells, Setup.nodes: one rank's block,
+# the whole grid on one process):
 # x sides first over the block's rows, then y sides over its columns and the ghosts (fills corners).
 
 
@@ -9,6 +10,8 @@ cpdef enum CellMode:
     CELL_MIRROR = 0  # mirror (wall / symmetry / axis)
     CELL_COPY = 1    # copy of the boundary cell (zero gradient: outflow)
     CELL_FIXED = 2   # fixed value (inflow state, boundary pressure)
+    CELL_SKIP = 3    # left as it is (a side whose ghosts another rank's block gives, or the
+                     # other direction's sides: mmpc/parallel fills x sides, exchanges, then y)
 
 
 cpdef enum NodeMode:
@@ -17,6 +20,7 @@ cpdef enum NodeMode:
     NODE_EVEN = 1    # even mirror (the tangential component at a wall)
     NODE_COPY = 2    # copy of the boundary node (zero gradient)
     NODE_FIXED = 3   # fixed value on the boundary node and the ghosts (inflow)
+    NODE_SKIP = 4    # left as it is (as CELL_SKIP)
 
 
 def halo_cells(double[:, ::1] a, int[::1] mode, double[::1] val, Py_ssize_t k0, Py_ssize_t k1,
@@ -31,14 +35,14 @@ def halo_cells(double[:, ::1] a, int[::1] mode, double[::1] val, Py_ssize_t k0, 
                     a[k, i0 - 1 - j] = a[k, i0 + j]
                 elif mode[0] == CELL_COPY:
                     a[k, i0 - 1 - j] = a[k, i0]
-                else:  # CELL_FIXED
+                elif mode[0] == CELL_FIXED:
                     a[k, i0 - 1 - j] = val[0]
                 # right: ghost i1+j
                 if mode[1] == CELL_MIRROR:
                     a[k, i1 + j] = a[k, i1 - 1 - j]
                 elif mode[1] == CELL_COPY:
                     a[k, i1 + j] = a[k, i1 - 1]
-                else:
+                elif mode[1] == CELL_FIXED:
                     a[k, i1 + j] = val[1]
         for j in range(G):
             for i in range(i0 - G, i1 + G):
@@ -46,13 +50,13 @@ def halo_cells(double[:, ::1] a, int[::1] mode, double[::1] val, Py_ssize_t k0, 
                     a[k0 - 1 - j, i] = a[k0 + j, i]
                 elif mode[2] == CELL_COPY:
                     a[k0 - 1 - j, i] = a[k0, i]
-                else:
+                elif mode[2] == CELL_FIXED:
                     a[k0 - 1 - j, i] = val[2]
                 if mode[3] == CELL_MIRROR:
                     a[k1 + j, i] = a[k1 - 1 - j, i]
                 elif mode[3] == CELL_COPY:
                     a[k1 + j, i] = a[k1 - 1, i]
-                else:
+                elif mode[3] == CELL_FIXED:
                     a[k1 + j, i] = val[3]
 
 
@@ -72,7 +76,7 @@ cdef inline void _node_side(double* u, Py_ssize_t st, int mode, double val, Py_s
     elif mode == NODE_COPY:
         for j in range(G):
             u[(b + s * (j + 1)) * st] = u[b * st]
-    else:  # NODE_FIXED
+    elif mode == NODE_FIXED:
         u[b * st] = val
         for j in range(G):
             u[(b + s * (j + 1)) * st] = val

@@ -81,7 +81,8 @@ def cmd_run(args):
                   case=case.name, monitor=case.monitor(), overwrite=args.overwrite,
                   on_step=particle_invariants if args.check else None,
                   script=case.path, command=["mmpc"] + list(sys.argv[1:]),
-                  threads=args.threads if args.threads is not None else env_threads())
+                  threads=args.threads if args.threads is not None else env_threads(),
+                  ranks=(args.ranks_x, args.ranks_y))
     except OSError as e:  # disk full, a folder removed under the run: say what is intact
         raise RunFailed(_write_failure(e, Path(out))) from None
     case_name = case.name
@@ -146,6 +147,8 @@ def cmd_figures(args):
 
 
 def main(argv=None):
+    from . import parallel
+    parallel.quiet_others()  # under mpiexec rank 0 alone speaks (every rank decides the same)
     p = _Parser(prog="mmpc", description="2D multi-material Lagrange-remap gas dynamics (MPM).")
     sub = p.add_subparsers(dest="cmd", required=True, parser_class=_Parser)
     c = sub.add_parser("cases", help="list the cases")
@@ -167,6 +170,10 @@ def main(argv=None):
     r.add_argument("--threads", type=int,
                    help="threads for the line-parallel sweeps (default: MMPC_THREADS, else 1); "
                         "the results do not depend on it")
+    r.add_argument("--ranks-x", type=int, metavar="PX",
+                   help="under mpiexec: ranks along x (default: chosen; --ranks-x x --ranks-y "
+                        "must be the processes' count)")
+    r.add_argument("--ranks-y", type=int, metavar="PY", help="under mpiexec: ranks along y")
     r.add_argument("--check", action="store_true",
                    help="check the invariants (finite, fractions sum to 1, ...) every step")
     r.set_defaults(fn=cmd_run)
@@ -197,7 +204,12 @@ def main(argv=None):
         from .solver import MAX_THREADS
         if not 1 <= args.threads <= MAX_THREADS:
             return _fail(f"--threads: got {args.threads}, allowed [1, {MAX_THREADS}]")
+    for flag in ("ranks_x", "ranks_y"):
+        n = getattr(args, flag, None)
+        if n is not None and n < 1:
+            return _fail(f"--{flag.replace('_', '-')}: got {n}, allowed [1, inf)")
     try:
+        parallel.world()  # under mpiexec: MPI (a missing mpi4py is one line)
         return args.fn(args)
     except SceneError as e:
         return _fail(str(e))

@@ -10,9 +10,25 @@ G = 2  # ghost layers
 
 
 class Geometry:
-    """Coordinates and the 1D geometry factors of the fixed rectilinear grid, ghosts included."""
+    """Coordinates and the 1D geometry factors of the fixed rectilinear grid, ghosts included;
+    block = (k0, i0, ny, nx): of the block of the grid's cells [k0, k0 + ny) x [i0, i0 + nx)
+    (one rank's, mmpc/parallel), its arrays cut from the whole grid's, so that every
+    coordinate and factor is the whole grid's bit for bit."""
 
-    def __init__(self, grid):
+    def __init__(self, grid, block=None):
+        if block is not None and tuple(block) != (0, 0, grid.ny, grid.nx):
+            whole = Geometry(grid)
+            k0, i0, ny, nx = block
+            self.nx, self.ny, self.planar = nx, ny, whole.planar
+            X, Y = slice(i0, i0 + nx + 2 * G + 1), slice(k0, k0 + ny + 2 * G + 1)
+            Xc, Yc = slice(i0, i0 + nx + 2 * G), slice(k0, k0 + ny + 2 * G)
+            self.xn, self.yn, self.ry = whole.xn[X].copy(), whole.yn[Y].copy(), whole.ry[Y].copy()
+            self.dxc, self.xc = whole.dxc[Xc].copy(), whole.xc[Xc].copy()
+            self.dyc, self.yc, self.rc = whole.dyc[Yc].copy(), whole.yc[Yc].copy(), whole.rc[Yc].copy()
+            self.vol = whole.vol[Yc, Xc].copy()
+            self.interior = (slice(G, G + ny), slice(G, G + nx))
+            self.interior_nodes = (slice(G, G + ny + 1), slice(G, G + nx + 1))
+            return
         self.nx, self.ny = grid.nx, grid.ny
         self.planar = grid.geometry == "planar"
         dx, dy = grid.dx, grid.dy

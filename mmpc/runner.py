@@ -14,7 +14,7 @@ from typing import Any, Callable, Optional
 
 import numpy as np
 
-from . import io
+from . import io, parallel
 from .solver import Solver
 from .io import folder
 from .results import Output, Result, Snapshot, summary, totals
@@ -23,16 +23,16 @@ from .scene import Scene, SceneError, with_method
 CHECKPOINT = "checkpoint.npz"
 
 
-def _restore(scene, out, threads):
+def _restore(scene, out, threads, ranks=None):
     """The run a folder's checkpoint holds (older schemas kept their books in the metadata)."""
-    for tmp in out.glob(".*.tmp*"):  # half-written files of a killed run (io.atomic_path)
-        tmp.unlink()
+    for tmp in out.glob(".*.tmp*") if parallel.is_root() else ():
+        tmp.unlink()  # half-written files of a killed run (io.atomic_path)
     arrays, meta = folder.read_checkpoint(out)
     if "_schema" not in arrays:  # schema 1
         arrays = dict(arrays, _step=meta["step"], _mass_out_m=np.array(meta["mass_out_m"]),
                       _n_max=meta["particles"]["max"], _next_id=meta.get("next_id", 0))
         arrays.setdefault("_ke_floor", 0.0)
-    return Solver.from_checkpoint(scene, arrays, threads=threads), meta
+    return Solver.from_checkpoint(scene, arrays, threads=threads, ranks=ranks), meta
 
 
 def env_threads() -> int:
@@ -52,7 +52,7 @@ def run(scene: Scene, out=None, *, method: Optional[str] = None,
         analyse: Optional[Callable] = None, on_step: Optional[Callable] = None,
         case: Optional[str] = None, monitor=None, on_output: Optional[Callable] = None,
         overwrite: bool = False, script=None, command=None,
-        threads: Optional[int] = None) -> Result:
+        threads: Optional[int] = None, ranks=None) -> Result:
     """Run `scene` to its t_end (or for max_steps steps) and return the final state and summary.
 
     out: run folder for run.pvd, snapshots, checkpoint and summary.json (None: write nothing);
@@ -72,6 +72,8 @@ def run(scene: Scene, out=None, *, method: Optional[str] = None,
     summary (no script: the run came from a Python scene, which `mmpc run --restart` says).
     threads: of the line-parallel sweeps (the results do not depend on it); None: the
     environment's MMPC_THREADS, else 1.
+    ranks: (px, py) of a run under mpiexec (either may be None; None: chosen), mmpc/parallel;
+    rank 0 holds the folder and writes every file, the other ranks return its summary.
     """
     if method is not None:
         scene = with_method(scene, method)
@@ -79,18 +81,24 @@ def run(scene: Scene, out=None, *, method: Optional[str] = None,
             max_steps=max_steps if max_steps is not None else scene.control.max_steps,
             progress=progress, analyse=analyse, on_step=on_step, case=case, monitor=monitor,
             on_output=on_output, script=script, command=command,
-            threads=env_threads() if threads is None else threads)
+            threads=env_threads() if threads is None else threads, ranks=ranks)
     if out is None:
         return r.go(restart)
+    if not parallel.is_root():  # rank 0's folder checks are every rank's
+        parallel.wait_for_root()
+        return r.go(restart)
     made = not r.out.exists()
-    if not restart:
-        folder.run_folder(r.out, overwrite=True)  # creatable and writable: one line if not
+    parallel.root_begin()
     try:
+        if not restart:
+            folder.run_folder(r.out, overwrite=True)  # creatable and writable: one line if not
         with folder.lock(r.out):
+            parallel.root_ready()
             if overwrite and not restart:
                 folder.clear_run_files(r.out)
             return r.go(restart)
-    except SceneError:
+    except SceneError as e:
+        parallel.root_failed(str(e))  # refused before the others went on: they stop too
         # a scene refused while the run was built: a folder made for it goes again
         if made and {p.name for p in r.out.iterdir()} <= {folder.LOCK}:
             (r.out / folder.LOCK).unlink(missing_ok=True)
@@ -116,6 +124,7 @@ class Run:
     script: Any = None
     command: Any = None
     threads: int = 1
+    ranks: Any = None
     solver: Optional[Solver] = field(default=None, repr=False)
     writer: Optional[Output] = None
     n_out: int = 0
@@ -128,20 +137,19 @@ class Run:
         """A new run (painted, seeded, its first snapshot written) or the folder's checkpoint."""
         scene = self.scene
         if restart:
-            self.solver, meta = _restore(scene, self.out, self.threads)
+            self.solver, meta = _restore(scene, self.out, self.threads, self.ranks)
             # outputs already passed (the same as the saved count unless t_end changed)
             self.n_out = sum(1 for o in scene.control.output_times() if o <= self.solver.state.t)
             self.writer = Output(self.out, meta["entries"])
             self.totals0 = (meta["mass0"], meta["energy0"], meta["materials0"])
             self.n_initial, self.wall_before = meta["particles"]["initial"], meta["wall_s"]
             return
-        self.solver = solver = Solver(scene, threads=self.threads)
+        self.solver = solver = Solver(scene, threads=self.threads, ranks=self.ranks)
         if self.out is not None:
             self.writer = Output(self.out)
-            self.writer.write(solver.state, scene, solver.part, solver.moving_mesh)
-        if self.on_output is not None:
-            self.on_output(Snapshot(solver.state.t, solver))
-        self.totals0 = totals(solver)
+            self.write()
+        self.output()
+        self.totals0 = solver.domain.on_root(solver, totals)
         self.n_initial = solver.part.n if solver.part is not None else 0
 
     def advance(self, target, after_step) -> bool:
@@ -158,7 +166,8 @@ class Run:
             if t_before + dt >= target or dt == target - t_before:
                 s.t = target  # land exactly on the output time
             self.max_steps -= 1
-            if not (math.isfinite(float(np.sum(s.rho))) and math.isfinite(float(np.sum(s.e)))):
+            if not solver.domain.all(math.isfinite(float(np.sum(s.rho)))
+                                     and math.isfinite(float(np.sum(s.e)))):
                 # cheap guard (two sums a step): never report a run of NaN as complete
                 raise FloatingPointError(f"density or energy not finite at t = {s.t:.6g}, "
                                          f"step {s.step} (run with --check to find the first "
@@ -173,6 +182,9 @@ class Run:
         """The run's checkpoint (Solver.checkpoint: state | store | mesh) and the run's
         metadata, atomically: a crash while writing leaves the previous checkpoint whole."""
         solver, scene = self.solver, self.scene
+        arrays = solver.checkpoint()  # the whole grid's, on rank 0 (collective)
+        if arrays is None:
+            return
         s, part = solver.state, solver.part
         mass0, energy0, mat0 = self.totals0
         pcount = {"initial": self.n_initial, "final": part.n if part else 0,
@@ -188,7 +200,7 @@ class Run:
                         script_sha256=script_hash(self.script))
         else:
             meta["python_scene"] = True  # no script to rebuild it from (mmpc run --restart says)
-        io.save_checkpoint(self.out / CHECKPOINT, solver.checkpoint(), meta)
+        io.save_checkpoint(self.out / CHECKPOINT, arrays, meta)
 
     @contextmanager
     def _signals(self):
@@ -214,14 +226,14 @@ class Run:
         self.start(restart)
         solver = self.solver
         if self.monitor is not None:
-            self.monitor(solver)
+            solver.domain.on_root(solver, self.monitor)
         bar, show = _progress_bar(self.progress, scene, solver)
 
         def after_step(solver, dt, t_before):
             if self.on_step is not None:
                 self.on_step(solver)
             if self.monitor is not None:
-                self.monitor(solver)
+                solver.domain.on_root(solver, self.monitor)
             show(solver, dt, t_before)
 
         t0 = time.perf_counter()
@@ -230,10 +242,9 @@ class Run:
             while self.n_out < len(outputs):
                 if self.advance(outputs[self.n_out], after_step):
                     self.n_out += 1
-                    if self.on_output is not None:
-                        self.on_output(Snapshot(solver.state.t, solver))
+                    self.output()
                     if self.writer is not None:
-                        self.writer.write(solver.state, scene, solver.part, solver.moving_mesh)
+                        self.write()
                         # with every snapshot a checkpoint: a run killed later restarts here
                         if self.n_out < len(outputs):
                             self.save_checkpoint(time.perf_counter() - t0 + self.wall_before)
@@ -246,13 +257,29 @@ class Run:
         wall = time.perf_counter() - t0 + self.wall_before
         if bar is not None:
             bar.close()
-        summ = summary(solver, scene, case=self.case, wall=wall, interrupted=interrupted,
-                       totals0=self.totals0, n_initial=self.n_initial, analyse=self.analyse,
-                       monitor=self.monitor, command=self.command, stopped_by=stopped_by)
+        summ = solver.domain.on_root(solver, lambda v: summary(
+            v, scene, case=self.case, wall=wall, interrupted=interrupted, totals0=self.totals0,
+            n_initial=self.n_initial, analyse=self.analyse, monitor=self.monitor,
+            command=self.command, stopped_by=stopped_by))
         if self.out is not None:
             self.save_checkpoint(wall)
-            io.write_json(self.out / "summary.json", summ)
-        return Result(solver.state, summ, solver)
+            if solver.domain.root:
+                io.write_json(self.out / "summary.json", summ)
+        whole = solver.domain.view(solver)  # the whole grid's state on rank 0
+        return Result(whole.state, summ, whole) if whole is not None else \
+            Result(solver.state, summ, solver)
+
+    def write(self):
+        """The snapshot of the whole grid, by rank 0 (collective)."""
+        whole = self.solver.domain.view(self.solver)
+        if whole is not None:
+            self.writer.write(whole.state, self.scene, whole.part, whole.moving_mesh)
+
+    def output(self):
+        """on_output's Snapshot of the whole run, on rank 0 (collective)."""
+        if self.on_output is not None:
+            self.solver.domain.on_root(
+                self.solver, lambda v: self.on_output(Snapshot(v.state.t, v)))
 
 
 def _progress_bar(progress, scene, solver):

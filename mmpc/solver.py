@@ -14,6 +14,7 @@ from .scene import Scene, SceneError, pressure, unsteady
 from .stages import history, lagrange, particles
 from .stages.boundaries import MATERIAL_FIELDS, SIDES, Halos, inflow_material
 from .stages.workspace import Setup, Workspace
+from .parallel import Domain
 from .state import State
 
 MAX_THREADS = 256
@@ -82,10 +83,12 @@ class Solver:
     """The step of one scene: its plan (chosen once), the run state, the workspace.
 
     Solver(scene) starts from the painted (and seeded) initial state; Solver(scene, state=...,
-    store=...) continues a given state (a checkpoint's: nothing painted or seeded)."""
+    store=...) continues a given state (a checkpoint's: nothing painted or seeded). The state
+    given or painted is the whole grid's; under mpiexec each rank keeps its block of it
+    (ranks = (px, py), either may be None: the decomposition, mmpc/parallel)."""
 
     def __init__(self, scene: Scene, state: State | None = None, *, threads: int = 1,
-                 store=None):
+                 store=None, ranks=None):
         self.scene = scene
         self.threads = check_threads(threads)
         self.gas, self.gas_reason = resolve_effects(scene)
@@ -93,9 +96,10 @@ class Solver:
         fresh = state is None
         if not fresh and scene.particles.active and store is None:
             raise SceneError("Solver: a given state with particles needs its particle store")
-        self.state = s = State(scene) if fresh else state
+        self.domain = Domain(scene, ranks)
+        self.state = s = self.domain.local(State(scene) if fresh else state)
         self.timer = StageTimer()
-        self.halos = Halos(scene)
+        self.halos = Halos(scene, self.domain)
         self.setup = Setup(scene, s.geom, self.gas)
         self.ws = Workspace(scene, self.setup, s.rho.shape, self.plan.needs(), self.threads)
         self.unsteady = any(unsteady(r.velocity) for r in scene.regions)
@@ -143,8 +147,12 @@ class Solver:
         return stages.plan(scene, resolve_effects(scene)[0]).names()
 
     def checkpoint(self):
-        """Every array the next step reads: state | particle store | moved mesh."""
-        out = self.state.checkpoint()
+        """Every array the next step reads: state | particle store | moved mesh; the whole
+        grid's, on rank 0 (None on the other ranks: collective)."""
+        whole = self.domain.gather(self.state)
+        if whole is None:
+            return None
+        out = whole.checkpoint()
         if self.part is not None:
             out.update(self.part.arrays(), _next_id=np.int64(self.part.next_id))
         if self.moving_mesh is not None:
@@ -152,7 +160,7 @@ class Solver:
         return out
 
     @classmethod
-    def from_checkpoint(cls, scene: Scene, arrays, *, threads: int = 1):
+    def from_checkpoint(cls, scene: Scene, arrays, *, threads: int = 1, ranks=None):
         """The run a checkpoint holds (State.checkpoint's schema), built without painting or
         seeding."""
         state = State.from_checkpoint(scene, arrays)
@@ -163,7 +171,7 @@ class Solver:
                                   grid_shape=(len(scene.materials),) + state.rho.shape)
             store.load({k: v for k, v in arrays.items() if k.startswith("p_")},
                        int(arrays["_next_id"]))
-        h = cls(scene, state, threads=threads, store=store)
+        h = cls(scene, state, threads=threads, store=store, ranks=ranks)
         if h.moving_mesh is not None:
             h.moving_mesh.load(arrays, state)
         return h
@@ -177,8 +185,8 @@ class Solver:
 
     def _stable_dt(self):
         """The plan's dt stages (the first returns the stable dt; then the halos of what it
-        made)."""
-        dt = self._run(self.plan.dt[0], None)
+        made); the smallest of the ranks'."""
+        dt = self.domain.global_dt(self, self._run(self.plan.dt[0], None))
         for st in self.plan.dt[1:]:
             self._run(st, None)
         return dt
@@ -188,7 +196,7 @@ class Solver:
         run them for this state)."""
         s, plan = self.state, self.plan
         if s.step == 0:  # the masses the run starts from (as given: a test may set the state)
-            s.books.mass0_m = s.material_masses()
+            s.books.mass0_m = self.domain.on_root(self, lambda v: v.state.material_masses())
         if self._dt_at_step != s.step:
             self._stable_dt()
         for st in plan.lagrange:

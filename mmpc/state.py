@@ -43,8 +43,9 @@ class State:
     particle band bits, t, step and dt_prev (State.checkpoint holds them all). p, cs, q are the
     EOS stage's output at time n (every step makes them again)."""
 
-    def __init__(self, scene: Scene, paint: bool = True):
-        self.geom = g = Geometry(scene.grid)
+    def __init__(self, scene: Scene, paint: bool = True, geom: Geometry | None = None):
+        # geom: a block's (one rank's, mmpc/parallel: nothing painted); else the whole grid
+        self.geom = g = geom if geom is not None else Geometry(scene.grid)
         # node coordinates (X, Y) of a pure Lagrangian run's moved mesh (remap off), else None
         self.mesh_xy = None
         nm = len(scene.materials)

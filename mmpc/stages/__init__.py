@@ -47,6 +47,15 @@ def halo_nodes(name, new: bool):
                  (NEW_VELOCITY,) if new else (), fields)
 
 
+def halo_mass_flux(d):
+    """A halo stage of the sweep's face mass fluxes (mfx in x, mfy in y) beyond a block's edge
+    with a neighbour: the momentum remap of the edge nodes reads two faces past the edge, which
+    a block's own stencils cannot make (one process: nothing to do)."""
+    f = "mf" + d
+    return Stage(f"halo_mass_flux_{d}", partial(boundaries.refresh_faces, field=f, axis=d),
+                 ("face_fluxes",), (f,))
+
+
 @dataclass(frozen=True)
 class Plan:
     """dt: the stages that make the stable dt at time n (the first returns it; with gas
@@ -151,6 +160,8 @@ def plan(scene: Scene, gas: bool) -> Plan:
         else:
             adv = Stage(f"advect_cells_{d}", body["cells"], ("face_fluxes",))
         st = [adv]
+        if gas:
+            st.append(halo_mass_flux(d))
         if open_sides:
             st.append(Stage(f"book_{d}", body["book"], book_needs))
         st.append(cells)

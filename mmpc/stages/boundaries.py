@@ -8,6 +8,7 @@ import numpy as np
 
 from .. import _halo
 from ..scene import Scene, pressure
+from ..parallel.exchange import exchange
 from ..state import G
 
 SIDES = ("left", "right", "bottom", "top")
@@ -58,32 +59,66 @@ def halo_modes(scene: Scene):
     return cell, node
 
 
-class Halos:
-    """The physical boundaries' ghost layers: one fill per field kind (cells, node velocity
-    components), each over the index ranges of the block it fills around (Setup.cells,
-    Setup.nodes: the whole grid here; a decomposed grid would exchange its neighbours' layers
-    first and fill only the sides that are the domain's)."""
+def _phases(modes, physical, skip):
+    """A side's (modes, values) split into the two fills around the exchange: x sides (left,
+    right), then y sides (bottom, top); a side that is a neighbour's (not physical) and the
+    other direction's sides are skipped."""
+    m, vals = modes
+    x, y = m.copy(), m.copy()
+    for s in range(4):
+        if not physical[s] or s >= 2:
+            x[s] = skip
+        if not physical[s] or s < 2:
+            y[s] = skip
+    return x, y, vals
 
-    def __init__(self, scene: Scene):
-        self.cell, self.node = halo_modes(scene)
+
+class Halos:
+    """The ghost layers of a block (Setup.cells, Setup.nodes: one rank's, the whole grid's with
+    one process): one refresh per field kind (cells, node velocity components). The x sides
+    first over the block's rows: the neighbours' layers exchanged (mmpc/parallel), the
+    domain's sides filled; then the y sides over the whole width, ghosts included, likewise
+    (corners: the diagonal neighbour's, or the fill's, as one process makes them)."""
+
+    def __init__(self, scene: Scene, domain):
+        cell, node = halo_modes(scene)
+        self.domain = domain
+        self.cell = {f: _phases(v, domain.physical, _halo.CellMode.CELL_SKIP)
+                     for f, v in cell.items()}
+        self.node = {c: _phases(v, domain.physical, _halo.NodeMode.NODE_SKIP)
+                     for c, v in node.items()}
         self.nmat = len(scene.materials)
 
     def fill_cells(self, state, fields, cells):
         """The cell fields named (rho, e, p, q; vf, rho_m, e_m: every material's) around the
         cell ranges (k0, k1, i0, i1)."""
+        arrays, modes = [], []
         for f in fields:
             if f in MATERIAL_FIELDS:
                 for m in range(self.nmat):
-                    modes, vals = self.cell[(f, m)]
-                    _halo.halo_cells(getattr(state, f)[m], modes, vals, *cells, G)
+                    arrays.append(getattr(state, f)[m])
+                    modes.append(self.cell[(f, m)])
             else:
-                modes, vals = self.cell[f]
-                _halo.halo_cells(getattr(state, f), modes, vals, *cells, G)
+                arrays.append(getattr(state, f))
+                modes.append(self.cell[f])
+        d = self.domain
+        exchange(d.cart, d.neighbours, arrays, cells, "x", False)
+        for a, (x, y, vals) in zip(arrays, modes):
+            _halo.halo_cells(a, x, vals, *cells, G)
+        exchange(d.cart, d.neighbours, arrays, cells, "y", False)
+        for a, (x, y, vals) in zip(arrays, modes):
+            _halo.halo_cells(a, y, vals, *cells, G)
 
     def fill_nodes(self, ux, uy, nodes):
         """A node velocity's two components around the node ranges (k0, k1, i0, i1)."""
-        _halo.halo_nodes(ux, self.node["ux"][0], self.node["ux"][1], *nodes, G)
-        _halo.halo_nodes(uy, self.node["uy"][0], self.node["uy"][1], *nodes, G)
+        d = self.domain
+        pairs = ((ux, self.node["ux"]), (uy, self.node["uy"]))
+        exchange(d.cart, d.neighbours, [ux, uy], nodes, "x", True)
+        for a, (x, y, vals) in pairs:
+            _halo.halo_nodes(a, x, vals, *nodes, G)
+        exchange(d.cart, d.neighbours, [ux, uy], nodes, "y", True)
+        for a, (x, y, vals) in pairs:
+            _halo.halo_nodes(a, y, vals, *nodes, G)
 
 
 MATERIAL_FIELDS = ("vf", "rho_m", "e_m")
@@ -99,3 +134,13 @@ def refresh_nodes(solver, dt, first, fields, new):
     one (ux1, uy1, in the workspace)."""
     holder = solver.ws if new else solver.state
     solver.halos.fill_nodes(*(getattr(holder, f) for f in fields), solver.setup.nodes)
+
+
+def refresh_faces(solver, dt, first, field, axis):
+    """The body of a face-flux halo stage: the neighbours' values on the G faces beyond each
+    edge of the block along `axis` (every line, ghost lines included); the domain's own sides
+    keep what the sweep made."""
+    d, a = solver.domain, getattr(solver.ws, field)
+    ny, nx = solver.state.geom.ny, solver.state.geom.nx
+    rng = (0, a.shape[0], G, G + nx + 1) if axis == "x" else (G, G + ny + 1, 0, a.shape[1])
+    exchange(d.cart, d.neighbours, [a], rng, axis, True)

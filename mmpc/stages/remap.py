@@ -57,13 +57,15 @@ def _book(solver, direction):
         if parts:
             fm = fm + ws.pfy
         fe = ws.efy[None]
+    d, nm = solver.domain, fm.shape[0]
     for side, sign, idx in sides:
         if side not in solver.setup.open_sides:
             continue
-        per_mat = sign * fm[idx].sum(axis=1)
+        # the whole side's rows, in the grid's order, on every rank (mmpc/parallel)
+        per_mat = sign * d.side_sum(side, fm[idx], 1, nm)
         b.mass_out_m[:, side] += per_mat
         b.mass_out[side] += per_mat.sum()
-        b.ie_out[side] += sign * fe[idx].sum()
+        b.ie_out[side] += sign * d.side_sum(side, fe[idx], None, 1)
 
 
 def advect_mom_x(solver, dt, first):

@@ -1,0 +1,133 @@
+"""The processes of a run: MPI's (mpi4py, when the process was started by mpiexec) or this
+process alone. MPI is entered only under a launcher (its environment: PMI_SIZE from MPICH's
+hydra, OMPI_COMM_WORLD_SIZE from Open MPI), so a plain `mmpc run` never loads an MPI library;
+it is the same code on a 1 x 1 decomposition."""
+from __future__ import annotations
+
+import os
+import sys
+
+from ..scene import SceneError
+
+LAUNCHER_SIZE = ("PMI_SIZE", "OMPI_COMM_WORLD_SIZE", "PMIX_SIZE")
+LAUNCHER_RANK = ("PMI_RANK", "OMPI_COMM_WORLD_RANK", "PMIX_RANK")
+
+
+class World:
+    """comm: MPI.COMM_WORLD, or None for one process; rank, size."""
+
+    def __init__(self, comm, rank, size):
+        self.comm, self.rank, self.size = comm, rank, size
+
+    @property
+    def root(self) -> bool:
+        return self.rank == 0
+
+
+_world = None
+
+
+def _env_int(names, default):
+    for n in names:
+        v = os.environ.get(n, "").strip()
+        if v.isdigit():
+            return int(v)
+    return default
+
+
+def launched() -> bool:
+    """Started by an MPI launcher (mpiexec)."""
+    return any(n in os.environ for n in LAUNCHER_SIZE)
+
+
+def world() -> World:
+    """The run's processes (made once per process). Under a launcher without mpi4py: refused
+    (SceneError) when there is more than one process."""
+    global _world
+    if _world is None:
+        if not launched():
+            _world = World(None, 0, 1)
+        else:
+            try:
+                from mpi4py import MPI
+            except ImportError:
+                n = _env_int(LAUNCHER_SIZE, 1)
+                if n > 1:
+                    raise SceneError(f"parallel run: {n} processes (mpiexec), but mpi4py is not "
+                                     "installed: pip install '.[mpi]'") from None
+                _world = World(None, 0, 1)
+                return _world
+            c = MPI.COMM_WORLD
+            _world = World(c, c.Get_rank(), c.Get_size())
+    return _world
+
+
+def launcher_rank() -> int:
+    """This process's rank as the launcher numbers it (before MPI is entered)."""
+    return _env_int(LAUNCHER_RANK, 0)
+
+
+def is_root() -> bool:
+    return world().root
+
+
+def quiet_others():
+    """Ranks other than 0 write nothing to stdout and stderr (rank 0 says everything the run
+    has to say; every rank makes the same decisions); an uncaught exception on one of them
+    still reaches the terminal, naming its rank, and aborts every rank (none is left waiting
+    for it)."""
+    if not launched() or launcher_rank() == 0:
+        return
+    real = sys.__stderr__
+    devnull = open(os.devnull, "w")
+    sys.stdout = devnull
+    sys.stderr = devnull
+
+    def hook(kind, value, tb):
+        import traceback
+        real.write(f"mmpc: rank {launcher_rank()}: "
+                   + "".join(traceback.format_exception(kind, value, tb)))
+        real.flush()
+        w = _world
+        if w is not None and w.comm is not None:
+            w.comm.Abort(1)
+    sys.excepthook = hook
+
+
+# ---------------------------------------------------------------- rank 0's folder checks
+_checked = False
+
+
+def wait_for_root():
+    """Ranks > 0: wait for rank 0's checks of the run folder (lock, overwrite); its refusal
+    (one line) is theirs too."""
+    w = world()
+    if w.comm is None:
+        return
+    msg = w.comm.bcast(None, root=0)
+    if msg is not None:
+        raise SceneError(msg)
+
+
+def root_begin():
+    """Rank 0: its folder checks start (root_ready or root_failed ends them)."""
+    global _checked
+    _checked = False
+
+
+def root_ready():
+    """Rank 0: the folder is the run's; the others go on."""
+    global _checked
+    w = world()
+    if w.comm is not None and not _checked:
+        _checked = True
+        w.comm.bcast(None, root=0)
+
+
+def root_failed(msg: str):
+    """Rank 0: the folder was refused before root_ready; the others refuse it too."""
+    global _checked
+    w = world()
+    if w.comm is not None and not _checked:
+        _checked = True
+        w.comm.bcast(msg, root=0)

@@ -1,0 +1,207 @@
+"""One rank's part of a run (Solver.domain): its block of the grid, its neighbours through the
+Cartesian communicator, and the run's collective operations: the global time step, the books
+of the open sides, the halo exchange, and the whole grid's state on rank 0 (for the outputs,
+the checkpoint, the totals and the summary, so that they are the one process's bit for bit).
+
+With one process the decomposition is 1 x 1: the block is the whole grid, every side is the
+domain's, nothing is exchanged and every reduction is the value itself."""
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+
+from ..geometry import G, Geometry
+from .communicator import world
+from .decomposition import Blocks, layout
+from .exchange import exchange
+
+
+class Domain:
+    """scene, ranks = (px, py) asked for (either may be None) or None: chosen."""
+
+    def __init__(self, scene, ranks=None):
+        w = world()
+        self.scene = scene
+        self.rank, self.size = w.rank, w.size
+        self.px, self.py = layout(scene, w.size, ranks)
+        self.blocks = Blocks.of(scene.grid.nx, scene.grid.ny, self.px, self.py)
+        self.block = self.blocks.block(self.rank)
+        self.physical = self.blocks.physical(self.rank)
+        self.whole = w.size == 1
+        self.root = w.root
+        self.cart = None
+        self.neighbours = (None,) * 4
+        if w.comm is not None:
+            self.cart = w.comm.Create_cart([self.py, self.px], periods=[False, False],
+                                           reorder=False)
+            from mpi4py import MPI
+            ybelow, yabove = self.cart.Shift(0, 1)
+            xleft, xright = self.cart.Shift(1, 1)
+            self.neighbours = tuple(None if r == MPI.PROC_NULL else r
+                                    for r in (xleft, xright, ybelow, yabove))
+            if self.size == 1:
+                self.cart = None  # mpiexec -n 1: nothing to exchange or reduce
+
+    def geometry(self):
+        """This rank's block's Geometry (the whole grid's with one process)."""
+        return Geometry(self.scene.grid, None if self.whole else self.block)
+
+    # ------------------------------------------------------------ the state of a block
+    def local(self, state):
+        """This rank's block of a whole-grid state (painted, or a checkpoint's), ghosts
+        included (those inside the grid are the neighbours' cells); the state itself with one
+        process. The books are the run's; the kinetic-energy floor's sum, kept per rank, starts
+        on rank 0."""
+        if self.whole:
+            return state
+        from ..state import State
+        k0, i0, ny, nx = self.block
+        s = State(self.scene, paint=False, geom=self.geometry())
+        C = (slice(k0, k0 + ny + 2 * G), slice(i0, i0 + nx + 2 * G))
+        N = (slice(k0, k0 + ny + 2 * G + 1), slice(i0, i0 + nx + 2 * G + 1))
+        for f in ("rho", "e", "p", "cs", "q"):
+            getattr(s, f)[...] = getattr(state, f)[C]
+        for f in ("ux", "uy"):
+            getattr(s, f)[...] = getattr(state, f)[N]
+        if state.nmat > 1:
+            for f in ("vf", "rho_m", "e_m"):
+                getattr(s, f)[...] = getattr(state, f)[(slice(None),) + C]
+        s.t, s.step, s.dt_prev = state.t, state.step, state.dt_prev
+        s.books = copy.deepcopy(state.books)
+        if not self.root:
+            s.books.ke_floor_added = 0.0
+        return s
+
+    def _pieces(self, rank, cells: bool):
+        """(local, whole): the part of a rank's block, in its own arrays and in the whole
+        grid's, that it gives the whole state: its interior and the ghost layers on the
+        domain's sides (an edge node shared with a neighbour is given by the block above or
+        to the right of it)."""
+        k0, i0, ny, nx = self.blocks.block(rank)
+        left, right, bottom, top = self.blocks.physical(rank)
+        e = 0 if cells else 1
+        r0, r1 = (0 if bottom else G), (ny + e + 2 * G if top else G + ny)
+        c0, c1 = (0 if left else G), (nx + e + 2 * G if right else G + nx)
+        return (slice(r0, r1), slice(c0, c1)), (slice(k0 + r0, k0 + r1), slice(i0 + c0, i0 + c1))
+
+    def _cell_fields(self, s):
+        out = [s.rho, s.e, s.p, s.cs, s.q]
+        if s.nmat > 1:
+            out += [a[m] for a in (s.vf, s.rho_m, s.e_m) for m in range(s.nmat)]
+        return out
+
+    def gather(self, state):
+        """The whole grid's state on rank 0 (None on the others; the state itself with one
+        process): every block's fields in place, the books with the ranks' kinetic-energy floor
+        sums added in rank order. Collective."""
+        if self.whole:
+            return state
+        from ..state import State
+        cells, nodes = self._cell_fields(state), [state.ux, state.uy]
+        mine = np.concatenate([np.stack(cells).ravel(), np.stack(nodes).ravel(),
+                               [state.books.ke_floor_added]])
+        if not self.root:
+            self.cart.Send(mine, dest=0, tag=21)
+            return None
+        g = State(self.scene, paint=False)
+        gc, gn = self._cell_fields(g), [g.ux, g.uy]
+        floor = 0.0
+        for r in range(self.size):
+            k0, i0, ny, nx = self.blocks.block(r)
+            nc, nn = (ny + 2 * G) * (nx + 2 * G), (ny + 2 * G + 1) * (nx + 2 * G + 1)
+            if r == 0:
+                buf = mine
+            else:
+                buf = np.empty(len(cells) * nc + 2 * nn + 1)
+                self.cart.Recv(buf, source=r, tag=21)
+            bc = buf[:len(cells) * nc].reshape(len(cells), ny + 2 * G, nx + 2 * G)
+            bn = buf[len(cells) * nc:-1].reshape(2, ny + 2 * G + 1, nx + 2 * G + 1)
+            loc, glob = self._pieces(r, True)
+            for j, a in enumerate(gc):
+                a[glob] = bc[j][loc]
+            loc, glob = self._pieces(r, False)
+            for j, a in enumerate(gn):
+                a[glob] = bn[j][loc]
+            floor += float(buf[-1])
+        g.t, g.step, g.dt_prev = state.t, state.step, state.dt_prev
+        g.books = copy.deepcopy(state.books)
+        g.books.ke_floor_added = floor
+        return g
+
+    def on_root(self, solver, fn):
+        """fn(the whole run) on rank 0, its value on every rank (broadcast: not in the step).
+        With one process fn(solver). Collective."""
+        if self.whole:
+            return fn(solver)
+        v = self.view(solver)
+        return self.cart.bcast(fn(v) if v is not None else None, root=0)
+
+    def view(self, solver):
+        """The whole run as rank 0 sees it (a WholeRun over the gathered state), None on the
+        other ranks; the solver itself with one process. Collective."""
+        if self.whole:
+            return solver
+        g = self.gather(solver.state)
+        return WholeRun(solver, g) if g is not None else None
+
+    # ------------------------------------------------------------ reductions in the step
+    def global_dt(self, solver, dt):
+        """The run's stable dt: the smallest of the ranks', and what limited it (its cell in
+        the whole grid's indices; of equal limits the first in row order, as one process
+        finds it)."""
+        if self.whole:
+            return dt
+        c = solver.dt_control_last
+        k0, i0 = self.block[0], self.block[1]
+        from .. import _lagrange
+        names = list(_lagrange.DT_CONTROL_NAMES.values())
+        mine = np.array([dt, -1.0, 0.0, 0.0] if c is None else
+                        [dt, float(names.index(c[0])), float(c[1] + k0), float(c[2] + i0)])
+        every = np.empty((self.size, 4))
+        self.cart.Allgather(mine, every)
+        j = min(range(self.size), key=lambda r: (every[r, 0], every[r, 2], every[r, 3]))
+        if every[j, 1] >= 0:
+            solver.dt_control_last = (names[int(every[j, 1])], int(every[j, 2]), int(every[j, 3]))
+        return float(every[j, 0])
+
+    def all(self, ok: bool) -> bool:
+        """True on every rank when it is true on every rank (a non-finite field anywhere
+        stops every rank)."""
+        if self.whole:
+            return ok
+        from mpi4py import MPI
+        return bool(self.cart.allreduce(bool(ok), op=MPI.LAND))
+
+    def side_sum(self, side: int, arr, axis, nm: int):
+        """arr.sum(axis) over the whole domain's side `side`, arr: (nm, rows) of this block's
+        faces on that side (ignored off it): the rows of every rank along the side in the
+        grid's order, summed as one process sums them (bit for bit). Collective."""
+        if self.whole:
+            return arr.sum(axis=axis)
+        counts = np.zeros(self.size, np.int64)
+        for r in range(self.size):
+            if self.blocks.physical(r)[side]:
+                k0, i0, ny, nx = self.blocks.block(r)
+                counts[r] = nm * (ny if side < 2 else nx)
+        mine = (np.ascontiguousarray(arr.T).ravel() if self.physical[side] else np.empty(0))
+        whole = np.empty(int(counts.sum()))
+        self.cart.Allgatherv(mine, [whole, counts])
+        return np.ascontiguousarray(whole.reshape(-1, nm).T).sum(axis=axis)
+
+
+class WholeRun:
+    """The whole run on rank 0 for the outputs and the summary: the solver's every attribute,
+    with the gathered state (and the books it holds)."""
+
+    def __init__(self, solver, state):
+        self._solver = solver
+        self.state = state
+
+    def __getattr__(self, name):
+        return getattr(self._solver, name)
+
+    ie_out = property(lambda self: self.state.books.ie_out)
+    mass_out_m = property(lambda self: self.state.books.mass_out_m)
+    ke_floor_added = property(lambda self: self.state.books.ke_floor_added)
+    n_max = property(lambda self: self.state.books.n_max)
