@@ -93,7 +93,7 @@ def cmd_run(args):
                   on_step=particle_invariants if args.check else None,
                   script=case.path, command=["mmpc"] + list(sys.argv[1:]),
                   threads=args.threads if args.threads is not None else env_threads(),
-                  long_run=args.long_run)
+                   long_run=args.long_run, ranks=(args.ranks_x, args.ranks_y))
     except OSError as e:  # disk full, a folder removed under the run: say what is intact
         raise RunFailed(_write_failure(e, Path(out))) from None
     case_name = case.name
@@ -175,6 +175,8 @@ def main(argv=None):
 
 
 def _main(argv):
+    from . import parallel
+    parallel.quiet_others()  # under mpiexec rank 0 alone speaks (every rank decides the same)
     p = _Parser(prog="mmpc", description="2D multi-material Lagrange-remap gas dynamics (MPM).")
     sub = p.add_subparsers(dest="cmd", required=True, parser_class=_Parser)
     c = sub.add_parser("cases", help="list the cases")
@@ -199,6 +201,10 @@ def _main(argv):
     r.add_argument("--long-run", action="store_true",
                    help="run although the first time step says it needs more than 1e7 steps "
                         "(refused otherwise)")
+    r.add_argument("--ranks-x", type=int, metavar="PX",
+                   help="under mpiexec: ranks along x (default: chosen; --ranks-x x --ranks-y "
+                        "must be the processes' count)")
+    r.add_argument("--ranks-y", type=int, metavar="PY", help="under mpiexec: ranks along y")
     r.add_argument("--check", action="store_true",
                    help="check the invariants (finite, fractions sum to 1, ...) every step")
     r.set_defaults(fn=cmd_run)
@@ -229,7 +235,12 @@ def _main(argv):
         from .solver import MAX_THREADS
         if not 1 <= args.threads <= MAX_THREADS:
             return _fail(f"--threads: got {args.threads}, allowed [1, {MAX_THREADS}]")
+    for flag in ("ranks_x", "ranks_y"):
+        n = getattr(args, flag, None)
+        if n is not None and n < 1:
+            return _fail(f"--{flag.replace('_', '-')}: got {n}, allowed [1, inf)")
     try:
+        parallel.world()  # under mpiexec: MPI (a missing mpi4py is one line)
         return args.fn(args)
     except SceneError as e:
         return _fail(str(e))
