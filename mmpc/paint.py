@@ -68,6 +68,58 @@ def visible_fractions(regions, geom: Geometry, subsample: int, cells):
     return out
 
 
+def rect_pieces(regions, geom: Geometry, k: int, i: int, fr):
+    """A cell (k, i) (interior indices) cut only by rectangles, as sub-cells: the x and y edges
+    of the regions that cut it (0 < fr[j][k, i] < 1, all Rect) divide the cell into pieces
+    each wholly inside or outside every region. Returns (xs, ys, last): the breakpoints along x
+    and y and, for each piece (ys row, xs column), the last region holding it (-1: none).
+    None if a region that is not a rectangle cuts the cell."""
+    xs = [geom.xn[G + i], geom.xn[G + i + 1]]
+    ys = [geom.yn[G + k], geom.yn[G + k + 1]]
+    for j, r in enumerate(regions):
+        f = fr[j][k, i]
+        if 0.0 < f < 1.0:
+            if not isinstance(r.shape, Rect):
+                return None
+            xs += [v for v in (r.shape.x0, r.shape.x1) if xs[0] < v < xs[1]]
+            ys += [v for v in (r.shape.y0, r.shape.y1) if ys[0] < v < ys[1]]
+    xs = np.unique(xs)
+    ys = np.unique(ys)
+    X = 0.5 * (xs[1:] + xs[:-1])[None, :]
+    Y = 0.5 * (ys[1:] + ys[:-1])[:, None]
+    last = np.full((len(ys) - 1, len(xs) - 1), -1)
+    for j, r in enumerate(regions):
+        f = fr[j][k, i]
+        if f >= 1.0:
+            last[...] = j
+        elif f > 0.0:
+            last[r.shape.contains(X, Y)] = j
+    return xs, ys, last
+
+
+def piece_measures(xs, ys, planar: bool):
+    """The volume (per radian in r-z) of each piece of a rect_pieces grid (rows ys, columns xs)."""
+    dy = np.diff(ys) if planar else 0.5 * np.diff(ys ** 2)
+    return dy[:, None] * np.diff(xs)[None, :]
+
+
+def _exact_visible(regions, geom: Geometry, fr, cut):
+    """visible_fractions, exactly, in the cells of `cut` cut only by rectangles (rect_pieces);
+    returns the cells it did (the rest are left to sampling)."""
+    done = np.zeros_like(cut)
+    for k, i in zip(*np.nonzero(cut)):
+        pieces = rect_pieces(regions, geom, k, i, fr)
+        if pieces is None:
+            continue
+        xs, ys, last = pieces
+        w = piece_measures(xs, ys, geom.planar)
+        w /= w.sum()
+        for j, f in enumerate(fr):
+            f[k, i] = w[last == j].sum()
+        done[k, i] = True
+    return done
+
+
 def node_velocity(scene: Scene, geom: Geometry, t: float = 0.0):
     """Node velocity: that of the last region whose shape (at t = 0) contains the node; a
     velocity f(x, y, t) is taken at time t (the initial one at t = 0)."""
@@ -98,14 +150,18 @@ def paint(state, scene: Scene):
     ie = np.zeros_like(vf)
     fr = [np.broadcast_to(cell_fractions(r.shape, g, scene.numerics.subsample),
                           vol.shape).copy() for r in scene.regions]
-    # a cell cut by two or more regions: what each covers there is sampled (the later
-    # region on top); covering each earlier one pro rata would make void between two
-    # regions that touch inside the cell (docs/decisions.md, "Painting")
+    # a cell cut by two or more regions: what each covers there is found (the later region
+    # on top: exactly where only rectangles cut it, else sampled); covering each earlier one
+    # pro rata would make void between two regions that touch inside the cell
+    # (docs/decisions.md, "Painting")
     cut = sum(((0.0 < f) & (f < 1.0)).astype(int) for f in fr) >= 2
     if cut.any():
-        vis = visible_fractions(scene.regions, g, scene.numerics.subsample, cut)
-        for f, fv in zip(fr, vis):
-            f[cut] = fv[cut]
+        # exact where only rectangles cut the cell, else sampled
+        rest = cut & ~_exact_visible(scene.regions, g, fr, cut)
+        if rest.any():
+            vis = visible_fractions(scene.regions, g, scene.numerics.subsample, rest)
+            for f, fv in zip(fr, vis):
+                f[rest] = fv[rest]
     for j, r in enumerate(scene.regions):
         f = fr[j]
         keep = np.where(cut, 1.0, 1.0 - f)

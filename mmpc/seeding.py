@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from .paint import cell_fractions, rect_pieces
 from .particles import ParticleStore
 from .state import G
 
@@ -85,6 +86,42 @@ def _staircase_boxes(scene, state, m, k, i, rows, q=SAMPLES):
     return X, Y, WX, WY, C
 
 
+def _runs(mask):
+    """The runs of True in each row of mask: per row a tuple of (start, end) column pairs."""
+    pad = np.zeros((mask.shape[0], mask.shape[1] + 2), np.int8)
+    pad[:, 1:-1] = mask
+    d = np.diff(pad, axis=1)
+    return [tuple(zip(np.nonzero(r == 1)[0], np.nonzero(r == -1)[0])) for r in d]
+
+
+def _piece_boxes(scene, state, m, k, i, fr):
+    """Boxes of material m in partly filled cells (k, i) cut only by rectangles, exactly: the
+    cell's pieces (paint.rect_pieces) where m is painted last, joined along each row of pieces
+    into runs, and rows with the same runs stacked into one box. Returns the boxes of the
+    cells it did and a mask of the cells it could not (a shape that is not a rectangle)."""
+    g = state.geom
+    mat = np.array([scene.material_index(r.material) for r in scene.regions] + [-1])
+    X, Y, WX, WY, C = [], [], [], [], []
+    rest = np.zeros(len(k), bool)
+    for c, (kk, ii) in enumerate(zip(k - G, i - G)):
+        pieces = rect_pieces(scene.regions, g, kk, ii, fr)
+        if pieces is None:
+            rest[c] = True
+            continue
+        xs, ys, last = pieces
+        runs = _runs(mat[last] == m)
+        r0 = 0
+        for r in range(1, len(runs) + 1):
+            if r < len(runs) and runs[r] == runs[r0]:
+                continue
+            for a, b in runs[r0]:
+                X.append(0.5 * (xs[a] + xs[b])); WX.append(xs[b] - xs[a])
+                Y.append(0.5 * (ys[r0] + ys[r])); WY.append(ys[r] - ys[r0])
+                C.append(c)
+            r0 = r
+    return [np.array(v, dtype=int if v is C else float) for v in (X, Y, WX, WY, C)], rest
+
+
 def _add_boxes(state, store, m, k, i, boxes, h=None):
     g = state.geom
     X, Y, WX, WY, C = boxes
@@ -98,21 +135,29 @@ def _add_boxes(state, store, m, k, i, boxes, h=None):
 def seed(scene, state, store: ParticleStore, materials, ppc: int, lat=None, rows=None):
     """Particles of each material in `materials` (docs/method.md, "Seeding"): a cell full of it
     gets ppc boxes on a regular sub-lattice (lat, default lattice(ppc)); a cell it fills in part
-    gets the staircase of its painted shape (_staircase_boxes, `rows` bands, default 4 ppc).
+    gets the exact boxes of its pieces where only rectangles cut it (_piece_boxes), else the
+    staircase of its painted shape (_staircase_boxes, `rows` bands, default 4 ppc).
     The boxes share the material's volume in the cell by their areas (times radius in r-z)."""
     g = state.geom
     lat = lat or lattice(ppc)
     rows = rows or 4 * ppc
+    fr = [np.broadcast_to(cell_fractions(r.shape, g, scene.numerics.subsample),
+                          (g.ny, g.nx)) for r in scene.regions]
     for m in materials:
         vf = state.vf[m][g.interior]
         k, i = np.nonzero(vf > 0)
         k, i = k + G, i + G
         full = state.vf[m][k, i] >= 1.0 - FULL
-        for sel, make in ((full, lambda kk, ii: _lattice_boxes(state, kk, ii, lat)),
-                          (~full, lambda kk, ii: _staircase_boxes(scene, state, m, kk, ii,
-                                                                  rows))):
-            if sel.any():
-                _add_boxes(state, store, m, k[sel], i[sel], make(k[sel], i[sel]))
+        if full.any():
+            _add_boxes(state, store, m, k[full], i[full], _lattice_boxes(state, k[full],
+                                                                         i[full], lat))
+        k, i = k[~full], i[~full]
+        if len(k):
+            boxes, rest = _piece_boxes(scene, state, m, k, i, fr)
+            _add_boxes(state, store, m, k, i, boxes)
+            if rest.any():
+                _add_boxes(state, store, m, k[rest], i[rest],
+                           _staircase_boxes(scene, state, m, k[rest], i[rest], rows))
 
 
 def _side_boxes(state, m, k, i):

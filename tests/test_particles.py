@@ -96,7 +96,8 @@ def merge_kernel(x, y, wx, wy, vol, lin, pid=None, vmin=1e-6, nmax=16):
         P.pid[:] = pid
     P.lin[:] = lin
     _pmerge.merge(P.kernel_arrays(), n, _particles.ParticleWork(1, 1, (1, 1)),
-                  np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones((1, 1)), 0.0, vmin, nmax,
+                  np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones((1, 1)),
+                  np.zeros((1, 1, 1)), 0.0, vmin, nmax,
                   np.zeros(0, np.int32), False)
     x, y, wx, wy, vol, pid, e = P.x, P.y, P.wx, P.wy, P.vol, P.pid, P.e
     keep = vol > 0

@@ -27,6 +27,29 @@ def test_cross_translation_is_exact_at_every_courant_number(cfl):
     assert not np.any((ex >= 1.0 - ROUND) & (vf < 1.0 - 1e-6))
 
 
+OFF_FACE = 1e-10  # the cross off the faces: see the test
+
+
+@pytest.mark.parametrize("ppc", [1, 4])
+@pytest.mark.parametrize("n", [50, 70, 100])
+@pytest.mark.parametrize("cfl", [0.5, 0.25, 0.1])
+def test_cross_translation_is_exact_where_its_edges_fall_inside_cells(n, cfl, ppc):
+    # at 50^2, 70^2 and 100^2 the cross's edges (multiples of 0.2 shifted by u t) cut cells.
+    # The seeding gives each part-filled cell the exact sub-cell boxes of the arms, a split
+    # cuts a box along the face, and the merge re-partitions one state's boxes into the
+    # fewest slabs with the same volume and the same edges (docs/method.md, "Merging"): no
+    # step smears. What is left is round-off in the edge positions, accumulated over the
+    # 100-700 steps and amplified by the re-partition's snap (edges within 1e-8 of a cell
+    # width join the face). L1_vf is relative to the cross's area (7.36): 1e-10 of it is far
+    # under a thousandth of one cell's area at 100^2 (2e-6), so any smearing fails it
+    r = shared_run("cross", method="mpm", cfl=cfl, nx=n, ny=n, ppc=ppc)
+    grid_err = shared_run("cross", method="grid", cfl=cfl, nx=n, ny=n).summary["errors"]
+    err = r.summary["errors"]["L1_vf"]
+    print(f"cross {n}^2 cfl {cfl} ppc {ppc}: MPM L1(vf) {err:.2e}, grid {grid_err['L1_vf']:.2e}")
+    assert err <= OFF_FACE
+    assert grid_err["L1_vf"] > 1e3 * OFF_FACE  # the set-up is one the grid cannot carry
+
+
 def vortex(method, n, cfl, **kw):
     return shared_run("vortex", method=method, nx=n, ny=n, cfl=cfl, **kw).summary["errors"]
 

@@ -89,9 +89,11 @@ def drop_outside(solver):
 
 
 def merge(solver, dt, first):
-    """Merging (§7): pieces that form a box, small particles, the cap (_pmerge.merge)."""
+    """Merging (§7): pieces that form a box, one state's boxes re-partitioned, small
+    particles, the cap (_pmerge.merge)."""
     g, P, spec = solver.state.geom, solver.part, solver.scene.particles
     merged = _pmerge.merge(P.kernel_arrays(), P.n, solver.ws.pwork, g.xn, g.yn, g.vol,
+                           solver.state.vf,
                            spec.merge_distance, spec.min_volume, spec.nmax,
                            solver.setup.hist_max, not g.planar)
     if merged:
