@@ -530,7 +530,7 @@ def merge(ParticleArrays P, Py_ssize_t n, ParticleWork W, double[::1] xn, double
                         y[p] = 0.5 * wy[p] if wy[p] > 0.0 else 0.25 * dyc
                     target = vol[p] / y[p]
                 area = wx[p] * wy[p]
-                if fabs(target - area) <= 1e-12 * area:
+                if fabs(target - area) <= FULL * area:
                     pass
                 elif area > 0.0 and target > 0.0:
                     fit = sqrt(target / area)
