@@ -34,7 +34,6 @@ def _fail(msg):
 
 
 def cmd_cases(args):
-    from . import cases
     if args.params:
         mod = cases.load_case(args.params)
         print(f"{args.params}: {cases.describe(mod)}")
@@ -53,7 +52,7 @@ def cmd_cases(args):
 
 
 def cmd_run(args):
-    from . import cases
+    from . import cases, parallel
     from .io import folder
     from .budget import check_budget
     from .checks import particle_invariants
@@ -66,7 +65,7 @@ def cmd_run(args):
             if given is not None:
                 raise SceneError(f"--restart: {flag} cannot be given (a restart continues the "
                                  f"run recorded in {args.restart} as it was set up)")
-        out = folder.run_folder(args.restart, restart=True)
+        out = parallel.root_decides(lambda: folder.run_folder(args.restart, restart=True))
         arrays, meta = folder.read_checkpoint(out)
         case = cases.restart_case(meta, float(arrays["_t"]), sets, where=out)
         del arrays
@@ -76,7 +75,8 @@ def cmd_run(args):
         case = cases.prepare(args.case, sets, args.method, args.particles)
         out = args.out if args.out is not None else Path("runs") / case.name
         if not args.explain:
-            out = folder.run_folder(out, overwrite=args.overwrite, dry=True)
+            out = parallel.root_decides(
+                lambda: folder.run_folder(out, overwrite=args.overwrite, dry=True))
     scene = case.scene
     if args.explain:
         from .solver import Solver, resolve_effects

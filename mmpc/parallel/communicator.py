@@ -131,3 +131,24 @@ def root_failed(msg: str):
     if w.comm is not None and not _checked:
         _checked = True
         w.comm.bcast(msg, root=0)
+
+
+def root_decides(fn):
+    """fn() (a run folder's checks: its lock, its files) on rank 0 alone, its value or its
+    refusal (SceneError, one line) every rank's: the other ranks must not look at a folder
+    rank 0 may already hold (they would see its lock and refuse). With one process fn()."""
+    w = world()
+    if w.comm is None:
+        return fn()
+    if w.root:
+        try:
+            value = fn()
+        except SceneError as e:
+            w.comm.bcast((False, str(e)), root=0)
+            raise
+        w.comm.bcast((True, value), root=0)
+        return value
+    ok, value = w.comm.bcast(None, root=0)
+    if not ok:
+        raise SceneError(value)
+    return value
