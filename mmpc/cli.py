@@ -34,6 +34,7 @@ def _fail(msg):
 
 
 def cmd_cases(args):
+    from . import cases
     if args.params:
         mod = cases.load_case(args.params)
         print(f"{args.params}: {cases.describe(mod)}")
