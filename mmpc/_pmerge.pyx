@@ -3,7 +3,7 @@
 # mass, energy and volume, and the merged box has the union's area-weighted first and second
 # moments (its centre and widths), so a merge moves no material's centroid.
 
-from libc.math cimport fabs, sqrt
+from libc.math cimport fabs, fmax, fmin, sqrt
 
 from mmpc._particles cimport ParticleArrays, ParticleWork, bucket_cells
 
@@ -150,7 +150,7 @@ cdef enum:
     MAXR = 48
 cdef double SNAP = 1e-8
 cdef double SAME = 1e-9
-# a cell whose fraction of a material is within this of 1 is full of it (as mmpc.seeding.FULL)
+# a box whose area is its volume within this (relative) keeps its shape in step 3
 cdef double FULL = 1e-9
 
 
@@ -244,9 +244,18 @@ cdef Py_ssize_t _repartition(Py_ssize_t* idx, int n, double xlo, double xhi, dou
     cdef double by1[MAXR]
     cdef int a, b, j, nx, ny, nb = 0, top = 0, r, same, any_prev
     cdef double tx = SNAP * (xhi - xlo), ty = SNAP * (yhi - ylo), V = 0.0, M = 0.0, E = 0.0, meas, msum = 0.0
-    cdef Py_ssize_t p
+    cdef Py_ssize_t p, q
     if n < 2 or n > MAXR:
         return 0
+    for a in range(n):  # overlapping boxes (more than a snap's width both ways): no slabs
+        p = idx[a]
+        for b in range(a + 1, n):
+            q = idx[b]
+            if fmin(x[p] + 0.5 * wx[p], x[q] + 0.5 * wx[q]) - \
+                    fmax(x[p] - 0.5 * wx[p], x[q] - 0.5 * wx[q]) > tx and \
+                    fmin(y[p] + 0.5 * wy[p], y[q] + 0.5 * wy[q]) - \
+                    fmax(y[p] - 0.5 * wy[p], y[q] - 0.5 * wy[q]) > ty:
+                return 0
     for a in range(n):
         p = idx[a]
         xs[2 * a] = x[p] - 0.5 * wx[p]
@@ -336,18 +345,17 @@ cdef Py_ssize_t _repartition(Py_ssize_t* idx, int n, double xlo, double xhi, dou
 
 
 def merge(ParticleArrays P, Py_ssize_t n, ParticleWork W, double[::1] xn, double[::1] yn,
-          double[:, ::1] cvol, double[:, :, ::1] vf, double dist, double vmin, int nmax,
-          int[::1] hmax, bint rz):
+          double[:, ::1] cvol, double dist, double vmin, int nmax,
+          int[::1] hmax, bint rz, bint joins=True):
     """Merging (§7) cell by cell, of the particles 0..n-1 of P (W: scratch, the particles
     bucketed by cell key pk * NX + pi; cvol (NY, NX) the cell volumes, xn, yn the nodes).
 
     1. Pieces of one particle (one lineage: a mother and her daughters) merge when together, or
        two of them, they form a box (BOX_TOL): what a split cut apart is joined again, and a
        merge never smears a piece over where the material is not.
-    1b. A material's particles of one state (SAME) in a cell become one box, the cell, where
-       the material fills it (vf (nmat, NY, NX) >= 1 - FULL) with no other particle there; else
-       they are re-partitioned into the fewest slabs of their union where their boxes do not
-       overlap (_repartition): joins across lineages that change neither geometry nor state.
+    1b. A material's particles of one state (SAME) in a cell whose boxes do not overlap are
+       re-partitioned into the fewest slabs of their union (_repartition): joins across
+       lineages that change neither shape nor state.
     2. A particle smaller than vmin of the cell volume, or the smallest of a material holding
        more than nmax particles in the cell, merges with the particle of its material whose
        union smears the least area (_pair_cost); with dist > 0 also any two closer than dist
@@ -356,13 +364,15 @@ def merge(ParticleArrays P, Py_ssize_t n, ParticleWork W, double[::1] xn, double
        thermodynamics changes the volume, the strain the box), its widths at most the cell's,
        and in r-z it stays off the axis (y >= wy / 2).
 
+    joins: step 1b (MPM); classical PIC skips it.
+
     A merged-away particle gets vol = 0 (compacted by the caller). History (P.h, hmax): max or
     mass-weighted. Returns the number merged away."""
     cdef Py_ssize_t NX = cvol.shape[1]
     cdef Py_ssize_t c, nk = cvol.shape[0] * NX, a, b, p, q, k, i, merged = 0, count, s, g, surv
     cdef long root
     cdef double target, area, fit, dxc, dyc
-    cdef int again, alone
+    cdef int again
     cdef Py_ssize_t idx[MAXR]
     cdef Mom M
     cdef Box B
@@ -436,40 +446,29 @@ def merge(ParticleArrays P, Py_ssize_t n, ParticleWork W, double[::1] xn, double
                             _merge_pair(p, q, x, y, wx, wy, vol, rho, e, pid, lin, ph, hmax)
                             merged += 1
                             again = 1
-            # 1b. each material's particles of one state: one box where they fill the cell
-            # alone, else the fewest slabs of their union (_repartition)
-            for a in range(start[c], start[c + 1]):
+            # 1b. each material's particles of one state: the fewest slabs of their union
+            # (_repartition); not for classical PIC (joins False), whose particles are points
+            # that move whole
+            for a in range(start[c], start[c + 1] if joins else start[c]):
                 p = order[a]
                 if vol[p] <= 0.0:
                     continue
                 # p's material's particles, p first, each of p's state (else none)
                 idx[0] = p
                 g = 1
-                alone = 1
                 for b in range(start[c], start[c + 1]):
                     q = order[b]
-                    if vol[q] <= 0.0 or q == p:
+                    if vol[q] <= 0.0 or q == p or mat[q] != mat[p]:
                         continue
-                    if mat[q] != mat[p]:
-                        alone = 0
-                    elif g < MAXR and _same_state(p, q, rho, e, ph):
+                    if g < MAXR and _same_state(p, q, rho, e, ph):
                         idx[g] = q
                         g += 1
                     else:
                         g = MAXR + 1
                         break
-                if g < 2 or g > MAXR:
-                    continue
-                if alone and vf[mat[p], k, i] >= 1.0 - FULL:
-                    for b in range(1, g):
-                        _absorb(p, idx[b], vol, rho, e, ph, hmax)
-                        merged += 1
-                    x[p] = 0.5 * (xn[i] + xn[i + 1])
-                    y[p] = 0.5 * (yn[k] + yn[k + 1])
-                    wx[p] = dxc
-                    wy[p] = dyc
-                else:
-                    merged += _repartition(idx, g, xn[i], xn[i + 1], yn[k], yn[k + 1], rz, x, y, wx, wy, vol, rho, e)
+                if 2 <= g <= MAXR:
+                    merged += _repartition(idx, g, xn[i], xn[i + 1], yn[k], yn[k + 1], rz,
+                                           x, y, wx, wy, vol, rho, e)
             # 2. small particles, close pairs (dist > 0), then the cap per material
             for a in range(start[c], start[c + 1]):
                 p = order[a]

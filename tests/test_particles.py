@@ -85,20 +85,21 @@ def test_translation_cuts_boxes_exactly_and_merges_them_back():
     assert heavy_volumes(h) == pytest.approx([0.0, 0.4, 0.6], abs=ROUND)
 
 
-def merge_kernel(x, y, wx, wy, vol, lin, pid=None, vmin=1e-6, nmax=16):
-    """_pmerge.merge on particles of one material in the unit cell (cell key 0)."""
+def merge_kernel(x, y, wx, wy, vol, lin, pid=None, vmin=1e-6, nmax=16, e=None, joins=True):
+    """_pmerge.merge on particles of one material in the unit cell (cell key 0); e: their
+    specific energies (default 0, 1, 2, ...: each its own state); joins: step 1b (MPM)."""
     from mmpc import _particles, _pmerge
     from mmpc.particles import ParticleStore
     n = len(x)
     P = ParticleStore(cap=n)
-    P.add(x=x, y=y, wx=wx, wy=wy, pk=0, pi=0, mat=0, vol=vol, rho=2.0, e=np.arange(n))
+    P.add(x=x, y=y, wx=wx, wy=wy, pk=0, pi=0, mat=0, vol=vol, rho=2.0,
+          e=np.arange(n) if e is None else e)
     if pid is not None:
         P.pid[:] = pid
     P.lin[:] = lin
     _pmerge.merge(P.kernel_arrays(), n, _particles.ParticleWork(1, 1, (1, 1)),
-                  np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones((1, 1)),
-                  np.zeros((1, 1, 1)), 0.0, vmin, nmax,
-                  np.zeros(0, np.int32), False)
+                  np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones((1, 1)), 0.0, vmin, nmax,
+                  np.zeros(0, np.int32), False, joins)
     x, y, wx, wy, vol, pid, e = P.x, P.y, P.wx, P.wy, P.vol, P.pid, P.e
     keep = vol > 0
     return dict(x=x[keep], y=y[keep], wx=wx[keep], wy=wy[keep], vol=vol[keep], id=pid[keep],
@@ -118,6 +119,28 @@ def test_pieces_of_one_particle_merge_only_into_a_box():
     # pieces of different particles that happen to form a box stay apart
     r = merge_kernel([0.25, 0.75], [0.5, 0.5], [0.5, 0.5], [1, 1], [0.5, 0.5], [-1, -1])
     assert len(r["id"]) == 2
+
+
+def test_one_states_boxes_become_the_fewest_slabs_of_their_union():
+    # an L of three boxes of one state from three lineages ([0, 0.5] x [0, 0.5],
+    # [0.5, 1] x [0, 0.5], [0, 0.5] x [0.5, 1]): two slabs, the lower band whole and the
+    # upper band's run, the volume shared by area and the state kept
+    x, y, w = [0.25, 0.75, 0.25], [0.25, 0.25, 0.75], [0.5, 0.5, 0.5]
+    r = merge_kernel(x, y, w, w, [0.25] * 3, [-1] * 3, e=[3.0] * 3)
+    boxes = sorted(zip(r["x"], r["y"], r["wx"], r["wy"], r["vol"]), key=lambda b: b[1])
+    assert len(boxes) == 2
+    assert boxes[0] == pytest.approx((0.5, 0.25, 1.0, 0.5, 0.5))
+    assert boxes[1] == pytest.approx((0.25, 0.75, 0.5, 0.5, 0.25))
+    assert np.all(r["e"] == 3.0)
+    # the same boxes in two states (one energy differs): nothing joins across them
+    assert len(merge_kernel(x, y, w, w, [0.25] * 3, [-1] * 3, e=[3.0, 3.0, 4.0])["id"]) == 3
+    # boxes that overlap (by a tenth of the cell): not one union of slabs, they stay
+    r = merge_kernel([0.25, 0.65], [0.5, 0.5], [0.5, 0.5], [1, 1], [0.5, 0.5], [-1, -1],
+                     e=[3.0, 3.0])
+    assert len(r["id"]) == 2
+    # classical PIC (joins False): its points are never re-partitioned
+    assert len(merge_kernel(x, y, w, w, [0.25] * 3, [-1] * 3, e=[3.0] * 3,
+                            joins=False)["id"]) == 3
 
 
 def test_small_and_surplus_particles_merge_where_they_smear_least():

@@ -38,10 +38,11 @@ def test_cross_translation_is_exact_where_its_edges_fall_inside_cells(n, cfl, pp
     # The seeding gives each part-filled cell the exact sub-cell boxes of the arms, a split
     # cuts a box along the face, and the merge re-partitions one state's boxes into the
     # fewest slabs with the same volume and the same edges (docs/method.md, "Merging"): no
-    # step smears. What is left is round-off in the edge positions, accumulated over the
-    # 100-700 steps and amplified by the re-partition's snap (edges within 1e-8 of a cell
-    # width join the face). L1_vf is relative to the cross's area (7.36): 1e-10 of it is far
-    # under a thousandth of one cell's area at 100^2 (2e-6), so any smearing fails it
+    # step smears, and the error is the edge positions' round-off, ~1e-13 after the 100-700
+    # steps. The bound is the target 1e-10 (docs/decisions.md, "A merge that changes
+    # neither shape nor state": at the concave corners round-off is still amplified, to
+    # 7e-11 at 100^2, cfl 0.1, ppc 4). L1_vf is relative to the cross's area (7.36): 1e-10
+    # of it is far under a thousandth of one cell at 100^2 (2e-6), so any smearing fails it
     r = shared_run("cross", method="mpm", cfl=cfl, nx=n, ny=n, ppc=ppc)
     grid_err = shared_run("cross", method="grid", cfl=cfl, nx=n, ny=n).summary["errors"]
     err = r.summary["errors"]["L1_vf"]

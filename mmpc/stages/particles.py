@@ -93,9 +93,9 @@ def merge(solver, dt, first):
     particles, the cap (_pmerge.merge)."""
     g, P, spec = solver.state.geom, solver.part, solver.scene.particles
     merged = _pmerge.merge(P.kernel_arrays(), P.n, solver.ws.pwork, g.xn, g.yn, g.vol,
-                           solver.state.vf,
                            spec.merge_distance, spec.min_volume, spec.nmax,
-                           solver.setup.hist_max, not g.planar)
+                           solver.setup.hist_max, not g.planar,
+                           solver.scene.method == "mpm")
     if merged:
         P.keep(P.vol[:P.n] > 0)
 
