@@ -160,7 +160,10 @@ cdef inline bint _near(double a, double b) noexcept nogil:
 
 cdef inline bint _same_state(Py_ssize_t p, Py_ssize_t q, double[::1] rho, double[::1] e,
                              double[:, ::1] ph) noexcept nogil:
-    """p and q hold one thermodynamic state and one history (to SAME)."""
+    """p and q hold one thermodynamic state and one history (to SAME): a join across
+    lineages must not blend what the particles record (a label joined every step diffuses
+    as a grid field would; docs/decisions.md, "A merge that changes neither shape nor
+    state")."""
     cdef Py_ssize_t v
     if not (_near(rho[p], rho[q]) and _near(e[p], e[q])):
         return False
@@ -221,7 +224,8 @@ cdef inline void _to_faces(double* rep, int m, double lo, double hi, double tol)
 cdef Py_ssize_t _repartition(Py_ssize_t* idx, int n, double xlo, double xhi, double ylo,
                              double yhi, bint rz,
                              double[::1] x, double[::1] y, double[::1] wx, double[::1] wy,
-                             double[::1] vol, double[::1] rho, double[::1] e) noexcept nogil:
+                             double[::1] vol, double[::1] rho, double[::1] e,
+                             double[:, ::1] ph, int[::1] hmax) noexcept nogil:
     """Particles idx[0:n] of one material and one state in a cell, whose boxes do not overlap,
     as the fewest horizontal slabs of their union: the union cut at every box's lower and upper
     edge into bands, a band's covered runs along x, and bands with the same runs stacked into
@@ -243,8 +247,9 @@ cdef Py_ssize_t _repartition(Py_ssize_t* idx, int n, double xlo, double xhi, dou
     cdef double by0[MAXR]
     cdef double by1[MAXR]
     cdef int a, b, j, nx, ny, nb = 0, top = 0, r, same, any_prev
-    cdef double tx = SNAP * (xhi - xlo), ty = SNAP * (yhi - ylo), V = 0.0, M = 0.0, E = 0.0, meas, msum = 0.0
-    cdef Py_ssize_t p, q
+    cdef double tx = SNAP * (xhi - xlo), ty = SNAP * (yhi - ylo), V = 0.0, M = 0.0, E = 0.0
+    cdef double meas, msum = 0.0, H
+    cdef Py_ssize_t p, q, v
     if n < 2 or n > MAXR:
         return 0
     for a in range(n):  # overlapping boxes (more than a snap's width both ways): no slabs
@@ -321,6 +326,18 @@ cdef Py_ssize_t _repartition(Py_ssize_t* idx, int n, double xlo, double xhi, dou
         V += vol[p]
         M += rho[p] * vol[p]
         E += rho[p] * vol[p] * e[p]
+    for v in range(ph.shape[0]):  # the slabs' history: the group's (equal to SAME)
+        H = ph[v, idx[0]] if hmax[v] else 0.0
+        for a in range(n):
+            p = idx[a]
+            if hmax[v]:
+                H = fmax(H, ph[v, p])
+            elif M > 0.0:
+                H += ph[v, p] * rho[p] * vol[p] / M
+            else:
+                H = ph[v, p]
+        for a in range(nb):
+            ph[v, idx[a]] = H
     for a in range(nb):
         meas = (bx1[a] - bx0[a]) * (by1[a] - by0[a])
         if rz:
@@ -468,7 +485,7 @@ def merge(ParticleArrays P, Py_ssize_t n, ParticleWork W, double[::1] xn, double
                         break
                 if 2 <= g <= MAXR:
                     merged += _repartition(idx, g, xn[i], xn[i + 1], yn[k], yn[k + 1], rz,
-                                           x, y, wx, wy, vol, rho, e)
+                                           x, y, wx, wy, vol, rho, e, ph, hmax)
             # 2. small particles, close pairs (dist > 0), then the cap per material
             for a in range(start[c], start[c + 1]):
                 p = order[a]

@@ -83,15 +83,17 @@ def test_a_remnant_drawn_on_at_both_faces_keeps_its_mass():
 
 
 def test_pic_fills_a_cell_its_particles_leave_with_its_void():
-    """The 1e4 square under PIC: whole particles leave cells of pure heavy gas with nothing to
-    fill them (their fractions summed to 0 before). The volume they leave is PIC's void, a
-    material of its own; the fractions sum to 1 after every step (`check`)."""
+    """Under PIC whole particles leave cells with nothing to fill them (the blast at 40²: the
+    hot sphere's particles, few and fast; the 1e4 square did so while its seeding was a
+    staircase, and no longer does now that a part-filled cell is seeded with its exact
+    boxes). The volume they leave is PIC's void, a material of its own; the fractions sum to
+    1 after every step (`check`), and the void holds no mass."""
     seen = []
 
     def each(h):
         particle_invariants(h)
         seen.append(h.state.vf[h.scene.material_index("pic_void")].max())
-    r = run_case("square", method="pic", ratio=1e4, nx=40, ny=40, t_end=3.0, on_step=each)
+    r = run_case("blast", method="pic", nx=40, ny=40, on_step=each)
     names = [m["name"] for m in r.summary["materials"]]
     assert names[-1] == "pic_void" and r.summary["materials"][-1]["mass"] == 0.0
     assert max(seen) > 0.0  # the case does empty cells: the void was needed

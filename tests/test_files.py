@@ -134,12 +134,26 @@ def test_the_last_output_time_is_t_end_exactly():
         assert all(a < b for a, b in zip(times, times[1:]))
 
 
-@pytest.mark.xfail(strict=True, reason="docs/defects.md: a few particle centres end a step "
-                   "outside their cell (up to ~0.2 of a cell at 16^2)")
-def test_particle_centres_lie_in_their_cells(cross_run):
+@pytest.fixture(scope="module")
+def vortex_run(tmp_path_factory):
+    """A small MPM rotating disc, one output (a few seconds)."""
+    out = tmp_path_factory.mktemp("files") / "vortex"
+    r = mmpc("run", "vortex", "--quiet", "--out", str(out), "--set", "nx=32", "--set", "ny=32",
+             "--set", "outputs=1")
+    assert r.returncode == 0, r.stderr
+    return out
+
+
+@pytest.mark.parametrize("which", [
+    "cross",  # translation: every box is where the painted shape is (docs/method.md, "Merging")
+    pytest.param("vortex", marks=pytest.mark.xfail(
+        strict=True, reason="docs/defects.md: a few particle centres end a step outside "
+                            "their cell (25 of 1,367 in the disc at 32^2)"))])
+def test_particle_centres_lie_in_their_cells(which, request):
     from mmpc.io import read_grid, read_points, read_series
-    g = read_grid(read_series(cross_run)[-1][1])
-    p = read_points(read_series(cross_run, part=1)[-1][1])
+    run = request.getfixturevalue(f"{which}_run")
+    g = read_grid(read_series(run)[-1][1])
+    p = read_points(read_series(run, part=1)[-1][1])
     x, y, i, j = g["x"], g["y"], p["cell_i"], p["cell_j"]
     assert np.all((p["x"] >= x[i]) & (p["x"] <= x[i + 1]))
     assert np.all((p["y"] >= y[j]) & (p["y"] <= y[j + 1]))

@@ -114,15 +114,29 @@ def test_history_mass_integral_conserved_and_labels_follow_the_flow(coverage):
 
 
 def test_conservation_untouched_by_history():
-    # the particle conservation test's figures with every history variable on: bit-identical
-    # state, since history never feeds back into the flow
+    # the particle conservation test's figures with every history variable on. History never
+    # enters the equations, but the merge joins pieces across lineages only where their
+    # history agrees (a join would blend what they record: docs/decisions.md, "A merge that
+    # changes neither shape nor state"), so the runs keep different pieces apart. Each join
+    # is exact; what differs is which pieces later reach the cap. Both runs conserve, and the
+    # difference between them is a small part of the method's own error against the exact
+    # solution (a tenth: were history feeding the flow, the difference would be of the
+    # error's size)
     all_h = "peak_pressure,peak_density,burn_fraction,peak_cell_pressure,origin_x,origin_y"
     a = shared_run("shock1d", method="mpm", nx=60)  # (checked after every step)
     b = shared_run("shock1d", method="mpm", nx=60, history=all_h)
-    assert np.array_equal(a.state.rho, b.state.rho)
-    assert np.array_equal(a.state.e, b.state.e)
-    Pa, Pb = a.solver.part, b.solver.part
-    assert Pa.n == Pb.n and np.array_equal(Pa.vol[:Pa.n], Pb.vol[:Pb.n])
+    for r in (a, b):
+        for m in r.summary["materials"]:
+            assert abs(m["mass"] - (m["mass0"] - sum(m["mass_out"].values()))) \
+                <= ROUND * m["mass0"]
+    g = a.state.geom
+    dx = np.diff(g.xn[g.interior_nodes[1]])
+    diff = np.sum(np.abs(a.state.rho[g.interior].mean(axis=0)
+                         - b.state.rho[g.interior].mean(axis=0)) * dx)
+    print(f"shock1d with and without history: L1 difference {diff:.4f}, L1 error "
+          f"{a.summary['errors']['L1_density']:.4f}")
+    assert diff <= 0.1 * a.summary["errors"]["L1_density"]
+    Pb = b.solver.part
     # (a peak need not bound the present value: a mass-weighted merge averages peaks by mass
     # while the merged pressure is volume-weighted, and the remap's kinetic-energy return
     # lands after the step's update)

@@ -122,10 +122,11 @@ def check_errors_fall(curve, problem, method, ppc):
     e = list(c.values())
     floor = {n: 0.0 for n in c}
     if problem == "cross" and method == "mpm-all":
-        # from 60^2 on the cross's edges are on grid lines and the translation is exact: round-off
-        # (growing with the number of steps), below any fall a refinement could show
-        assert all(c[n] <= 1e-12 for n in c if n >= 60)
-        floor = {n: 1e-12 for n in c}
+        # the translation is exact at every resolution, the cross's edges on grid lines or
+        # not (tests/test_transport.py): round-off, below any fall a refinement could show;
+        # the bound is the off-face one there
+        assert all(v <= 1e-10 for v in e), c
+        return
     if problem == "blast":
         from mmpc import cases
         fixed = S.PROBLEMS["blast"][4]
