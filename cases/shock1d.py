@@ -46,6 +46,15 @@ def shock_position(x_centres, rho, level=1.5):
     return float(x_centres[j] + f * (x_centres[j + 1] - x_centres[j]))
 
 
+def exact_line(p, x, t):
+    """The exact solution along x at time t (point values; `mmpc render` draws it): the driving
+    state behind the shock at x = 4 t, the cold gas at rest ahead."""
+    behind = np.asarray(x, float) < SHOCK_SPEED * t
+    return {"density": np.where(behind, 2.0, 1.0),
+            "pressure": np.where(behind, (GAMMA - 1.0) * 2.0 * 2.0, 0.0),
+            "specific_internal_energy": np.where(behind, 2.0, 0.0)}
+
+
 def analyse(state, scene):
     g = state.geom
     rho = state.rho[g.interior].mean(axis=0)

@@ -60,6 +60,20 @@ def profile(state, scene):
     return (mesh[1][:, 0] if mesh else g.yn[g.interior_nodes[0]]), rho[:, 0]
 
 
+def exact_line(p, x, t):
+    """The exact Riemann solution along the tube at time t (point values; `mmpc render` draws
+    it)."""
+    left, right = STATES[p.problem]
+    x = np.asarray(x, float)
+    if t <= 0.0:
+        rho = np.where(x < 0.5, left[0], right[0])
+        pr = np.where(x < 0.5, left[2], right[2])
+    else:
+        rho, _, pr, _ = riemann(*left, *right, GAMMA).sample((x - 0.5) / t)
+    return {"density": rho, "pressure": pr,
+            "specific_internal_energy": pr / ((GAMMA - 1.0) * rho)}
+
+
 def analyse(state, scene):
     edges, rho = profile(state, scene)
     left, right = STATES[scene.params.get("problem", "sod")]

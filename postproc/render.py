@@ -12,12 +12,18 @@ import numpy as np
 os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
 
 
-def _title(run_dir: Path, field: str, t: float) -> str:
-    """case, field, method and time (from summary.json, else the folder's name)."""
+def _meta(run_dir: Path) -> dict:
+    """summary.json (an interrupted run has none yet: {})."""
     try:
         meta = json.loads((run_dir / "summary.json").read_text())
-    except (OSError, ValueError):  # an interrupted run has none yet
-        meta = {}
+    except (OSError, ValueError):
+        return {}
+    return meta if isinstance(meta, dict) else {}
+
+
+def _title(run_dir: Path, field: str, t: float, meta=None) -> str:
+    """case, field, method and time (from summary.json, else the folder's name)."""
+    meta = _meta(run_dir) if meta is None else meta
     case = meta.get("case", run_dir.name)
     method = meta.get("method")
     return f"{case}: {field}" + (f" ({method})" if method else "") + f", t = {t:.4g}"
@@ -32,6 +38,44 @@ def _scalars(values, field):
         lo = max(pos.min(), 1e-4 * pos.max())
         return np.maximum(v, lo), True
     return v, False
+
+
+def exact_line(run_dir, meta=None):
+    """The exact solution a run's case provides, as `f(x, t) -> {field: values}` (point values
+    along the strip of a 1D run), or None (docs/decisions.md, "Exact solutions in pictures").
+    The case is the one the checkpoint records (its script, if unchanged since the run: its
+    sha256), its parameters the run's; the case provides `exact_line(p, x, t)`."""
+    from mmpc import cases
+    from mmpc.io.folder import CHECKPOINT
+    from mmpc.params import Params
+    run_dir = Path(run_dir)
+    meta = _meta(run_dir) if meta is None else meta
+    try:
+        with np.load(run_dir / CHECKPOINT) as z:  # only the metadata is read
+            ck = json.loads(bytes(z["__meta__"]).decode())
+    except Exception:
+        ck = {}
+    if ck.get("python_scene"):
+        return None
+    name = meta.get("case", ck.get("case"))
+    params = meta.get("params", ck.get("params"))
+    script = ck.get("script")
+    try:
+        if script:
+            if not Path(script).is_file() or cases.script_hash(script) != ck.get("script_sha256"):
+                return None  # changed or gone: its exact answer may not be this run's
+            mod = cases.load_case(script)
+        elif isinstance(name, str) and name in cases.list_cases():
+            mod = cases.load_case(name)
+        else:
+            return None
+    except Exception:  # a script that no longer loads draws no exact line
+        return None
+    fn = getattr(mod, "exact_line", None)
+    if not callable(fn) or not isinstance(params, dict):
+        return None
+    p = Params(str(name), params)
+    return lambda x, t: fn(p, x, t)
 
 
 def render_raster(run_dir, field="density", particles=False, out=None, size=(800, 800),
@@ -64,11 +108,13 @@ def render_raster(run_dir, field="density", particles=False, out=None, size=(800
         raise SceneError(f"--field: {field!r} is not in the snapshot, allowed one of "
                          f"{', '.join(allowed)}")
     x0, x1, y0, y1 = mesh.bounds[:4]
+    meta = _meta(run_dir)
     dims = mesh.dimensions
     ncell = sorted((dims[0] - 1, dims[1] - 1))
     if ncell[0] <= 4 and ncell[1] > 4 * ncell[0]:  # a 1D problem: a strip a few cells wide
         return _line_plot(mesh, pts if particles else None, field, on_particles,
-                          _title(run_dir, field, t), out, size)
+                          _title(run_dir, field, t, meta), out, size,
+                          exact=exact_line(run_dir, meta), t=t)
 
     import matplotlib
     matplotlib.use("Agg")
@@ -114,7 +160,7 @@ def render_raster(run_dir, field="density", particles=False, out=None, size=(800
     ax.set_aspect("equal")
     ax.set_xlabel("x")
     ax.set_ylabel("y")
-    ax.set_title(_title(run_dir, field, t), fontsize=10)
+    ax.set_title(_title(run_dir, field, t, meta), fontsize=10)
     from mpl_toolkits.axes_grid1 import make_axes_locatable
     cax = make_axes_locatable(ax).append_axes("right", size="4%", pad=0.15)
     norm = LogNorm(lo, hi) if log and lo > 0 else Normalize(lo, hi if hi > lo else lo + 1)
@@ -158,14 +204,18 @@ def _save(fig, out, dpi):
         raise SceneError(f"--out: cannot write {out} ({e.strerror})") from None
 
 
-def _line_plot(mesh, pts, field, on_particles, title, out, size):
-    """A 1D run: the field along the grid's long direction, the particles' values as dots."""
+def _line_plot(mesh, pts, field, on_particles, title, out, size, exact=None, t=None):
+    """A 1D run: the field along the grid's long direction, the particles' values as dots,
+    the case's exact solution (exact(x, t) -> {field: values}) as a black line when it has
+    this field."""
+    import sys
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     dims = mesh.dimensions
     axis = 0 if dims[0] >= dims[1] else 1
     centres = np.asarray(mesh.cell_centers().points)[:, axis]
+    lo, hi = mesh.bounds[2 * axis], mesh.bounds[2 * axis + 1]
     dpi = 100
     fig, ax = plt.subplots(figsize=(size[0] / dpi, size[1] / dpi), dpi=dpi)
     if not on_particles:
@@ -175,7 +225,21 @@ def _line_plot(mesh, pts, field, on_particles, title, out, size):
     if pts is not None and pts.n_points and field in pts.point_data:
         ax.plot(np.asarray(pts.points)[:, axis], np.asarray(pts[field]), ".", ms=2,
                 label="particles")
+    if exact is not None:
+        x = np.linspace(lo, hi, 2001)
+        try:
+            ex = exact(x, t)
+            y = None if not isinstance(ex, dict) or field not in ex else \
+                np.broadcast_to(np.asarray(ex[field], float), x.shape)
+        except Exception as e:  # the case's function: the picture is drawn without it
+            sys.stderr.write(f"mmpc: render: the case's exact_line failed ({type(e).__name__}: "
+                             f"{e}); drawn without the exact solution\n")
+            y = None
+        if y is not None:
+            ax.plot(x, y, "k-", lw=0.9, label="exact", zorder=1.5)
+    if len(ax.get_lines()) > 1:
         ax.legend()
+    ax.set_xlim(lo, hi)
     ax.set_xlabel("xy"[axis])
     ax.set_ylabel(field)
     ax.set_title(title, fontsize=10)

@@ -58,3 +58,84 @@ def test_export_xdmf_and_vtu_read_back_with_meshio(tmp_path):
     assert np.allclose(m.cell_data["density"][0], g["density"].ravel())
     # three grids, three particle clouds, and an index (.pvd) of each series
     assert len(files) > 2 and len(vt) == 8
+
+
+# ---- pictures a physicist reads (issue 29): exact line, window, r-z labels, particles, aspect
+
+def _capture(monkeypatch):
+    """Keep the figure render_raster draws (tests read its axes after it is written)."""
+    import importlib
+    figs = []
+    for name in ("postproc.render", "mmpc.postproc.render"):  # the tests' and the CLI's
+        r = importlib.import_module(name)
+
+        def keep(fig, out, dpi, save=r._save):
+            figs.append(fig)
+            save(fig, out, dpi)
+        monkeypatch.setattr(r, "_save", keep)
+    return figs
+
+
+def test_shock1d_line_plot_draws_the_cases_exact_solution(tmp_path, monkeypatch):
+    """The case's exact_line(p, x, t) is drawn beside the cells: rho 2 behind the shock at
+    x = 4 t = 40, 1 ahead."""
+    from postproc.render import render_raster
+    out = tmp_path / "run"
+    run_case("shock1d", out=out, method="grid", nx=50, outputs=1)
+    figs = _capture(monkeypatch)
+    render_raster(out, out=tmp_path / "s.png", size=(600, 400))
+    ax = figs[-1].axes[0]
+    lines = {ln.get_label(): ln for ln in ax.get_lines()}
+    assert "exact" in lines and "cells" in lines
+    x, y = (np.asarray(v, float) for v in lines["exact"].get_data())
+    assert x.min() <= 0.0 and x.max() >= 50.0
+    assert np.all(y[x < 39.9] == 2.0) and np.all(y[x > 40.1] == 1.0)
+    assert ax.get_xlabel() == "x"
+    # the picture: the exact line's black shows in the plot's interior (the jump at x = 40)
+    import matplotlib.image as mpimg
+    img = mpimg.imread(tmp_path / "s.png")[..., :3]
+    X0, Y0, X1, Y1 = ax.get_window_extent().extents
+    H = img.shape[0]
+    col = int(X0 + (X1 - X0) * 40.0 / 50.0)
+    strip = img[int(H - Y1) + 5:int(H - Y0) - 5, col - 2:col + 3]
+    dark = (strip.max(axis=-1) < 0.5).any(axis=1)  # rows with a dark grey-to-black pixel
+    assert dark.sum() > 0.5 * len(dark)  # a vertical black segment at the shock
+    # the exact pressure too; a field the case has no exact answer for: no line
+    render_raster(out, field="pressure", out=tmp_path / "p.png", size=(600, 400))
+    assert "exact" in [ln.get_label() for ln in figs[-1].axes[0].get_lines()]
+    render_raster(out, field="vf_gas", out=tmp_path / "v.png", size=(600, 400))
+    assert "exact" not in [ln.get_label() for ln in figs[-1].axes[0].get_lines()]
+
+
+def test_sod_line_plot_draws_the_exact_riemann_solution(tmp_path, monkeypatch):
+    from postproc.render import render_raster
+    out = tmp_path / "run"
+    run_case("sod", out=out, nx=64, outputs=1)
+    figs = _capture(monkeypatch)
+    render_raster(out, out=tmp_path / "s.png", size=(500, 400))
+    ln = [ln for ln in figs[-1].axes[0].get_lines() if ln.get_label() == "exact"]
+    assert ln
+    x, y = (np.asarray(v, float) for v in ln[0].get_data())
+    assert y[0] == 1.0 and y[-1] == 0.125 and 0.2 < y[len(y) // 2] < 0.5
+
+
+def test_exact_line_is_drawn_only_from_the_runs_own_unchanged_script(tmp_path, monkeypatch):
+    """A Python scene's run (no script) and a run whose script changed since draw no exact
+    line (the answer may not be this run's); the unchanged copy of a case script draws it."""
+    import shutil
+    from mmpc import run
+    from helpers import ROOT, prepare
+    from postproc.render import render_raster
+    figs = _capture(monkeypatch)
+
+    def labels(folder):
+        render_raster(folder, out=tmp_path / "x.png", size=(400, 300))
+        return [ln.get_label() for ln in figs[-1].axes[0].get_lines()]
+    run(prepare("shock1d", method="grid", nx=40, outputs=1).scene, tmp_path / "py")
+    assert "exact" not in labels(tmp_path / "py")
+    script = tmp_path / "my_shock.py"
+    shutil.copy(ROOT / "cases" / "shock1d.py", script)
+    run_case(str(script), out=tmp_path / "s", method="grid", nx=40, outputs=1)
+    assert "exact" in labels(tmp_path / "s")
+    script.write_text(script.read_text() + "\n# changed\n")
+    assert "exact" not in labels(tmp_path / "s")
