@@ -29,6 +29,12 @@ def _title(run_dir: Path, field: str, t: float, meta=None) -> str:
     return f"{case}: {field}" + (f" ({method})" if method else "") + f", t = {t:.4g}"
 
 
+def axis_names(meta: dict):
+    """The names of the grid's x and y: an axisymmetric (r-z) run's x is the axis z and its y
+    the radius r."""
+    return ("z", "r") if meta.get("geometry") == "axisymmetric" else ("x", "y")
+
+
 def _scalars(values, field):
     """The values and whether to show them on a log scale: a history variable such as
     peak_pressure spans decades (r^-3): the top 4 decades of the positive values."""
@@ -109,11 +115,12 @@ def render_raster(run_dir, field="density", particles=False, out=None, size=(800
                          f"{', '.join(allowed)}")
     x0, x1, y0, y1 = mesh.bounds[:4]
     meta = _meta(run_dir)
+    names = axis_names(meta)
     dims = mesh.dimensions
     ncell = sorted((dims[0] - 1, dims[1] - 1))
     if ncell[0] <= 4 and ncell[1] > 4 * ncell[0]:  # a 1D problem: a strip a few cells wide
         return _line_plot(mesh, pts if particles else None, field, on_particles,
-                          _title(run_dir, field, t, meta), out, size,
+                          _title(run_dir, field, t, meta), out, size, names,
                           exact=exact_line(run_dir, meta), t=t)
 
     import matplotlib
@@ -158,8 +165,8 @@ def render_raster(run_dir, field="density", particles=False, out=None, size=(800
     ax = fig.add_subplot()
     ax.imshow(img, extent=(x0, x1, y0, y1), origin="upper", interpolation="nearest")
     ax.set_aspect("equal")
-    ax.set_xlabel("x")
-    ax.set_ylabel("y")
+    ax.set_xlabel(names[0])
+    ax.set_ylabel(names[1])
     ax.set_title(_title(run_dir, field, t, meta), fontsize=10)
     from mpl_toolkits.axes_grid1 import make_axes_locatable
     cax = make_axes_locatable(ax).append_axes("right", size="4%", pad=0.15)
@@ -204,7 +211,8 @@ def _save(fig, out, dpi):
         raise SceneError(f"--out: cannot write {out} ({e.strerror})") from None
 
 
-def _line_plot(mesh, pts, field, on_particles, title, out, size, exact=None, t=None):
+def _line_plot(mesh, pts, field, on_particles, title, out, size, names=("x", "y"),
+               exact=None, t=None):
     """A 1D run: the field along the grid's long direction, the particles' values as dots,
     the case's exact solution (exact(x, t) -> {field: values}) as a black line when it has
     this field."""
@@ -240,7 +248,7 @@ def _line_plot(mesh, pts, field, on_particles, title, out, size, exact=None, t=N
     if len(ax.get_lines()) > 1:
         ax.legend()
     ax.set_xlim(lo, hi)
-    ax.set_xlabel("xy"[axis])
+    ax.set_xlabel(names[axis])
     ax.set_ylabel(field)
     ax.set_title(title, fontsize=10)
     fig.tight_layout()

@@ -1,5 +1,6 @@
 """Off-screen rendering: the picture exists, has the asked size and is not blank."""
 import numpy as np
+import pytest
 
 from helpers import run_case
 
@@ -139,3 +140,26 @@ def test_exact_line_is_drawn_only_from_the_runs_own_unchanged_script(tmp_path, m
     assert "exact" in labels(tmp_path / "s")
     script.write_text(script.read_text() + "\n# changed\n")
     assert "exact" not in labels(tmp_path / "s")
+
+
+@pytest.fixture(scope="module")
+def blast_run(tmp_path_factory):
+    """The blast (r-z) at 32 x 32 to t = 100 under MPM with peak_pressure on its particles:
+    its wave fills about 1 % of the box."""
+    out = tmp_path_factory.mktemp("blast") / "run"
+    res = run_case("blast", out=out, nx=32, ny=32, outputs=1, history="peak_pressure")
+    return out, res
+
+
+def test_axisymmetric_runs_are_labelled_z_and_r(blast_run, tmp_path, monkeypatch):
+    from postproc.render import render_raster
+    out, _ = blast_run
+    figs = _capture(monkeypatch)
+    render_raster(out, out=tmp_path / "d.png", size=(400, 400))
+    ax = figs[-1].axes[0]
+    assert (ax.get_xlabel(), ax.get_ylabel()) == ("z", "r")
+    planar = tmp_path / "cross"
+    run_case("cross", out=planar, method="grid", nx=16, ny=16, outputs=1)
+    render_raster(planar, out=tmp_path / "c.png", size=(400, 400))
+    ax = figs[-1].axes[0]
+    assert (ax.get_xlabel(), ax.get_ylabel()) == ("x", "y")
