@@ -86,8 +86,8 @@ def exact_line(run_dir, meta=None):
 
 def render_raster(run_dir, field="density", particles=False, out=None, size=(800, 800),
                   cmap="viridis"):
-    """Render `field` of the last snapshot in run_dir to a PNG of `size` pixels; return its
-    path. A field of the particles (a history variable such as peak_pressure) colours the
+    """Render `field` of the last snapshot in run_dir to a PNG that fits in `size` pixels
+    (the figure follows the picture's aspect); return its path. A field of the particles (a history variable such as peak_pressure) colours the
     particles over the grid's density in grey."""
     from mmpc.scene import SceneError
     from .export import run_series, _particle_files
@@ -173,10 +173,29 @@ def render_raster(run_dir, field="density", particles=False, out=None, size=(800
     norm = LogNorm(lo, hi) if log and lo > 0 else Normalize(lo, hi if hi > lo else lo + 1)
     cb = fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=cmap), cax=cax)
     cb.set_label(field + (" (log)" if log else ""))
-    fig.tight_layout()
+    _fit_figure(fig, size, dpi)
     _save(fig, out, dpi)
     plt.close(fig)
     return out
+
+
+def _fit_figure(fig, size, dpi, min_px=150):
+    """Lay the figure out, then shrink the dimension the equal-aspect picture leaves partly
+    empty, so the figure follows the window's aspect within `size`."""
+    fig.tight_layout()
+    for _ in range(2):
+        fig.canvas.draw()
+        tb = fig.get_tightbbox(fig.canvas.get_renderer())
+        w, h = fig.get_size_inches()
+        ex_w, ex_h = w - tb.width, h - tb.height
+        if abs(ex_w - ex_h) * dpi < 2:
+            break
+        if ex_w > ex_h:
+            w = max(min_px / dpi, w - (ex_w - ex_h))
+        else:
+            h = max(min_px / dpi, h - (ex_h - ex_w))
+        fig.set_size_inches(w, h)
+        fig.tight_layout()
 
 
 def _out_path(out, run_dir, field) -> Path:

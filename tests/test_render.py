@@ -1,4 +1,5 @@
-"""Off-screen rendering: the picture exists, has the asked size and is not blank."""
+"""Off-screen rendering: the picture exists, fits the asked size and is not blank; what a
+physicist reads in it (the exact solution, the window, r-z axes, particles, the aspect)."""
 import numpy as np
 import pytest
 
@@ -12,7 +13,8 @@ def test_density_raster_png(tmp_path):
     png = render_raster(out, out=tmp_path / "d.png", size=(320, 240))
     import matplotlib.image as mpimg
     img = mpimg.imread(png)
-    assert img.shape[:2] == (240, 320)
+    # a square domain in a 320 x 240 request: the height is the limit, the width follows
+    assert img.shape[0] == 240 and 240 <= img.shape[1] <= 320
     assert img[..., :3].std() > 0.05  # not blank: a blast wave on a background
 
 
@@ -163,3 +165,24 @@ def test_axisymmetric_runs_are_labelled_z_and_r(blast_run, tmp_path, monkeypatch
     render_raster(planar, out=tmp_path / "c.png", size=(400, 400))
     ax = figs[-1].axes[0]
     assert (ax.get_xlabel(), ax.get_ylabel()) == ("x", "y")
+
+
+def test_figure_follows_the_domains_aspect(tmp_path):
+    """A 7 : 3 domain in an 800 x 800 request: the figure is 800 wide and about 3/7 as tall,
+    not half white."""
+    import mmpc
+    import matplotlib.image as mpimg
+    from mmpc import (Circle, Control, Effects, Everywhere, Grid, IdealGas, Material, Region,
+                      Scene)
+    from postproc.render import render_raster
+    scene = Scene(grid=Grid(0, 7, 0, 3, 28, 12), materials=[Material("a", IdealGas(1.4)),
+                                                            Material("b", IdealGas(1.4))],
+                  regions=[Region(Everywhere(), "a", 1.0, velocity=(1.0, 0.0)),
+                           Region(Circle(2.0, 1.5, 1.0), "b", 3.0, velocity=(1.0, 0.0))],
+                  control=Control(t_end=0.1, outputs=1), effects=Effects(gas_dynamics=False))
+    mmpc.run(scene, tmp_path / "run")
+    png = render_raster(tmp_path / "run", out=tmp_path / "d.png", size=(800, 800))
+    img = mpimg.imread(png)[..., :3]
+    assert img.shape[1] == 800 and 250 < img.shape[0] < 500
+    white_rows = (img.min(axis=(1, 2)) > 0.99).mean()
+    assert white_rows < 0.2
