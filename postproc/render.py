@@ -84,11 +84,25 @@ def exact_line(run_dir, meta=None):
     return lambda x, t: fn(p, x, t)
 
 
+def thin(x, y, block, offset=0.0):
+    """Indices (ascending) of at most one particle per block x block square (the first one in
+    it), the squares starting `offset` before the smallest coordinates: more particles than
+    the picture's pixels can tell apart are drawn as one per square."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    if x.size == 0:
+        return np.zeros(0, np.int64)
+    i = np.floor((x - x.min() + offset) / block).astype(np.int64)
+    j = np.floor((y - y.min() + offset) / block).astype(np.int64)
+    _, idx = np.unique(i * (j.max() + 1) + j, return_index=True)
+    return np.sort(idx)
+
+
 def render_raster(run_dir, field="density", particles=False, out=None, size=(800, 800),
                   cmap="viridis"):
     """Render `field` of the last snapshot in run_dir to a PNG that fits in `size` pixels
-    (the figure follows the picture's aspect); return its path. A field of the particles (a history variable such as peak_pressure) colours the
-    particles over the grid's density in grey."""
+    (the figure follows the picture's aspect); return its path. A field of the particles (a
+    history variable such as peak_pressure) colours the particles over the grid's density in
+    grey."""
     from mmpc.scene import SceneError
     from .export import run_series, _particle_files
     run_dir = Path(run_dir)
@@ -138,17 +152,12 @@ def render_raster(run_dir, field="density", particles=False, out=None, size=(800
         pl.add_mesh(mesh, scalars="density", preference="cell", cmap="Greys",
                     show_scalar_bar=False)
         vals, log = _scalars(pts[field], field)
-        pts["_c"] = vals
         lo, hi = float(vals.min()), float(vals.max())
-        pl.add_mesh(pts, scalars="_c", cmap=cmap, point_size=4, log_scale=log,
-                    clim=(lo, hi), render_points_as_spheres=False, show_scalar_bar=False)
     else:
         vals, log = np.asarray(mesh.cell_data[field], float), False
         lo, hi = float(vals.min()), float(vals.max())
         pl.add_mesh(mesh, scalars=field, preference="cell", cmap=cmap, clim=(lo, hi),
                     show_scalar_bar=False)
-        if particles and pts.n_points:
-            pl.add_mesh(pts, color="white", point_size=3, render_points_as_spheres=False)
     pl.view_xy()
     cam = pl.camera
     cam.parallel_projection = True
@@ -174,9 +183,79 @@ def render_raster(run_dir, field="density", particles=False, out=None, size=(800
     cb = fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=cmap), cax=cax)
     cb.set_label(field + (" (log)" if log else ""))
     _fit_figure(fig, size, dpi)
+    if particles and pts.n_points:
+        if on_particles:
+            colours = vals
+        elif field in pts.point_data:
+            colours = np.asarray(pts[field], float)
+        else:
+            colours = None
+        _draw_particles(ax, pts, colours, on_particles, norm, cmap, (x0, x1, y0, y1), dpi)
     _save(fig, out, dpi)
     plt.close(fig)
     return out
+
+
+TILE_PX, DOT_PX = 2, 6  # the pixels a particle needs, drawn as a tile or as a dot
+
+
+def _draw_particles(ax, pts, colours, tiles, norm, cmap, window, dpi):
+    """The particles in the window (docs/decisions.md, "Pictures: particles").
+
+    tiles (a field of the particles): each particle is its box (box_width_x x box_width_y
+    about it), at least TILE_PX pixels, coloured by its value; dots (over a cell field): a
+    third of the particles' spacing (2 to 8 pixels), coloured by the particle's own value of
+    the field (by material when it has none), rimmed black on light colours and white on dark
+    ones. More particles than one per TILE_PX^2 (DOT_PX^2) pixels are thinned to one per
+    square a whole number of their spacing wide, the squares centred on the lattice the
+    particles start on (no moire on an undisturbed lattice)."""
+    import matplotlib
+    from matplotlib.collections import PolyCollection
+    x0, x1, y0, y1 = window
+    xy = np.asarray(pts.points)[:, :2]
+    sel = np.nonzero((xy[:, 0] >= x0) & (xy[:, 0] <= x1)
+                     & (xy[:, 1] >= y0) & (xy[:, 1] <= y1))[0]
+    if sel.size == 0:
+        return None
+    box = ax.get_window_extent()
+    ppu = box.width / (x1 - x0)  # pixels per unit (equal aspect)
+    if "box_width_x" in pts.point_data and "box_width_y" in pts.point_data:
+        bw = np.stack([np.asarray(pts["box_width_x"], float),
+                       np.asarray(pts["box_width_y"], float)], axis=1)
+    else:
+        bw = np.full((len(xy), 2), np.sqrt((x1 - x0) * (y1 - y0) / sel.size))
+    spacing = float(np.median(np.sqrt(bw[sel, 0] * bw[sel, 1])))
+    if not spacing > 0:
+        spacing = float(np.sqrt((x1 - x0) * (y1 - y0) / sel.size))
+    least = TILE_PX if tiles else DOT_PX
+    keep, block = sel, spacing
+    if sel.size > box.width * box.height / least ** 2:
+        block = spacing * np.ceil(least / (spacing * ppu))
+        keep = sel[thin(xy[sel, 0], xy[sel, 1], block, offset=0.5 * spacing)]
+    if colours is not None:
+        c = np.asarray(colours, float)[keep]
+        rgba = matplotlib.colormaps[cmap](norm(c))
+    else:
+        c = np.asarray(pts["material"], float)[keep] if "material" in pts.point_data \
+            else np.zeros(keep.size)
+        rgba = matplotlib.colormaps["tab10"](c.astype(int) % 10)
+    if tiles:
+        w = np.maximum(bw[keep], max(block if keep.size < sel.size else 0.0, least / ppu))
+        cx, cy = xy[keep, 0], xy[keep, 1]
+        hx, hy = 0.5 * w[:, 0], 0.5 * w[:, 1]
+        verts = np.stack([np.stack([cx - hx, cy - hy], 1), np.stack([cx + hx, cy - hy], 1),
+                          np.stack([cx + hx, cy + hy], 1), np.stack([cx - hx, cy + hy], 1)],
+                         axis=1)
+        coll = PolyCollection(verts, facecolors=rgba, edgecolors="none", linewidths=0,
+                              antialiased=False, label="particles")
+        ax.add_collection(coll)
+        return coll
+    d = float(np.clip(block * ppu / 3.0, 2.0, 8.0))  # pixels
+    lum = rgba[:, :3] @ np.array([0.299, 0.587, 0.114])
+    rim = np.where(lum[:, None] > 0.5, [[0.0, 0.0, 0.0, 1.0]], [[1.0, 1.0, 1.0, 1.0]])
+    pt = 72.0 / dpi  # points per pixel
+    return ax.scatter(xy[keep, 0], xy[keep, 1], s=(d * pt) ** 2, c=rgba, marker="o",
+                      linewidths=0.5 * pt, edgecolors=rim, label="particles")
 
 
 def _fit_figure(fig, size, dpi, min_px=150):

@@ -167,6 +167,72 @@ def test_axisymmetric_runs_are_labelled_z_and_r(blast_run, tmp_path, monkeypatch
     assert (ax.get_xlabel(), ax.get_ylabel()) == ("x", "y")
 
 
+def test_particles_thin_to_one_per_block_of_pixels():
+    from postproc.render import thin
+    # 256 x 256 particles on 200 x 200 pixels: one kept per 2 x 2 block
+    x, y = np.meshgrid(np.arange(256) * 200 / 256, np.arange(256) * 200 / 256)
+    keep = thin(x.ravel(), y.ravel(), 2.0)
+    assert len(keep) == 100 * 100 and np.all(np.diff(keep) > 0)
+    kx, ky = np.floor(x.ravel()[keep] / 2), np.floor(y.ravel()[keep] / 2)
+    assert len(set(zip(kx, ky))) == len(keep)
+    keep = thin(x.ravel(), y.ravel(), 0.5)  # finer than the particles: every one
+    assert len(keep) == x.size
+
+
+def test_peak_pressure_particles_tile_the_picture_instead_of_a_grey_lattice(blast_run,
+                                                                           tmp_path,
+                                                                           monkeypatch):
+    """Coloured squares sized to the particles' spacing: the grey density beneath hardly shows
+    (as 4 px dots on the lattice it showed between them, a grey pattern)."""
+    from postproc.render import render_raster
+    import matplotlib.image as mpimg
+    out, res = blast_run
+    figs = _capture(monkeypatch)
+    png = render_raster(out, field="peak_pressure", particles=True, out=tmp_path / "p.png",
+                        size=(500, 500))
+    ax = figs[-1].axes[0]
+    sc = [c for c in ax.collections if c.get_label() == "particles"]
+    assert len(sc) == 1
+    boxes = [p.vertices for p in sc[0].get_paths()]
+    assert 0 < len(boxes) <= len(res.particles()["x"])
+    img = mpimg.imread(png)[..., :3]
+    X0, Y0, X1, Y1 = ax.get_window_extent().extents
+    H = img.shape[0]
+    data = img[int(H - Y1) + 2:int(H - Y0) - 2, int(X0) + 2:int(X1) - 2]
+    grey = (np.ptp(data, axis=-1) < 0.03).mean()
+    assert grey < 0.1, grey
+    # each particle is drawn as its box: the ambient ones 20 / 64 wide, the lattice's spacing
+    widths = np.array([np.ptp(v[:, 0]) for v in boxes])
+    assert np.median(widths) == pytest.approx(20 / 64)
+
+
+def test_many_particles_are_thinned_and_drawn_as_dots_coloured_by_the_field(tmp_path,
+                                                                           monkeypatch):
+    from postproc.render import render_raster
+    import matplotlib.image as mpimg
+    out = tmp_path / "run"
+    res = run_case("cross", out=out, method="mpm", nx=64, ny=64, ppc=16, t_end=0.2,
+                   outputs=1)
+    n = len(res.particles()["x"])
+    figs = _capture(monkeypatch)
+    png = render_raster(out, particles=True, out=tmp_path / "c.png", size=(300, 300))
+    ax = figs[-1].axes[0]
+    sc = [c for c in ax.collections if c.get_label() == "particles"][0]
+    kept = len(sc.get_offsets())
+    X0, Y0, X1, Y1 = ax.get_window_extent().extents
+    assert 0 < kept < n / 10
+    assert kept <= (X1 - X0) * (Y1 - Y0) / 36  # at most one per 6 x 6 pixels
+    # coloured by the particles' own density (10, the top of the scale: viridis' yellow),
+    # not white; the field shows between them
+    import matplotlib
+    face = np.median(sc.get_facecolors(), axis=0)
+    assert np.allclose(face, matplotlib.colormaps["viridis"](1.0), atol=0.05)
+    img = mpimg.imread(png)[..., :3]
+    H = img.shape[0]
+    data = img[int(H - Y1) + 2:int(H - Y0) - 2, int(X0) + 2:int(X1) - 2]
+    assert (data.min(axis=-1) > 0.95).mean() < 0.01  # no white lattice
+
+
 def test_figure_follows_the_domains_aspect(tmp_path):
     """A 7 : 3 domain in an 800 x 800 request: the figure is 800 wide and about 3/7 as tall,
     not half white."""
