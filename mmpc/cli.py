@@ -141,7 +141,8 @@ def _write_failure(e: OSError, out: Path) -> str:
 
 def cmd_render(args):
     from .postproc.render import render_raster
-    out = render_raster(args.dir, field=args.field, particles=args.particles, out=args.out)
+    out = render_raster(args.dir, field=args.field, particles=args.particles, out=args.out,
+                        window=args.window if args.window is not None else "auto")
     print(out)
     return 0
 
@@ -213,6 +214,10 @@ def _main(argv):
     d.add_argument("--field", default="density")
     d.add_argument("--particles", action="store_true")
     d.add_argument("--out")
+    d.add_argument("--window", nargs=4, metavar=("X0", "X1", "Y0", "Y1"),
+                   help="draw this part of the domain (r-z: z0 z1 r0 r1; default: the whole "
+                        "domain, or where the field departs from the ambient state if that "
+                        "is under a tenth of it, as the title says)")
     d.set_defaults(fn=cmd_render)
     x = sub.add_parser("export", help="the run's series as XDMF or VTU (meshio)")
     x.add_argument("dir")

@@ -1,6 +1,9 @@
-"""Off-screen pictures of a run's last snapshot: the field's raster (and the particles) drawn by
-pyvista, framed by matplotlib (axes in the scene's units, a colour bar beside the data, a title
-naming case, field, method and time); a 1D run is a line plot."""
+"""Off-screen pictures of a run's last snapshot: the field's raster drawn by pyvista, framed by
+matplotlib (axes in the scene's units, z and r for an r-z run, a colour bar beside the data, a
+title naming case, field, method and time, the figure at the picture's aspect), the particles
+drawn over it by matplotlib, a window (given, or a crop to where the field departs from the
+ambient state); a 1D run is a line plot with the case's exact solution (docs/decisions.md,
+"Pictures: ...", "Exact solutions in pictures")."""
 from __future__ import annotations
 
 import json
@@ -84,6 +87,59 @@ def exact_line(run_dir, meta=None):
     return lambda x, t: fn(p, x, t)
 
 
+def _check_window(window, bounds, names):
+    """The window (x0, x1, y0, y1) as floats inside the domain, or one line naming --window
+    and the allowed range."""
+    from mmpc.scene import SceneError
+    X0, X1, Y0, Y1 = bounds
+    a, b = names
+    allowed = (f"allowed {a}0 < {a}1 in [{X0:g}, {X1:g}] and {b}0 < {b}1 in [{Y0:g}, {Y1:g}] "
+               f"(the domain)")
+    try:
+        w = tuple(float(v) for v in window)
+    except (TypeError, ValueError):
+        w = ()
+    got = " ".join(str(v) for v in window) if isinstance(window, (list, tuple)) else window
+    tol = 1e-9 * max(X1 - X0, Y1 - Y0)
+    if (len(w) != 4 or not all(np.isfinite(w)) or not (w[0] < w[1] and w[2] < w[3])
+            or w[0] < X0 - tol or w[1] > X1 + tol or w[2] < Y0 - tol or w[3] > Y1 + tol):
+        raise SceneError(f"--window: got {got}, {allowed}")
+    return (max(w[0], X0), min(w[1], X1), max(w[2], Y0), min(w[3], Y1))
+
+
+AUTO_CROP_AREA = 0.1   # crop only when the window is under this fraction of the domain
+DEPARTED = 1e-3        # departed: |v - ambient| above this fraction of the largest departure
+
+
+def auto_window(xe, ye, values):
+    """The window to which a default picture crops (docs/decisions.md, "Pictures: the window"):
+    the cells where the field departs from the ambient state (the median of the border cells,
+    which most of them must hold) by more than DEPARTED of its largest departure, plus a margin
+    of 15 % of their extent and at least 2 cells; None (the whole domain) if that window is not
+    under AUTO_CROP_AREA of the domain. xe, ye: cell edges; values (ny, nx)."""
+    v = np.asarray(values, float)
+    if v.ndim != 2 or min(v.shape) < 2 or not np.isfinite(v).all():
+        return None
+    ring = np.concatenate([v[0], v[-1], v[1:-1, 0], v[1:-1, -1]])
+    amb = float(np.median(ring))
+    dev = np.abs(v - amb)
+    big = float(dev.max())
+    if big == 0.0:
+        return None
+    departed = dev > DEPARTED * big
+    if (np.abs(ring - amb) > DEPARTED * big).mean() > 0.5:  # the border holds no one state
+        return None
+    jj, ii = np.nonzero(departed)
+    bx0, bx1 = xe[ii.min()], xe[ii.max() + 1]
+    by0, by1 = ye[jj.min()], ye[jj.max() + 1]
+    cell = max(np.diff(xe).max(), np.diff(ye).max())
+    m = max(0.15 * max(bx1 - bx0, by1 - by0), 2.0 * cell)
+    w = (max(bx0 - m, xe[0]), min(bx1 + m, xe[-1]), max(by0 - m, ye[0]), min(by1 + m, ye[-1]))
+    if (w[1] - w[0]) * (w[3] - w[2]) > AUTO_CROP_AREA * (xe[-1] - xe[0]) * (ye[-1] - ye[0]):
+        return None
+    return w, amb
+
+
 def thin(x, y, block, offset=0.0):
     """Indices (ascending) of at most one particle per block x block square (the first one in
     it), the squares starting `offset` before the smallest coordinates: more particles than
@@ -98,11 +154,14 @@ def thin(x, y, block, offset=0.0):
 
 
 def render_raster(run_dir, field="density", particles=False, out=None, size=(800, 800),
-                  cmap="viridis"):
+                  cmap="viridis", window="auto"):
     """Render `field` of the last snapshot in run_dir to a PNG that fits in `size` pixels
-    (the figure follows the picture's aspect); return its path. A field of the particles (a
+    (the figure follows the window's aspect); return its path. A field of the particles (a
     history variable such as peak_pressure) colours the particles over the grid's density in
-    grey."""
+    grey. window: (x0, x1, y0, y1) in the scene's units, "auto" (crop to where the field
+    departs from the ambient state when that is a small part of the domain; the title says
+    so) or None (the whole domain). A 1D run is a line plot, with the case's exact solution
+    when it provides one."""
     from mmpc.scene import SceneError
     from .export import run_series, _particle_files
     run_dir = Path(run_dir)
@@ -127,22 +186,43 @@ def render_raster(run_dir, field="density", particles=False, out=None, size=(800
             allowed += [f"{k} (with --particles)" for k in pts.point_data.keys()]
         raise SceneError(f"--field: {field!r} is not in the snapshot, allowed one of "
                          f"{', '.join(allowed)}")
-    x0, x1, y0, y1 = mesh.bounds[:4]
     meta = _meta(run_dir)
     names = axis_names(meta)
+    bounds = tuple(mesh.bounds[:4])
+    explicit = window is not None and not (isinstance(window, str) and window == "auto")
+    if explicit:
+        window = _check_window(window, bounds, names)
     dims = mesh.dimensions
     ncell = sorted((dims[0] - 1, dims[1] - 1))
+    title = _title(run_dir, field, t, meta)
     if ncell[0] <= 4 and ncell[1] > 4 * ncell[0]:  # a 1D problem: a strip a few cells wide
-        return _line_plot(mesh, pts if particles else None, field, on_particles,
-                          _title(run_dir, field, t, meta), out, size, names,
-                          exact=exact_line(run_dir, meta), t=t)
+        return _line_plot(mesh, pts if particles else None, field, on_particles, title, out,
+                          size, names, exact_line(run_dir, meta), t,
+                          window if explicit else None)
 
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.colors import LogNorm, Normalize
 
-    # the data's raster at the data's aspect: parallel projection filling the window exactly
+    crop_note = ""
+    if window == "auto":
+        window = None
+        shown = "density" if on_particles else field
+        if isinstance(mesh, pv.RectilinearGrid):
+            nx, ny = len(mesh.x) - 1, len(mesh.y) - 1
+            found = auto_window(np.asarray(mesh.x), np.asarray(mesh.y),
+                                np.asarray(mesh.cell_data[shown], float).reshape(ny, nx))
+            if found is not None:
+                window, amb = found
+                crop_note = (f"\ncropped to where {shown} departs from {amb:.4g}; "
+                             f"--window {' '.join(f'{b:g}' for b in bounds)} shows all")
+    x0, x1, y0, y1 = window if window is not None else bounds
+    if window is not None and not crop_note:
+        crop_note = (f"\n{names[0]} in [{x0:.4g}, {x1:.4g}], {names[1]} in [{y0:.4g}, "
+                     f"{y1:.4g}]")
+
+    # the data's raster at the window's aspect: parallel projection filling the window exactly
     W = 1000
     H = max(50, int(round(W * (y1 - y0) / max(x1 - x0, 1e-300))))
     if H > 1000:
@@ -155,7 +235,9 @@ def render_raster(run_dir, field="density", particles=False, out=None, size=(800
         lo, hi = float(vals.min()), float(vals.max())
     else:
         vals, log = np.asarray(mesh.cell_data[field], float), False
-        lo, hi = float(vals.min()), float(vals.max())
+        inside = _cells_in(mesh, (x0, x1, y0, y1))
+        shown = vals[inside] if inside.any() else vals
+        lo, hi = float(shown.min()), float(shown.max())
         pl.add_mesh(mesh, scalars=field, preference="cell", cmap=cmap, clim=(lo, hi),
                     show_scalar_bar=False)
     pl.view_xy()
@@ -163,7 +245,7 @@ def render_raster(run_dir, field="density", particles=False, out=None, size=(800
     cam.parallel_projection = True
     cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
     cam.focal_point = (cx, cy, 0.0)
-    cam.position = (cx, cy, 1.0 + max(x1 - x0, y1 - y0))
+    cam.position = (cx, cy, 1.0 + max(bounds[1] - bounds[0], bounds[3] - bounds[2]))
     cam.up = (0.0, 1.0, 0.0)
     cam.parallel_scale = 0.5 * (y1 - y0)
     img = pl.screenshot(return_img=True)
@@ -173,10 +255,12 @@ def render_raster(run_dir, field="density", particles=False, out=None, size=(800
     fig = plt.figure(figsize=(size[0] / dpi, size[1] / dpi), dpi=dpi)
     ax = fig.add_subplot()
     ax.imshow(img, extent=(x0, x1, y0, y1), origin="upper", interpolation="nearest")
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
     ax.set_aspect("equal")
     ax.set_xlabel(names[0])
     ax.set_ylabel(names[1])
-    ax.set_title(_title(run_dir, field, t, meta), fontsize=10)
+    ax.set_title(title + crop_note, fontsize=10)
     from mpl_toolkits.axes_grid1 import make_axes_locatable
     cax = make_axes_locatable(ax).append_axes("right", size="4%", pad=0.15)
     norm = LogNorm(lo, hi) if log and lo > 0 else Normalize(lo, hi if hi > lo else lo + 1)
@@ -258,6 +342,13 @@ def _draw_particles(ax, pts, colours, tiles, norm, cmap, window, dpi):
                       linewidths=0.5 * pt, edgecolors=rim, label="particles")
 
 
+def _cells_in(mesh, window):
+    """A mask of the cells whose centres are in the window (the colour scale is theirs)."""
+    c = np.asarray(mesh.cell_centers().points)
+    x0, x1, y0, y1 = window
+    return (c[:, 0] >= x0) & (c[:, 0] <= x1) & (c[:, 1] >= y0) & (c[:, 1] <= y1)
+
+
 def _fit_figure(fig, size, dpi, min_px=150):
     """Lay the figure out, then shrink the dimension the equal-aspect picture leaves partly
     empty, so the figure follows the window's aspect within `size`."""
@@ -310,10 +401,10 @@ def _save(fig, out, dpi):
 
 
 def _line_plot(mesh, pts, field, on_particles, title, out, size, names=("x", "y"),
-               exact=None, t=None):
+               exact=None, t=None, window=None):
     """A 1D run: the field along the grid's long direction, the particles' values as dots,
     the case's exact solution (exact(x, t) -> {field: values}) as a black line when it has
-    this field."""
+    this field; window: its range along the strip is the plot's."""
     import sys
     import matplotlib
     matplotlib.use("Agg")
@@ -322,6 +413,8 @@ def _line_plot(mesh, pts, field, on_particles, title, out, size, names=("x", "y"
     axis = 0 if dims[0] >= dims[1] else 1
     centres = np.asarray(mesh.cell_centers().points)[:, axis]
     lo, hi = mesh.bounds[2 * axis], mesh.bounds[2 * axis + 1]
+    if window is not None:
+        lo, hi = window[2 * axis], window[2 * axis + 1]
     dpi = 100
     fig, ax = plt.subplots(figsize=(size[0] / dpi, size[1] / dpi), dpi=dpi)
     if not on_particles:

@@ -62,7 +62,7 @@ def _check_products(folder):
 
 def test_the_readme_commands_run_in_order(tmp_path, monkeypatch):
     ran = run_in_order(tmp_path, monkeypatch, skip=("figures", "study"))
-    assert len(ran) >= 14  # the block was found and parsed (it has 17 mmpc lines)
+    assert len(ran) >= 14  # the block was found and parsed (it has 18 mmpc lines)
     _check_products(tmp_path)
 
 

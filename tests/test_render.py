@@ -1,5 +1,7 @@
 """Off-screen rendering: the picture exists, fits the asked size and is not blank; what a
 physicist reads in it (the exact solution, the window, r-z axes, particles, the aspect)."""
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -79,6 +81,12 @@ def _capture(monkeypatch):
     return figs
 
 
+def _cli(*args):
+    from helpers import cli
+    code, out, err = cli(*[str(a) for a in args])
+    return SimpleNamespace(returncode=code, stdout=out, stderr=err)
+
+
 def test_shock1d_line_plot_draws_the_cases_exact_solution(tmp_path, monkeypatch):
     """The case's exact_line(p, x, t) is drawn beside the cells: rho 2 behind the shock at
     x = 4 t = 40, 1 ahead."""
@@ -153,6 +161,48 @@ def blast_run(tmp_path_factory):
     return out, res
 
 
+def test_blast_is_cropped_to_its_wave_by_default_and_the_title_says_so(blast_run, tmp_path,
+                                                                       monkeypatch):
+    from mmpc import read_grid, read_series
+    from postproc.render import render_raster
+    out, res = blast_run
+    figs = _capture(monkeypatch)
+    render_raster(out, out=tmp_path / "d.png", size=(500, 500))
+    ax = figs[-1].axes[0]
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    assert x0 == 0.0 and y0 == 0.0 and x1 < 10.0 and y1 < 10.0  # not the 20 x 20 box
+    assert "cropped" in ax.get_title() and "--window 0 20 0 20" in ax.get_title()
+    # the whole departed region is inside, with a margin
+    g = read_grid(read_series(out)[-1][1])
+    rho = g["density"]
+    dev = np.abs(rho - 1.0)
+    jj, ii = np.nonzero(dev > 1e-3 * dev.max())
+    dx = 20.0 / 32
+    assert (ii.max() + 1) * dx < x1 and (jj.max() + 1) * dx < y1
+    assert res.summary["errors"]["shock_radius_exact"] < min(x1, y1)
+
+
+def test_render_window_option(blast_run, tmp_path, monkeypatch):
+    out, _ = blast_run
+    figs = _capture(monkeypatch)
+    r = _cli("render", out, "--window", 1, 6, "0", "2.5", "--out", tmp_path / "w.png")
+    assert r.returncode == 0, r.stderr
+    ax = figs[-1].axes[0]
+    assert ax.get_xlim() == (1.0, 6.0) and ax.get_ylim() == (0.0, 2.5)
+    import matplotlib.image as mpimg
+    img = mpimg.imread(tmp_path / "w.png")
+    assert img.shape[1] == 800 and img.shape[0] < 500  # 5 : 2.5, the figure follows it
+    for bad in (("0", "30", "0", "5"), ("5", "1", "0", "5"), ("a", "1", "0", "5"),
+                ("0", "nan", "0", "5"), ("-1", "5", "0", "5")):
+        r = _cli("render", out, "--window", *bad, "--out", tmp_path / "bad.png")
+        line = r.stderr.strip()
+        assert r.returncode == 2 and "\n" not in line, r.stderr
+        assert "--window" in line and "[0, 20]" in line
+    r = _cli("render", out, "--window", "0", "1", "0")
+    assert r.returncode == 2 and "--window" in r.stderr
+    assert not (tmp_path / "bad.png").exists()
+
+
 def test_axisymmetric_runs_are_labelled_z_and_r(blast_run, tmp_path, monkeypatch):
     from postproc.render import render_raster
     out, _ = blast_run
@@ -189,7 +239,7 @@ def test_peak_pressure_particles_tile_the_picture_instead_of_a_grey_lattice(blas
     out, res = blast_run
     figs = _capture(monkeypatch)
     png = render_raster(out, field="peak_pressure", particles=True, out=tmp_path / "p.png",
-                        size=(500, 500))
+                        size=(500, 500), window=(0, 20, 0, 20))
     ax = figs[-1].axes[0]
     sc = [c for c in ax.collections if c.get_label() == "particles"]
     assert len(sc) == 1
