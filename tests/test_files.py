@@ -111,7 +111,9 @@ def test_render_frames_the_data_and_refuses_missing_particles(cross_run, tmp_pat
     r = mmpc("render", str(cross_run), "--particles", "--out", str(png))
     assert r.returncode == 0, r.stderr
     img = mpimg.imread(png)[..., :3]
-    assert img.shape[:2] == (800, 800)
+    # the figure follows the square domain within 800 x 800 (docs/decisions.md): the width is
+    # the limit (the colour bar beside the data), the height shrinks to the picture
+    assert img.shape[1] == 800 and 600 < img.shape[0] <= 800
     # the data sit inside a white frame: the border rows and columns are background
     assert img[:5].min() > 0.9 and img[:, :5].min() > 0.9 and img[-5:].min() > 0.9
     grid = tmp_path / "grid"
