@@ -23,7 +23,8 @@ directives = dict(
     # what the compiler reports: unused variables and arguments, a variable read before set
     **{"warn.unused": True, "warn.unused_arg": True, "warn.maybe_uninitialized": True},
 )
-KERNELS = ["lagrange", "remap", "halo", "multi", "particles", "plagrange", "pmerge", "lagmesh"]
+KERNELS = ["lagrange", "remap", "halo", "multi", "particles", "psweep", "plagrange", "pmerge",
+           "lagmesh"]
 extensions = [
     Extension(
         f"mmpc._{name}",

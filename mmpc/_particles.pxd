@@ -1,6 +1,7 @@
-# The particle kernels' shared types (defined in _particles.pyx; _pmerge and _plagrange cimport
-# them): the particle store's arrays as the kernels take them, the sweep's grid-side arrays of
-# one direction, and the kernels' scratch, allocated once and grown with the store's capacity.
+# The particle kernels' shared types (defined in _particles.pyx; _psweep, _pmerge and _plagrange
+# cimport them): the particle store's arrays as the kernels take them (the record: mmpc/particles.py
+# RECORD), the sweep's grid-side arrays of one direction, and the kernels' scratch, allocated once
+# and grown with the store's capacity.
 
 cpdef enum Method:
     # the particle method (Particles.method), switched on in particle_sweep

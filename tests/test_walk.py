@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from helpers import run_case
-from mmpc import _multi, _particles, _remap
+from mmpc import _multi, _particles, _psweep, _remap
 
 
 def other_order(a):
@@ -79,8 +79,8 @@ def final(res):
 @pytest.mark.parametrize("method", ["grid", "mpm", "pic"])
 def test_the_walk_does_not_change_the_result(monkeypatch, method):
     ref = final(run_case("cross", method=method, nx=40, ny=40, t_end=2.0))
-    sweep, mm = flipped_sweep(_particles.particle_sweep), flipped_mm(_multi.advect_mm)
-    monkeypatch.setattr(_particles, "particle_sweep", sweep)
+    sweep, mm = flipped_sweep(_psweep.particle_sweep), flipped_mm(_multi.advect_mm)
+    monkeypatch.setattr(_psweep, "particle_sweep", sweep)
     monkeypatch.setattr(_multi, "advect_mm", mm)
     res = run_case("cross", method=method, nx=40, ny=40, t_end=2.0)
     got = final(res)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import _particles, _plagrange, _pmerge
+from .. import _particles, _plagrange, _pmerge, _psweep
 from ..state import G
 
 
@@ -58,8 +58,8 @@ def _sweep(solver, direction, first):
     # a sweep splits each particle at most once at each face of its cell, makes at most
     # FACE_ROOM slabs a face where the flux needs more and one particle a face per material
     # entering on particles (conflict b): room for that (the kernel checks)
-    P.ensure(2 * P.n + (_particles.SWEEP_FACE_ROOM + c.nmat) * nfaces)
-    P.n, P.next_id = _particles.particle_sweep(
+    P.ensure(2 * P.n + (_psweep.SWEEP_FACE_ROOM + c.nmat) * nfaces)
+    P.n, P.next_id = _psweep.particle_sweep(
         solver.sweep_grids[direction], P.kernel_arrays(), solver.ws.pwork, P.n, P.next_id,
         first, c.order, c.method_code, *c.lines[direction],
         c.method_code == _particles.Method.MPM or c.gas)
