@@ -2,20 +2,52 @@
 by mmpc/seeding.py)."""
 from __future__ import annotations
 
+from typing import NamedTuple, Optional
+
 import numpy as np
 
 from . import _particles
 
-FIELDS = {"x": np.float64, "y": np.float64, "wx": np.float64, "wy": np.float64,
-          "pk": np.int32, "pi": np.int32, "mat": np.int32,
-          "vol": np.float64, "rho": np.float64, "e": np.float64, "pid": np.int64,
-          "lin": np.int64}
-# x, y: the centre of the box a particle stands for, wx, wy: its widths (docs/method.md,
-# "Particles as boxes"); the run state of a particle, as checkpoints hold it
-SCRATCH = {"sx": np.float64, "sy": np.float64}
-# sx, sy: the boxes' strain in the step's Lagrangian stage, made by the move and read by the
-# step's first sweep (kept beside the particles, since a sweep's splits copy them; never
-# carried from one step to the next, so not in a checkpoint)
+
+class Field(NamedTuple):
+    """One field of the particle record."""
+    dtype: type
+    state: bool             # run state (a checkpoint holds it), else the step's scratch
+    along_x: Optional[str]  # its member of the sweep's view (mmpc/_parts.pxd, Parts) in the x
+    along_y: Optional[str]  # sweep, in the y sweep (None: not in that sweep's view)
+    meaning: str
+
+
+# The particle record, declared once. The store's arrays, the checkpoint's, the compaction's
+# (FIELDS and SCRATCH, below) are made from it; the kernels' ParticleArrays (_particles.pxd,
+# _particles.pyx), the sweep's view of the particles (_parts.pxd, Parts and parts_view) and what
+# copies, moves or reorders whole particles there (_transfer.pxd spawn, from_grid; _parts.pxd
+# move_block, reorder_new) spell it out, and tests/test_record.py fails if one of them disagrees.
+# Beside the record: the history h (nh x capacity) and its grid copy hg (ParticleStore).
+RECORD = {
+    "x": Field(np.float64, True, "s", "o", "the centre of the box the particle stands for, x"),
+    "y": Field(np.float64, True, "o", "s", "its centre, y (docs/method.md, \"Particles as boxes\")"),
+    "wx": Field(np.float64, True, "ws", "wo", "the box's width along x"),
+    "wy": Field(np.float64, True, "wo", "ws", "its width along y"),
+    "sx": Field(np.float64, False, None, "st", "the box's strain along x in the step's "
+                                               "Lagrangian stage (made by the move)"),
+    "sy": Field(np.float64, False, "st", None, "along y (the first sweep reads the one across)"),
+    "pk": Field(np.int32, True, "pb", "pa", "the cell's row (ghost-layer indices, as the grid)"),
+    "pi": Field(np.int32, True, "pa", "pb", "the cell's column"),
+    "mat": Field(np.int32, True, "mat", "mat", "material"),
+    "vol": Field(np.float64, True, "vol", "vol", "volume"),
+    "rho": Field(np.float64, True, "rho", "rho", "density"),
+    "e": Field(np.float64, True, "e", "e", "specific internal energy"),
+    "pid": Field(np.int64, True, "pid", "pid", "id"),
+    "lin": Field(np.int64, True, "lin", "lin", "lineage: the original mother's id, -1 for a "
+                                               "particle that is nobody's daughter"),
+}
+# the run state of a particle, as checkpoints hold it
+FIELDS = {name: f.dtype for name, f in RECORD.items() if f.state}
+# the boxes' strain, made by the move and read by the step's first sweep (kept beside the
+# particles, since a sweep's splits copy them; never carried from one step to the next, so not
+# in a checkpoint)
+SCRATCH = {name: f.dtype for name, f in RECORD.items() if not f.state}
 
 
 class ParticleStore:
@@ -29,8 +61,8 @@ class ParticleStore:
         self.cap = cap
         from .history import names
         self.history = names(history)  # the variables' names (their combine rules: Solver)
-        for name, dt in {**FIELDS, **SCRATCH}.items():
-            setattr(self, name, np.zeros(cap, dt))
+        for name, f in RECORD.items():
+            setattr(self, name, np.zeros(cap, f.dtype))
         self.h = np.zeros((len(self.history), cap))
         self.hg = np.zeros((len(self.history),) + tuple(grid_shape or (0, 0, 0)))
         self._kernel = None
