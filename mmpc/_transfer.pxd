@@ -4,7 +4,7 @@
 # from the boxes nearest the face (take_nearest) -- and the particle grid-form inflow makes
 # (from_grid, conflict (b)). Inlines cimported by _psweep.pyx (no Python objects, nogil).
 
-from libc.math cimport fabs, sqrt
+from libc.math cimport fabs, fmax, fmin, sqrt
 
 from mmpc._boxes cimport box_cut, box_measure
 from mmpc._parts cimport Parts
@@ -41,6 +41,28 @@ cdef inline double _extend(bint radial, double a, double sgn, double m) noexcept
     return sqrt(q) if q > 0.0 else 0.0
 
 
+cdef struct Pieces:
+    # a box [a, b] cut in two along the sweep: the piece towards the face's acceptor and the rest
+    double lead0, lead1, rest0, rest1
+
+
+cdef inline Pieces cut_leading(bint radial, double a, double b, double keep,
+                               double sgn) noexcept nogil:
+    """Box [a, b] cut where `keep` of its measure (box_measure) stays in the rest, the leading
+    piece towards sgn: the one place a cut reads the face's direction. The cut is measured from
+    a in both directions (box_cut); a box reflected to a positive flux and cut from its other
+    end would round differently, and along the radius no coordinate is negative."""
+    cdef Pieces C
+    cdef double c
+    if sgn > 0.0:
+        c = box_cut(radial, a, b, keep)
+        C.lead0 = c; C.lead1 = b; C.rest0 = a; C.rest1 = c
+    else:
+        c = box_cut(radial, a, b, 1.0 - keep)
+        C.lead0 = a; C.lead1 = c; C.rest0 = c; C.rest1 = b
+    return C
+
+
 cdef inline Py_ssize_t spawn(Parts P, Py_ssize_t src, Py_ssize_t n, double vol, int cell,
                              double pos, double width, long* next_id) noexcept nogil:
     """A daughter of particle src: its state, volume vol, in cell `cell` of src's line, its
@@ -73,22 +95,14 @@ cdef inline double beyond(Parts P, Py_ssize_t p, double edge, double sgn) noexce
     box's strain across (the face's flux is the volume its own motion sweeps at the height it
     had before the Lagrangian stage; docs/method.md). At most the particle's volume."""
     cdef double a = P.s[p] - 0.5 * P.ws[p], b = P.s[p] + 0.5 * P.ws[p], f, tot
-    if sgn > 0.0:
-        if b <= edge:
-            return 0.0
-        if a >= edge:
-            f = 1.0
-        else:
-            tot = box_measure(P.radial, a, b)
-            f = box_measure(P.radial, edge, b) / tot if tot > 0.0 else 1.0
+    cdef double lead = b if sgn > 0.0 else a, trail = a if sgn > 0.0 else b  # towards sgn, back
+    if sgn * (lead - edge) <= 0.0:
+        return 0.0  # the box does not reach over the face
+    if sgn * (trail - edge) >= 0.0:
+        f = 1.0  # all of it is beyond
     else:
-        if a >= edge:
-            return 0.0
-        if b <= edge:
-            f = 1.0
-        else:
-            tot = box_measure(P.radial, a, b)
-            f = box_measure(P.radial, a, edge) / tot if tot > 0.0 else 1.0
+        tot = box_measure(P.radial, a, b)
+        f = box_measure(P.radial, fmin(edge, lead), fmax(edge, lead)) / tot if tot > 0.0 else 1.0
     if P.first and P.st[p] > 0.0:
         f = f / P.st[p]
     if f > 1.0:
@@ -102,23 +116,16 @@ cdef inline Py_ssize_t give(Parts P, Py_ssize_t p, double v, int A, double lo, d
     leading part of its box (towards sgn) with that share of its volume becomes a daughter in
     A (the two pieces keep the box's first moment; the daughter's centre is kept inside A);
     if v is all of p (to round-off), p goes over whole, where it is. Returns the count."""
-    cdef double a, b, c, keep
+    cdef Pieces C
     if v >= P.vol[p] * (1.0 - SLIVER):
         P.pa[p] = A
         return n
-    a = P.s[p] - 0.5 * P.ws[p]
-    b = P.s[p] + 0.5 * P.ws[p]
-    keep = (P.vol[p] - v) / P.vol[p]
-    if sgn > 0.0:
-        c = box_cut(P.radial, a, b, keep)
-        n = spawn(P, p, n, v, A, _inside(0.5 * (c + b), lo, hi), b - c, next_id)
-        P.s[p] = 0.5 * (a + c)
-        P.ws[p] = c - a
-    else:
-        c = box_cut(P.radial, a, b, 1.0 - keep)
-        n = spawn(P, p, n, v, A, _inside(0.5 * (a + c), lo, hi), c - a, next_id)
-        P.s[p] = 0.5 * (c + b)
-        P.ws[p] = b - c
+    C = cut_leading(P.radial, P.s[p] - 0.5 * P.ws[p], P.s[p] + 0.5 * P.ws[p],
+                    (P.vol[p] - v) / P.vol[p], sgn)
+    n = spawn(P, p, n, v, A, _inside(0.5 * (C.lead0 + C.lead1), lo, hi), C.lead1 - C.lead0,
+              next_id)
+    P.s[p] = 0.5 * (C.rest0 + C.rest1)
+    P.ws[p] = C.rest1 - C.rest0
     P.vol[p] -= v
     return n
 
@@ -135,7 +142,8 @@ cdef inline double take_nearest(Parts P, int[::1] order, Py_ssize_t b0, Py_ssize
     particle smaller than what is left goes over whole, where it is. Returns the volume still
     missing."""
     cdef Py_ssize_t q, best
-    cdef double d, dbest, v, a, b, c, e2, old, new, keep
+    cdef double d, dbest, v, e2, old, new
+    cdef Pieces C
     while need > 0.0:
         best = -1
         dbest = 1e300
@@ -155,25 +163,16 @@ cdef inline double take_nearest(Parts P, int[::1] order, Py_ssize_t b0, Py_ssize
             P.pa[best] = A
         else:
             v = need
-            a = P.s[best] - 0.5 * P.ws[best]
-            b = P.s[best] + 0.5 * P.ws[best]
-            keep = (P.vol[best] - v) / P.vol[best]
-            if sgn > 0.0:
-                c = box_cut(P.radial, a, b, keep)
-                e2 = _extend(P.radial, edge, 1.0, box_measure(P.radial, c, b))
-                old = 0.5 * (c + b)
-                new = 0.5 * (edge + e2)
-                n[0] = spawn(P, best, n[0], v, A, _inside(new, alo, ahi), e2 - edge, next_id)
-                P.s[best] = 0.5 * (a + c)
-                P.ws[best] = c - a
-            else:
-                c = box_cut(P.radial, a, b, 1.0 - keep)
-                e2 = _extend(P.radial, edge, -1.0, box_measure(P.radial, a, c))
-                old = 0.5 * (a + c)
-                new = 0.5 * (e2 + edge)
-                n[0] = spawn(P, best, n[0], v, A, _inside(new, alo, ahi), edge - e2, next_id)
-                P.s[best] = 0.5 * (c + b)
-                P.ws[best] = b - c
+            C = cut_leading(P.radial, P.s[best] - 0.5 * P.ws[best],
+                            P.s[best] + 0.5 * P.ws[best], (P.vol[best] - v) / P.vol[best], sgn)
+            # the leading piece's measure, as a slab against the face: [edge, e2] towards sgn
+            e2 = _extend(P.radial, edge, sgn, box_measure(P.radial, C.lead0, C.lead1))
+            old = 0.5 * (C.lead0 + C.lead1)
+            new = 0.5 * (edge + e2)
+            n[0] = spawn(P, best, n[0], v, A, _inside(new, alo, ahi),
+                         e2 - edge if sgn > 0.0 else edge - e2, next_id)
+            P.s[best] = 0.5 * (C.rest0 + C.rest1)
+            P.ws[best] = C.rest1 - C.rest0
             P.vol[best] -= v
             P.s[best] = _inside(P.s[best] - v * (new - old) / P.vol[best], dlo, dhi)
         pmf[P.mat[best]] += sgn * P.rho[best] * v
@@ -200,7 +199,7 @@ cdef inline double cross_fill(Parts P, int[::1] order, Py_ssize_t b0, Py_ssize_t
         for q in range(b0, b1):
             p = order[q]
             if P.pa[p] == D and P.vol[p] > 0.0 and onp[P.mat[p]] and \
-                    ((sgn > 0.0 and P.s[p] > edge) or (sgn < 0.0 and P.s[p] < edge)):
+                    sgn * (P.s[p] - edge) > 0.0:  # its centre beyond the face
                 v = P.vol[p]
                 P.pa[p] = A
                 given += v
