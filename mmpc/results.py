@@ -178,6 +178,8 @@ def summary(solver: Solver, scene: Scene, *, case, wall, interrupted, totals0, n
             ana = analyse(s, scene)
         except Exception as e:  # the summary is kept, the failure recorded in it
             failed = f"{type(e).__name__}: {e}"
+        except SystemExit as e:  # (not an Exception: it would end mmpc with its status)
+            failed = f"analyse() called sys.exit({e.code!r})"
     if monitor is not None:
         ana.setdefault("diagnostics", {}).update(monitor.diagnostics())
     g = s.geom

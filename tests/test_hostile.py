@@ -542,6 +542,19 @@ def test_a_failing_analyse_says_so_on_the_last_line_with_status_1(tmp_path):
     assert s["complete"] and "analyse_failed" in s and s["errors"] == {}
 
 
+def test_sys_exit_in_analyse_is_a_failed_analysis_not_the_status_of_mmpc(tmp_path):
+    """sys.exit(0) in a case's analyse ended mmpc with status 0 and no summary.json: it is a
+    failed analysis like any other (status 1, the summary kept)."""
+    out = tmp_path / "b"
+    script = write_script(tmp_path / "quits.py", body=SCRIPT + "\n\nimport sys\n\n\n"
+                          "def analyse(state, scene):\n    sys.exit(0)\n")
+    r = mmpc("run", script, "--out", out, "--set", "nx=8")
+    assert r.returncode == 1, r.stderr
+    assert "analysis failed: analyse() called sys.exit(0)" in r.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["complete"] and "sys.exit(0)" in s["analyse_failed"]
+
+
 @pytest.fixture(scope="module")
 def small_run(tmp_path_factory):
     """A finished 12^2 sod run to render and export (read only: tests copy it to change it)."""

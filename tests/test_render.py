@@ -251,9 +251,11 @@ def test_peak_pressure_particles_tile_the_picture_instead_of_a_grey_lattice(blas
     data = img[int(H - Y1) + 2:int(H - Y0) - 2, int(X0) + 2:int(X1) - 2]
     grey = (np.ptp(data, axis=-1) < 0.03).mean()
     assert grey < 0.1, grey
-    # each particle is drawn as its box: the ambient ones 20 / 64 wide, the lattice's spacing
+    # each particle is drawn as its box: the ambient ones are the cell, 20 / 32 wide (a full
+    # cell's four lattice boxes of one state and one peak are joined into it: docs/method.md,
+    # "Merging", 1b)
     widths = np.array([np.ptp(v[:, 0]) for v in boxes])
-    assert np.median(widths) == pytest.approx(20 / 64)
+    assert np.median(widths) == pytest.approx(20 / 32)
 
 
 def test_many_particles_are_thinned_and_drawn_as_dots_coloured_by_the_field(tmp_path,
@@ -261,8 +263,10 @@ def test_many_particles_are_thinned_and_drawn_as_dots_coloured_by_the_field(tmp_
     from postproc.render import render_raster
     import matplotlib.image as mpimg
     out = tmp_path / "run"
+    # (origin_x keeps the 16 pieces of a cell apart: a label differs from piece to piece, and
+    # the merge joins only pieces of one state and one history)
     res = run_case("cross", out=out, method="mpm", nx=64, ny=64, ppc=16, t_end=0.2,
-                   outputs=1)
+                   outputs=1, history="origin_x")
     n = len(res.particles()["x"])
     figs = _capture(monkeypatch)
     png = render_raster(out, particles=True, out=tmp_path / "c.png", size=(300, 300))
