@@ -211,16 +211,6 @@ cdef inline int _index(double x, double* rep, int m, double tol) noexcept nogil:
     return best
 
 
-cdef inline void _to_faces(double* rep, int m, double lo, double hi, double tol) noexcept nogil:
-    """An edge within tol of the cell's face is on it (a cut's round-off, not a sliver)."""
-    cdef int a
-    for a in range(m):
-        if fabs(rep[a] - lo) <= tol:
-            rep[a] = lo
-        elif fabs(rep[a] - hi) <= tol:
-            rep[a] = hi
-
-
 cdef Py_ssize_t _repartition(Py_ssize_t* idx, int n, double xlo, double xhi, double ylo,
                              double yhi, bint rz,
                              double[::1] x, double[::1] y, double[::1] wx, double[::1] wy,

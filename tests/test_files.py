@@ -26,14 +26,19 @@ def one_line_refusal(r, *words):
         assert w in lines[0], lines[0]
 
 
+def small_run(factory, case, n, outputs):
+    """`mmpc run CASE` at n x n cells with `outputs` outputs, in a fresh folder."""
+    out = factory.mktemp("files") / case
+    r = mmpc("run", case, "--quiet", "--out", str(out), "--set", f"nx={n}", "--set", f"ny={n}",
+             "--set", f"outputs={outputs}")
+    assert r.returncode == 0, r.stderr
+    return out
+
+
 @pytest.fixture(scope="module")
 def cross_run(tmp_path_factory):
     """A small MPM cross with two outputs (a second or two)."""
-    out = tmp_path_factory.mktemp("files") / "cross"
-    r = mmpc("run", "cross", "--quiet", "--out", str(out), "--set", "nx=16", "--set", "ny=16",
-             "--set", "outputs=2")
-    assert r.returncode == 0, r.stderr
-    return out
+    return small_run(tmp_path_factory, "cross", 16, 2)
 
 
 def test_run_pvd_lists_grid_and_particles_at_each_time(cross_run):
@@ -139,11 +144,7 @@ def test_the_last_output_time_is_t_end_exactly():
 @pytest.fixture(scope="module")
 def vortex_run(tmp_path_factory):
     """A small MPM rotating disc, one output (a few seconds)."""
-    out = tmp_path_factory.mktemp("files") / "vortex"
-    r = mmpc("run", "vortex", "--quiet", "--out", str(out), "--set", "nx=32", "--set", "ny=32",
-             "--set", "outputs=1")
-    assert r.returncode == 0, r.stderr
-    return out
+    return small_run(tmp_path_factory, "vortex", 32, 1)
 
 
 @pytest.mark.parametrize("which", [
