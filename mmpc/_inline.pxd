@@ -67,6 +67,15 @@ cdef inline void walk(bint along, Py_ssize_t r0, Py_ssize_t a, Py_ssize_t b, Py_
         j[0] = a
 
 
+cdef inline Py_ssize_t blocks(int threads, Py_ssize_t r0, Py_ssize_t r1) noexcept nogil:
+    """How many blocks the lines [r0, r1) are cut into for `threads` threads: one per thread, at
+    least 8 lines each (cut() cuts at multiples of 8), at least one."""
+    cdef Py_ssize_t nb = threads
+    if nb > (r1 - r0) // 8:
+        nb = (r1 - r0) // 8
+    return nb if nb > 1 else 1
+
+
 cdef inline Py_ssize_t cut(Py_ssize_t r0, Py_ssize_t r1, Py_ssize_t blk,
                            Py_ssize_t nb) noexcept nogil:
     """The first line of block blk of nb over the lines [r0, r1): equal blocks, cut at

@@ -11,8 +11,11 @@
 # volumes and widths in that frame, and the lines and nodes it updates). Lines are independent
 # (a line's update reads only that line of the arrays it writes), so the kernels walk them in
 # memory order: line by line where a line is contiguous, else face by face across all the lines
-# (the y sweep's transposed arrays are contiguous across lines); the result does not depend on
-# the walk. The bodies are compiled for either memory order (the fused type `lines`).
+# (the y sweep's transposed arrays are contiguous across lines; a walk of the whole block's width
+# streams best: chunks of 32 or 128 lines cost the y sweeps 1.3-1.6x at 960^2); the result does
+# not depend on the walk. The lines are cut into one block per thread (cut(): equal blocks at
+# multiples of 8 lines), so the result does not depend on the thread count either. The bodies are compiled for either
+# memory order (the fused type `lines`).
 #
 # order == 1: donor cell; order == 2: donor cell plus the van Leer-type limited correction of
 # CloverLeaf (the paper's §2.1a), with Courant number sigma of volume (density) or mass (energy);
@@ -23,9 +26,10 @@
 
 import numpy as np
 
+from cython.parallel cimport prange
 from libc.math cimport fabs
 
-from mmpc._inline cimport (clamp, floored, limited, positive5, ppm_face, swept_volume,
+from mmpc._inline cimport (blocks, clamp, cut, floored, limited, positive5, ppm_face, swept_volume,
                            walk)
 
 ctypedef double[:, ::1] rows   # a line is contiguous in memory (the x sweep)
@@ -63,14 +67,18 @@ cdef class Direction:
 
 
 cdef class MomentumWork:
-    """advect_mom's work, allocated once for lines of up to n nodes: per node j of a line the
-    NWORK quantities of the enum above. `line` (NWORK, 1, n): one line, for a walk line by line;
-    `block` (NWORK, n, n): every line of the sweep, for a walk face by face across the lines,
-    quantity q of line w at block[q, w, j], the lines adjacent in memory."""
+    """advect_mom's work, allocated once for lines of up to n nodes and `threads` threads: per
+    node j of a line the NWORK quantities of the enum above. `line` (NWORK, threads, n rounded
+    up to rows of 128 bytes): thread t's line at row t, for a walk line by line; `block`
+    (NWORK, n, n): every line of the sweep, for a walk face by face across the lines (each
+    thread's block of lines at its own rows), quantity q of line w at block[q, w, j], the lines
+    adjacent in memory."""
     cdef readonly object line, block
+    cdef readonly int threads
 
-    def __init__(self, Py_ssize_t n):
-        self.line = np.zeros((NWORK, 1, n))
+    def __init__(self, Py_ssize_t n, int threads=1):
+        self.threads = threads
+        self.line = np.zeros((NWORK, threads, (n + 15) // 16 * 16))  # rows of 128 bytes
         self.block = np.zeros((NWORK, n, n)).transpose(0, 2, 1)
 
 
@@ -80,8 +88,10 @@ cdef inline bint along_lines(a):
     return a.strides[1] <= a.strides[0]
 
 
-def advect_cells(bint first, int order, Direction d, rho, e, own, other, mf, ef):
-    """One sweep of cell mass and energy on the lines [d.c0, d.c1), all cells along them.
+def advect_cells(bint first, int order, Direction d, rho, e, own, other, mf, ef,
+                 int threads=1):
+    """One sweep of cell mass and energy on the lines [d.c0, d.c1), all cells along them, in
+    `threads` blocks of lines on as many threads.
 
     rho, e (lines, cells): updated in place (Lagrangian -> remapped in this direction).
     own (lines, cells + 1), other (lines + 1, cells): the step's face volume fluxes in this
@@ -89,23 +99,39 @@ def advect_cells(bint first, int order, Direction d, rho, e, own, other, mf, ef)
     energy fluxes (out). Every array of doubles, rows contiguous (x) or columns (y, transposed).
     """
     if along_lines(rho):
-        _cells[rows](first, order, d.c0, d.c1, d.vol, d.width, rho, e, own, other, mf, ef)
+        _cells[rows](first, order, d.c0, d.c1, d.vol, d.width, rho, e, own, other, mf, ef,
+                     threads)
     else:
-        _cells[cols](first, order, d.c0, d.c1, d.vol, d.width, rho, e, own, other, mf, ef)
+        _cells[cols](first, order, d.c0, d.c1, d.vol, d.width, rho, e, own, other, mf, ef,
+                     threads)
 
 
 cdef void _cells(bint first, int order, Py_ssize_t r0, Py_ssize_t r1, lines vol,
                  double[::1] width, lines rho, lines e, lines own, lines other, lines mf,
-                 lines ef) noexcept:
+                 lines ef, int threads) noexcept:
+    """advect_cells on the lines [r0, r1), cut into a block per thread."""
+    cdef Py_ssize_t t, nb = blocks(threads, r0, r1)
+    if nb <= 1:
+        with nogil:
+            _cell_lines(first, order, r0, r1, vol, width, rho, e, own, other, mf, ef)
+        return
+    with nogil:
+        for t in prange(nb, num_threads=nb, schedule="static"):
+            _cell_lines(first, order, cut(r0, r1, t, nb), cut(r0, r1, t + 1, nb), vol, width,
+                        rho, e, own, other, mf, ef)
+
+
+cdef void _cell_lines(bint first, int order, Py_ssize_t r0, Py_ssize_t r1, lines vol,
+                      double[::1] width, lines rho, lines e, lines own, lines other, lines mf,
+                      lines ef) noexcept nogil:
     """advect_cells on the lines [r0, r1): fluxes, then cells, a line at a time, or of all the
     lines together where they are adjacent in memory."""
     cdef Py_ssize_t c0 = r0, c1
-    with nogil:
-        while c0 < r1:
-            c1 = c0 + 1 if lines is rows else r1
-            _cell_fluxes(first, order, c0, c1, vol, width, rho, e, own, other, mf, ef)
-            _cell_update(first, c0, c1, vol, rho, e, own, other, mf, ef)
-            c0 = c1
+    while c0 < r1:
+        c1 = c0 + 1 if lines is rows else r1
+        _cell_fluxes(first, order, c0, c1, vol, width, rho, e, own, other, mf, ef)
+        _cell_update(first, c0, c1, vol, rho, e, own, other, mf, ef)
+        c0 = c1
 
 
 cdef void _cell_fluxes(bint first, int order, Py_ssize_t c0, Py_ssize_t c1, lines vol,
@@ -261,63 +287,84 @@ def advect_mom(bint first, int order, bint ke_fix, Direction d, MomentumWork wor
     """
     cdef bint along = along_lines(ux)
     w = work.line if along else work.block
-    if w.shape[2] < ux.shape[1] or w.shape[1] < (1 if along else d.n1 - d.n0):
+    if w.shape[2] < ux.shape[1] or w.shape[1] < (work.threads if along else d.n1 - d.n0):
         raise ValueError(f"MomentumWork for lines of {w.shape[2]} nodes, given {ux.shape[1]}")
     if along:
-        _mom[rows](first, order, ke_fix, d, rho, ux, uy, other, mf, dk, *w)
+        _mom[rows](first, order, ke_fix, d, rho, ux, uy, other, mf, dk, *w, work.threads)
     else:
-        _mom[cols](first, order, ke_fix, d, rho, ux, uy, other, mf, dk, *w)
+        _mom[cols](first, order, ke_fix, d, rho, ux, uy, other, mf, dk, *w, work.threads)
 
 
 cdef void _mom(bint first, int order, bint ke_fix, Direction d, lines rho, lines ux, lines uy,
                lines other, lines mf, lines dk, lines nflux, lines mpre, lines mpost, lines fux,
-               lines fuy, lines fke) except *:
-    """advect_mom with the work of the walk (one line's, or every line's where lines are
-    adjacent in memory, work line w = r - c0): node masses, fluxes, then velocities."""
+               lines fuy, lines fke, int threads) except *:
+    """advect_mom on the node lines [d.n0, d.n1), cut into a block per thread; thread t's work
+    line is row t (a line at a time), or line r's is row r - d.n0 (all lines together)."""
     cdef lines vol = d.vol
     cdef double[::1] width = d.width
-    cdef Py_ssize_t c0 = d.n0, c1, end = d.n1, j0 = d.j0, j1 = d.j1
+    cdef Py_ssize_t t, r0 = d.n0, r1 = d.n1, j0 = d.j0, j1 = d.j1, wo
+    cdef Py_ssize_t nb = blocks(threads, r0, r1)
+    if nb <= 1:
+        with nogil:
+            _mom_lines(first, order, ke_fix, r0, r1, 0, j0, j1, vol, width, rho, ux, uy, other,
+                       mf, dk, nflux, mpre, mpost, fux, fuy, fke)
+        return
     with nogil:
-        while c0 < end:
-            c1 = c0 + 1 if lines is rows else end
-            _node_masses(first, c0, c1, vol, rho, other, mf, nflux, mpre, mpost)
-            _mom_fluxes(order, c0, c1, j0, j1, width, ux, uy, nflux, mpre, fux, fuy, fke)
-            _mom_update(ke_fix, c0, c1, j0, j1, ux, uy, dk, nflux, mpre, mpost, fux, fuy, fke)
-            c0 = c1
+        for t in prange(nb, num_threads=nb, schedule="static"):
+            wo = t if lines is rows else cut(r0, r1, t, nb) - r0
+            _mom_lines(first, order, ke_fix, cut(r0, r1, t, nb), cut(r0, r1, t + 1, nb), wo,
+                       j0, j1, vol, width, rho, ux, uy, other, mf, dk, nflux, mpre, mpost, fux,
+                       fuy, fke)
 
 
-cdef void _node_masses(bint first, Py_ssize_t c0, Py_ssize_t c1, lines vol, lines rho,
-                       lines other, lines mf, lines nflux, lines mpre,
+cdef void _mom_lines(bint first, int order, bint ke_fix, Py_ssize_t r0, Py_ssize_t r1,
+                     Py_ssize_t wo, Py_ssize_t j0, Py_ssize_t j1, lines vol, double[::1] width,
+                     lines rho, lines ux, lines uy, lines other, lines mf, lines dk, lines nflux,
+                     lines mpre, lines mpost, lines fux, lines fuy, lines fke) noexcept nogil:
+    """advect_mom on the node lines [r0, r1), a line at a time or all together (work line
+    w = r - c0 + wo for a walk from line c0): node masses, fluxes, then velocities."""
+    cdef Py_ssize_t c0 = r0, c1
+    while c0 < r1:
+        c1 = c0 + 1 if lines is rows else r1
+        _node_masses(first, c0, c1, wo, vol, rho, other, mf, nflux, mpre, mpost)
+        _mom_fluxes(order, c0, c1, wo, j0, j1, width, ux, uy, nflux, mpre, fux, fuy, fke)
+        _mom_update(ke_fix, c0, c1, wo, j0, j1, ux, uy, dk, nflux, mpre, mpost, fux, fuy, fke)
+        c0 = c1
+
+
+cdef void _node_masses(bint first, Py_ssize_t c0, Py_ssize_t c1, Py_ssize_t wo, lines vol,
+                       lines rho, lines other, lines mf, lines nflux, lines mpre,
                        lines mpost) noexcept nogil:
-    """Lines [c0, c1) (work line r - c0): the dual-face mass fluxes and the node masses before
-    and after the sweep, on every node of the line (the end nodes copy their neighbours)."""
+    """Lines [c0, c1) (work line r - c0 + wo): the dual-face mass fluxes and the node masses
+    before and after the sweep, on every node of the line (the end nodes copy their neighbours)."""
     cdef bint along = lines is rows
     cdef Py_ssize_t NC = rho.shape[1], NN = NC + 1, nl = c1 - c0, a, b, r = 0, j = 0, w
     cdef Py_ssize_t outer = nl if along else NC, inner = NC if along else nl
     for a in range(outer):
         for b in range(inner):
             walk(along, c0, a, b, &r, &j)
-            nflux[r - c0, j] = 0.25 * (mf[r - 1, j] + mf[r, j] + mf[r - 1, j + 1] + mf[r, j + 1])
+            nflux[r - c0 + wo, j] = 0.25 * (mf[r - 1, j] + mf[r, j]
+                                            + mf[r - 1, j + 1] + mf[r, j + 1])
     outer = nl if along else NC - 1
     inner = NC - 1 if along else nl
     for a in range(outer):
         for b in range(inner):
             walk(along, c0, a, b, &r, &j)
             j += 1
-            w = r - c0
+            w = r - c0 + wo
             mpost[w, j] = 0.25 * (rho[r - 1, j - 1] * start_volume(first, vol, other, r - 1, j - 1)
                                   + rho[r - 1, j] * start_volume(first, vol, other, r - 1, j)
                                   + rho[r, j - 1] * start_volume(first, vol, other, r, j - 1)
                                   + rho[r, j] * start_volume(first, vol, other, r, j))
             mpre[w, j] = mpost[w, j] - nflux[w, j - 1] + nflux[w, j]
-    for w in range(nl):
+    for w in range(wo, wo + nl):
         mpost[w, 0] = mpost[w, 1]; mpre[w, 0] = mpre[w, 1]
         mpost[w, NN - 1] = mpost[w, NN - 2]; mpre[w, NN - 1] = mpre[w, NN - 2]
 
 
-cdef void _mom_fluxes(int order, Py_ssize_t c0, Py_ssize_t c1, Py_ssize_t j0, Py_ssize_t j1,
-                      double[::1] width, lines ux, lines uy, lines nflux, lines mpre, lines fux,
-                      lines fuy, lines fke) noexcept nogil:
+cdef void _mom_fluxes(int order, Py_ssize_t c0, Py_ssize_t c1, Py_ssize_t wo, Py_ssize_t j0,
+                      Py_ssize_t j1, double[::1] width, lines ux, lines uy, lines nflux,
+                      lines mpre, lines fux, lines fuy, lines fke) noexcept nogil:
     """Lines [c0, c1): the velocity and kinetic-energy fluxes through the dual faces
     [j0 - 1, j1) from the limited upwind velocity."""
     cdef bint along = lines is rows
@@ -333,7 +380,7 @@ cdef void _mom_fluxes(int order, Py_ssize_t c0, Py_ssize_t c1, Py_ssize_t j0, Py
         for b in range(inner):
             walk(along, c0, a, b, &r, &j)
             j += j0 - 1
-            w = r - c0
+            w = r - c0 + wo
             nf = nflux[w, j]
             if nf < 0.0:
                 don = j + 1; up = clamp(j + 2, NN); dn = j
@@ -366,9 +413,9 @@ cdef void _mom_fluxes(int order, Py_ssize_t c0, Py_ssize_t c1, Py_ssize_t j0, Py
             fke[w, j] = 0.5 * (fux[w, j] * ax + fuy[w, j] * ay)
 
 
-cdef void _mom_update(bint ke_fix, Py_ssize_t c0, Py_ssize_t c1, Py_ssize_t j0, Py_ssize_t j1,
-                      lines ux, lines uy, lines dk, lines nflux, lines mpre, lines mpost,
-                      lines fux, lines fuy, lines fke) noexcept nogil:
+cdef void _mom_update(bint ke_fix, Py_ssize_t c0, Py_ssize_t c1, Py_ssize_t wo, Py_ssize_t j0,
+                      Py_ssize_t j1, lines ux, lines uy, lines dk, lines nflux, lines mpre,
+                      lines mpost, lines fux, lines fuy, lines fke) noexcept nogil:
     """Lines [c0, c1): the velocities of the nodes [j0, j1) (and their kinetic-energy defect)."""
     cdef bint along = lines is rows
     cdef Py_ssize_t a, b, r = 0, j = 0, w
@@ -378,7 +425,7 @@ cdef void _mom_update(bint ke_fix, Py_ssize_t c0, Py_ssize_t c1, Py_ssize_t j0, 
         for b in range(inner):
             walk(along, c0, a, b, &r, &j)
             j += j0
-            w = r - c0
+            w = r - c0 + wo
             m = mpost[w, j]
             if m <= 0.0:  # no mass around the node (void): no velocity
                 ux[r, j] = 0.0
@@ -407,21 +454,41 @@ cdef void _mom_update(bint ke_fix, Py_ssize_t c0, Py_ssize_t c1, Py_ssize_t j0, 
 
 
 def ke_to_cells(double[:, ::1] dk, double[:, ::1] e, double[:, ::1] rho, double[:, ::1] vol,
-                bint floor, int k0, int k1, int i0, int i1):
+                bint floor, int k0, int k1, int i0, int i1, double[::1] row_added,
+                int threads=1):
     """Cells [k0, k1) x [i0, i1) take the mean of their four corners' kinetic-energy defect
     (per unit node mass): with node mass = 1/4 of the surrounding cell masses this returns to
     the cells exactly the kinetic energy the momentum remap lost. With `floor`, a negative
     share never takes e below 0 (the second-order remap's defect is not sign-definite, and cold
-    gas has nothing to give); returns the energy that added (mass x the part not taken)."""
-    cdef Py_ssize_t k, i
-    cdef double de, added = 0.0
+    gas has nothing to give); returns the energy that added (mass x the part not taken): each
+    row's sum (row_added[k], work of at least k1 rows) summed over the rows in order, so the
+    figure does not depend on the threads."""
+    cdef Py_ssize_t t, k, nb = blocks(threads, k0, k1)
+    cdef double added = 0.0
+    if row_added.shape[0] < k1:
+        raise ValueError(f"row_added for {row_added.shape[0]} rows, given {k1}")
     with nogil:
+        for t in prange(nb, num_threads=nb, schedule="static"):
+            _ke_to_cells(dk, e, rho, vol, floor, cut(k0, k1, t, nb), cut(k0, k1, t + 1, nb),
+                         i0, i1, row_added)
         for k in range(k0, k1):
-            for i in range(i0, i1):
-                de = 0.25 * (dk[k, i] + dk[k, i + 1] + dk[k + 1, i] + dk[k + 1, i + 1])
-                if floor:
-                    de = floored(e[k, i], de)
-                    added += rho[k, i] * vol[k, i] * (de - 0.25 * (
-                        dk[k, i] + dk[k, i + 1] + dk[k + 1, i] + dk[k + 1, i + 1]))
-                e[k, i] += de
+            added = added + row_added[k]
     return added
+
+
+cdef void _ke_to_cells(double[:, ::1] dk, double[:, ::1] e, double[:, ::1] rho,
+                       double[:, ::1] vol, bint floor, Py_ssize_t k0, Py_ssize_t k1,
+                       Py_ssize_t i0, Py_ssize_t i1, double[::1] row_added) noexcept nogil:
+    """ke_to_cells on the rows [k0, k1)."""
+    cdef Py_ssize_t k, i
+    cdef double de, radd
+    for k in range(k0, k1):
+        radd = 0.0
+        for i in range(i0, i1):
+            de = 0.25 * (dk[k, i] + dk[k, i + 1] + dk[k + 1, i] + dk[k + 1, i + 1])
+            if floor:
+                de = floored(e[k, i], de)
+                radd = radd + rho[k, i] * vol[k, i] * (de - 0.25 * (
+                    dk[k, i] + dk[k, i + 1] + dk[k + 1, i] + dk[k + 1, i + 1]))
+            e[k, i] += de
+        row_added[k] = radd

@@ -134,6 +134,9 @@ def test_the_single_material_walk_does_not_change_the_result(monkeypatch, order)
     ("blast", "mpm", {"nx": 40, "ny": 40, "t_end": 20.0, "history": "peak_pressure,origin_x"}),
     ("shell", "mpm", {"nx": 44, "ny": 44, "t_end": 0.2}),
     ("cross", "grid", {}),
+    # one material: the Lagrangian kernels, the cell and momentum sweeps, the energy return
+    ("noh", "grid", {"geometry": "cylindrical", "nx": 40, "ny": 40, "t_end": 0.3}),
+    ("blast", "grid", {"materials": 1, "nx": 44, "ny": 40, "t_end": 20.0, "remap_order": 3}),
 ])
 def test_the_threads_do_not_change_the_result(monkeypatch, name, method, params):
     runs = []
@@ -146,3 +149,24 @@ def test_the_threads_do_not_change_the_result(monkeypatch, name, method, params)
     for a, b in zip(*runs):
         assert a.shape == b.shape
         assert np.array_equal(a, b)
+
+
+def test_the_time_step_limit_is_the_first_of_equal_limits_at_any_thread_count():
+    # a uniform state at rest but for one row: every cell of the other rows gives the same
+    # Courant limit, so the limiting cell is a tie broken by the scan order; the blocks of rows
+    # must keep it (the first cell of the scan), not the first cell of the last block
+    from mmpc import _lagrange
+    n, G = 48, 2
+    shape = (n + 2 * G, n + 2 * G)
+    rho, e = np.ones(shape), np.full(shape, 2.5)
+    p, cs, q = np.zeros(shape), np.zeros(shape), np.zeros(shape)
+    ux, uy = np.zeros((shape[0] + 1, shape[1] + 1)), np.zeros((shape[0] + 1, shape[1] + 1))
+    e[G + 30, :] = 0.5  # a colder row: a larger limit there, the tie elsewhere
+    h = np.ones(shape[1])
+    axes = _lagrange.GridAxes(h, h, h, np.ones(shape[0] + 1))
+    prm = dict(q_quad=2.0, q_lin=0.1, cfl=0.5, dvol_max=0.1, viscosity=True)
+    eos = np.array([1.4, 0.0, 0.0, 0.0])
+    got = {t: _lagrange.eos_visc_dt(rho, e, p, cs, q, ux, uy, axes, eos, prm, G, G + n, G,
+                                    G + n, True, t) for t in (1, 2, 3, 5)}
+    assert got[1][2:] == (G, G)  # the scan's first cell
+    assert all(g == got[1] for g in got.values())

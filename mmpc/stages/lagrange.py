@@ -22,7 +22,7 @@ def eos_viscosity_dt(solver, dt=None, first=False):
         _multi.eos_mm(s.vf, s.rho_m, s.e_m, c.eosp, ws.pm, s.p, s.cs, k0, k1, i0, i1)
     dt, control, k, i = _lagrange.eos_visc_dt(
         s.rho, s.e, s.p, s.cs, s.q, s.ux, s.uy, c.axes, c.eos, c.dt_params,
-        k0, k1, i0, i1, not c.per_material)
+        k0, k1, i0, i1, not c.per_material, solver.threads)
     solver.dt_control_last = (_lagrange.DT_CONTROL_NAMES[control], k, i)
     return dt
 
@@ -33,18 +33,20 @@ def pdv_predict(solver, dt, first):
         _multi.pdv_mm_predict(dt, _multi.Materials.of(s), solver.ws.eos_mm, s.q, s.ux, s.uy,
                               c.axes, s.p, *c.cells)
     else:
-        _lagrange.pdv_predict(dt, s.rho, s.e, s.p, s.q, s.ux, s.uy, c.axes, c.eos, *c.cells)
+        _lagrange.pdv_predict(dt, s.rho, s.e, s.p, s.q, s.ux, s.uy, c.axes, c.eos, *c.cells,
+                              solver.threads)
 
 
 def accelerate(solver, dt, first):
     s, ws = solver.state, solver.ws
     _lagrange.accelerate(dt, s.rho, s.p, s.q, s.ux, s.uy, ws.ux1, ws.uy1, solver.setup.axes,
-                         *solver.setup.nodes)
+                         *solver.setup.nodes, solver.threads)
 
 
 def face_fluxes(solver, dt, first):
     s, ws = solver.state, solver.ws
-    _lagrange.face_fluxes(dt, s.ux, s.uy, ws.ux1, ws.uy1, solver.setup.axes, ws.vfx, ws.vfy)
+    _lagrange.face_fluxes(dt, s.ux, s.uy, ws.ux1, ws.uy1, solver.setup.axes, ws.vfx, ws.vfy,
+                          solver.threads)
 
 
 def save_materials(solver, dt, first):
@@ -61,7 +63,8 @@ def pdv_correct(solver, dt, first):
         _multi.pdv_mm_correct(_multi.Materials.of(s), ws.eos_mm, s.q, ws.vfx, ws.vfy, c.axes,
                               *c.cells)
     else:
-        _lagrange.pdv_correct(s.rho, s.e, s.p, s.q, ws.vfx, ws.vfy, c.axes, s.rho, s.e, *c.cells)
+        _lagrange.pdv_correct(s.rho, s.e, s.p, s.q, ws.vfx, ws.vfy, c.axes, s.rho, s.e, *c.cells,
+                              solver.threads)
 
 
 # ------------------------------------------------------------------ without gas dynamics
@@ -99,7 +102,8 @@ def frozen_velocity(solver, dt, first):
 
 def frozen_face_fluxes(solver, dt, first):
     s, ws = solver.state, solver.ws
-    _lagrange.face_fluxes(dt, s.ux, s.uy, s.ux, s.uy, solver.setup.axes, ws.vfx, ws.vfy)
+    _lagrange.face_fluxes(dt, s.ux, s.uy, s.ux, s.uy, solver.setup.axes, ws.vfx, ws.vfy,
+                          solver.threads)
 
 
 def advect_compression(solver, dt, first):

@@ -11,13 +11,13 @@ from ..state import G
 def advect_cells_x(solver, dt, first):
     s, ws, c = solver.state, solver.ws, solver.setup
     _remap.advect_cells(first, c.order, c.directions["x"], s.rho, s.e, ws.vfx, ws.vfy, ws.mfx,
-                        ws.efx)
+                        ws.efx, solver.threads)
 
 
 def advect_cells_y(solver, dt, first):
     s, ws, c = solver.state, solver.ws, solver.setup
     _remap.advect_cells(first, c.order, c.directions["y"], s.rho.T, s.e.T, ws.vfy.T, ws.vfx.T,
-                        ws.mfy.T, ws.efy.T)
+                        ws.mfy.T, ws.efy.T, solver.threads)
 
 
 def advect_materials_x(solver, dt, first):
@@ -92,4 +92,5 @@ def ke_to_cells(solver, dt, first):
             P = solver.part
             b.ke_floor_added += _plagrange.ke_to_particles(ws.dk, P.kernel_arrays(), P.n, floor)
     else:
-        b.ke_floor_added += _remap.ke_to_cells(ws.dk, s.e, s.rho, g.vol, floor[0], *c.cells)
+        b.ke_floor_added += _remap.ke_to_cells(ws.dk, s.e, s.rho, g.vol, floor[0], *c.cells,
+                                                ws.ke_rows, solver.threads)

@@ -93,11 +93,12 @@ def _velocity_new(ws, scene, setup, shape, threads):
 
 
 def _momentum(ws, scene, setup, shape, threads):
-    """The momentum remap's work (a line in x, planes in y) and the kinetic energy it lost per
-    node mass."""
+    """The momentum remap's work (per thread: a line in x, a chunk of lines in y) and the kinetic
+    energy it lost per node mass."""
     NY, NX = shape
-    ws.mom = _remap.MomentumWork(max(NY, NX) + 1)
+    ws.mom = _remap.MomentumWork(max(NY, NX) + 1, threads)
     ws.dk = np.zeros((NY + 1, NX + 1))
+    ws.ke_rows = np.zeros(NY)  # ke_to_cells: the floor's energy per row
 
 
 def _material_eos(ws, scene, setup, shape, threads):
