@@ -4,7 +4,8 @@ The seed's point blast (one material, r-z) at N x N cells; the loop of choose_dt
 timed after one warm-up step. Beside it, a memory-bandwidth baseline measured in the same run:
 a NumPy copy moving the bytes the step's kernels read and write (ARRAY_PASSES full-grid arrays
 of doubles, counted kernel by kernel below), so the ratio says how far the step is from
-streaming its data once. Writes its table into docs/performance.md.
+streaming its data once (CloverLeaf beside mmpc: bench/cloverleaf.py). Writes its table into
+docs/performance.md.
 
     ./run bench grind                 # 120, 480, 960
     ./run bench grind 240 --steps 50
@@ -32,9 +33,6 @@ ARRAY_PASSES = {
     "ke_to_cells (x, y)": 2 * (2 + 1),
 }
 PASSES = sum(ARRAY_PASSES.values())
-# CloverLeaf serial (the reference Fortran code of this algorithm class), ns per cell per step:
-# a separate measurement on this kind of machine, entered by hand (no script here runs it)
-CLOVERLEAF = {120: "~95", 480: "~120", 960: "~190"}
 
 
 def grind(n, steps):
@@ -71,14 +69,13 @@ def main(argv=None):
     sizes = a.sizes or ([40, 80] if a.quick else [120, 480, 960])
     cells = 2e5 if a.quick else 2e7
     table = _doc.Table("cells", "steps", "mmpc ns/cell/step", "copy baseline ns/cell",
-                       "mmpc / copy", "CloverLeaf serial ns/cell/step (hand-entered)")
+                       "mmpc / copy")
     timer = None
     for n in sizes:
         steps = a.steps or max(3, int(cells / (n * n)))
         ns, timer = grind(n, steps)
         bw = bandwidth_ns(n)
-        table.row(f"{n}^2", steps, f"{ns:.1f}", f"{bw:.1f}", f"{ns / bw:.2f}",
-                  CLOVERLEAF.get(n, ""))
+        table.row(f"{n}^2", steps, f"{ns:.1f}", f"{bw:.1f}", f"{ns / bw:.2f}")
     tot = sum(timer.seconds.values())
     share = sorted(timer.seconds.items(), key=lambda kv: -kv[1])
     table.note(f"Share of the step by stage at {sizes[-1]}^2: " +

@@ -1,5 +1,6 @@
 """The bench scripts write their own blocks of docs/performance.md and docs/verification.md
 (bench/_doc.py): a script's run replaces what lies between its markers and nothing else."""
+import os
 import subprocess
 import sys
 
@@ -69,3 +70,58 @@ def test_every_bench_script_has_its_block_in_the_docs():
     for name in SCRIPTS:
         begin, end = _doc.markers(name)
         assert docs.count(begin) == 1 and docs.count(end) == 1, name
+
+
+def quick_cloverleaf(tmp_path, *args, env=None):
+    """bench/cloverleaf.py --quick --repeat 1 on a copy of docs/performance.md: (the block,
+    its rows by size); only the script's block may change."""
+    doc = tmp_path / "performance.md"
+    original = _doc.PERFORMANCE.read_text()
+    doc.write_text(original)
+    subprocess.run([sys.executable, str(ROOT / "bench" / "cloverleaf.py"), "--quick",
+                    "--repeat", "1", "--doc", str(doc), *args], check=True,
+                   capture_output=True, timeout=300, env=env)
+    before, _, after = outside(original, "cloverleaf")
+    b, block, a = outside(doc.read_text(), "cloverleaf")
+    assert (b, a) == (before, after)
+    assert "N = 120, 240" in block and "os.cpu_count()" in block
+    rows = {r.split("|")[1].strip(): [c.strip() for c in r.split("|")[2:-1]]
+            for r in block.splitlines() if r.startswith("| 120^2") or r.startswith("| 240^2")}
+    assert set(rows) == {"120^2", "240^2"}
+    assert all(float(r[2]) > 0 for r in rows.values())  # mmpc ns/cell/step, measured
+    return block, rows
+
+
+def test_cloverleaf_without_its_source_says_it_was_not_measured(tmp_path):
+    """A fresh machine (no CloverLeaf checkout): the block still holds mmpc's
+    times, and says in one line why CloverLeaf has none."""
+    env = {k: v for k, v in os.environ.items() if k != "CLOVERLEAF_SRC"}
+    block, rows = quick_cloverleaf(tmp_path, env=env)
+    assert all(r[1] == "not measured" and r[3] == "" for r in rows.values())
+    why = [line for line in block.splitlines() if line.startswith("CloverLeaf not measured")]
+    assert why == ["CloverLeaf not measured: no CloverLeaf_Serial checkout given (--source or "
+                   "CLOVERLEAF_SRC)."]
+    block, rows = quick_cloverleaf(tmp_path, "--source", str(tmp_path), env=env)
+    assert f"CloverLeaf not measured: no built clover_leaf executable in {tmp_path}." in block
+
+
+@pytest.mark.skipif(not os.environ.get("CLOVERLEAF_SRC"),
+                    reason="CLOVERLEAF_SRC names no CloverLeaf_Serial checkout here")
+def test_cloverleaf_measured_beside_mmpc(tmp_path):
+    block, rows = quick_cloverleaf(tmp_path)
+    for cl, mm, ratio in ((float(r[1]), float(r[2]), float(r[3])) for r in rows.values()):
+        assert cl > 0 and abs(ratio - mm / cl) < 0.01 + 0.005 * ratio
+    assert "CloverLeaf 1.3" in block and "switches" in block
+
+
+def test_cloverleaf_deck_and_wall_clock():
+    import cloverleaf
+    deck = ("*clover\n x_cells=960\n y_cells=960\n xmax=10.0\n end_step=87\n test_problem 2\n"
+            "*endclover\n")
+    assert cloverleaf.deck(deck, 240, 40) == deck.replace("960", "240").replace("87", "40")
+    with pytest.raises(cloverleaf.NotMeasured):
+        cloverleaf.deck(deck.replace(" end_step=87\n", ""), 240, 40)
+    out = (" Wall clock   0.1\n Clover is finishing\n Wall clock   0.27006387710571289     \n"
+           " First step overhead  -3.1E-004\n")
+    assert cloverleaf.wall_clock(out) == 0.27006387710571289
+    assert cloverleaf.wall_clock(out.replace("0.27006387710571289", "1.5E+01")) == 15.0
