@@ -1,4 +1,4 @@
-Threads: wall time of whole runs and of their sweep stages at 1 and 2 threads (mmpc.run's
+"""Threads: wall time of whole runs and of their sweep stages at 1 and 2 threads (mmpc.run's
 threads), alternated in one process, best of --repeat each (this machine is shared); for the
 single-material run that moves every cell (Noh cylindrical, 40 steps) every stage's time per
 cell and step at both counts. The results are the same bit for bit at any thread count
@@ -8,6 +8,8 @@ cell and step at both counts. The results are the same bit for bit at any thread
 """
 from __future__ import annotations
 
+import subprocess
+import sys
 
 import _doc
 from mmpc import cases, run
@@ -69,9 +71,42 @@ def main(argv=None):
                   f"{one[0] / many[0]:.2f}", ", ".join(sw))
     if stages is not None:
         table.lines += [""] + stages.lines
+    table.note(f"This machine's ceiling for {nt} threads in the same sitting: {nt} one-thread "
+               f"processes at once (Noh 480^2) do {ceiling(nt, 1 if a.quick else a.repeat):.2f}x "
+               f"the work of one alone.")
     _doc.publish(a, "threads", f"sum of the stage times of whole runs, best of {a.repeat}, "
                  f"1 and {nt} threads alternated; " +
                  "; ".join(f"{label(n, p)} {m}" for n, m, p in runs), table)
+
+
+# one process's step loop (Noh cylindrical 480^2, 20 steps): run alone, then nt at once
+ALONE = """
+import time
+from mmpc import cases
+from mmpc.solver import Solver
+h = Solver(cases.prepare("noh", {"nx": 480, "ny": 480, "geometry": "cylindrical"}, "grid").scene)
+h.step(h.choose_dt(1e9))
+t0 = time.perf_counter()
+for _ in range(20):
+    h.step(h.choose_dt(1e9))
+print(time.perf_counter() - t0)
+"""
+
+
+def ceiling(nt, repeat):
+    """What nt cores give here: nt one-thread processes at once do nt times the work of one in
+    (their mean time); the ratio of that throughput to one process alone, best of `repeat`.
+    The cores share the memory bandwidth and the last-level cache, and a virtual machine's
+    cores may share more, so this is the most any nt-thread run can gain in the same sitting."""
+    best = 0.0
+    for _ in range(repeat):
+        alone = float(subprocess.run([sys.executable, "-c", ALONE], capture_output=True,
+                                     text=True, check=True).stdout)
+        procs = [subprocess.Popen([sys.executable, "-c", ALONE], stdout=subprocess.PIPE,
+                                  text=True) for _ in range(nt)]
+        together = [float(p.communicate()[0]) for p in procs]
+        best = max(best, nt * alone / (sum(together) / nt))
+    return best
 
 
 def stage_table(one, many, nt, cell_steps):
@@ -83,9 +118,10 @@ def stage_table(one, many, nt, cell_steps):
             t.row(k, f"{one[k] * 1e9 / cell_steps:.1f}", f"{many[k] * 1e9 / cell_steps:.1f}",
                   f"{one[k] / many[k]:.2f}")
     rest = [k for k in one if one[k] * 1e9 / cell_steps < 0.5]
-    t.row(f"the other {len(rest)} (halos, books)",
-          f"{sum(one[k] for k in rest) * 1e9 / cell_steps:.1f}",
-          f"{sum(many[k] for k in rest) * 1e9 / cell_steps:.1f}", "")
+    if rest:
+        t.row(f"the other {len(rest)} (halos, books)",
+              f"{sum(one[k] for k in rest) * 1e9 / cell_steps:.1f}",
+              f"{sum(many[k] for k in rest) * 1e9 / cell_steps:.1f}", "")
     return t
 
 

@@ -20,6 +20,12 @@ def outside(text, name):
     return text[:i], text[i + len(begin):j], text[j + len(end):]
 
 
+@pytest.mark.parametrize("name", SCRIPTS)
+def test_every_bench_script_compiles(name):
+    # the quick runs below run only some scripts; a script that does not parse fails here
+    compile((ROOT / "bench" / f"{name}.py").read_text(), f"{name}.py", "exec")
+
+
 def test_a_quick_run_writes_its_block_and_keeps_the_rest_of_the_doc(tmp_path):
     doc = tmp_path / "performance.md"
     original = _doc.PERFORMANCE.read_text()
