@@ -79,34 +79,42 @@ def main(argv=None):
                  "; ".join(f"{label(n, p)} {m}" for n, m, p in runs), table)
 
 
-# one process's step loop (Noh cylindrical 480^2, 20 steps): run alone, then nt at once
+# one process's step loop (Noh cylindrical 480^2, 20 steps), started when its parent says go
 ALONE = """
-import time
+import sys, time
 from mmpc import cases
 from mmpc.solver import Solver
 h = Solver(cases.prepare("noh", {"nx": 480, "ny": 480, "geometry": "cylindrical"}, "grid").scene)
 h.step(h.choose_dt(1e9))
+print("ready", flush=True)
+sys.stdin.readline()
 t0 = time.perf_counter()
 for _ in range(20):
     h.step(h.choose_dt(1e9))
-print(time.perf_counter() - t0)
+print(time.perf_counter() - t0, flush=True)
 """
 
 
+def timed_loops(count):
+    """The step loop's seconds in `count` processes whose loops start together."""
+    procs = [subprocess.Popen([sys.executable, "-c", ALONE], stdin=subprocess.PIPE,
+                              stdout=subprocess.PIPE, text=True) for _ in range(count)]
+    for p in procs:
+        assert p.stdout.readline().strip() == "ready"
+    for p in procs:
+        p.stdin.write("go\n")
+        p.stdin.flush()
+    return [float(p.communicate()[0]) for p in procs]
+
+
 def ceiling(nt, repeat):
-    """What nt cores give here: nt one-thread processes at once do nt times the work of one in
-    (their mean time); the ratio of that throughput to one process alone, best of `repeat`.
-    The cores share the memory bandwidth and the last-level cache, and a virtual machine's
-    cores may share more, so this is the most any nt-thread run can gain in the same sitting."""
-    best = 0.0
-    for _ in range(repeat):
-        alone = float(subprocess.run([sys.executable, "-c", ALONE], capture_output=True,
-                                     text=True, check=True).stdout)
-        procs = [subprocess.Popen([sys.executable, "-c", ALONE], stdout=subprocess.PIPE,
-                                  text=True) for _ in range(nt)]
-        together = [float(p.communicate()[0]) for p in procs]
-        best = max(best, nt * alone / (sum(together) / nt))
-    return best
+    """What nt cores give here: nt one-thread processes whose step loops run at the same time
+    do nt times the work of one; the ratio of that throughput to one process alone, the median
+    of `repeat`. The cores share the memory bandwidth and the last-level cache, and a virtual
+    machine's cores may share more, so this bounds what an nt-thread run can gain in the same
+    sitting."""
+    got = sorted(nt * timed_loops(1)[0] / max(timed_loops(nt)) for _ in range(repeat))
+    return got[len(got) // 2]
 
 
 def stage_table(one, many, nt, cell_steps):
