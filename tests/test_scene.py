@@ -107,6 +107,28 @@ def test_the_scene_layer_imports_no_compiled_module():
     assert (loaded, kernels) == ("[]", "True"), r.stdout
 
 
+def test_a_run_loads_scipy_and_pyvista_only_where_it_uses_them(tmp_path):
+    # a whole CLI run of Noh (files written) needs neither: scipy (1 s of the start-up on this
+    # machine) is the exact Riemann and Sedov solutions' alone, pyvista the rendering's
+    import os
+    import subprocess
+    import sys
+    from helpers import ROOT
+    code = f"""if True:
+        import sys
+        from mmpc.cli import main
+        code = main(["run", "noh", "--set", "nx=20", "--out", {str(tmp_path / "noh")!r}])
+        print(code, sorted({{m.split(".")[0] for m in sys.modules}} & {{"scipy", "pyvista"}}))
+        from mmpc.exact import riemann
+        riemann(1.0, 0.0, 1.0, 0.125, 0.0, 0.1, 1.4, 1.4)  # the solution that does use scipy
+        print("scipy" in sys.modules)
+    """
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split("\n")[-3:-1] == ["0 []", "True"], r.stdout
+
+
 def test_the_cases_use_only_the_public_modules():
     # a case script is what a user copies: it builds its scene from mmpc, its parameters from
     # mmpc.params and its exact answers from mmpc.analysis and mmpc.exact, never from the

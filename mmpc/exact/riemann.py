@@ -10,7 +10,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 
 def _sound(g, rho, p):
@@ -136,6 +135,7 @@ def riemann(rhoL, uL, pL, rhoR, uR, pR, gamma, gammaR=None) -> RiemannSolution:
         hi *= 4.0
         if hi > 1e300:
             raise ArithmeticError("exact Riemann solver: no star pressure bracket")
+    from scipy.optimize import brentq  # here: a run needing no Riemann solution loads no scipy
     ps = brentq(g, 0.0, hi, xtol=1e-15 * hi, rtol=4 * np.finfo(float).eps, maxiter=500)
     us = 0.5 * (uL + uR) + 0.5 * (_f(ps, rhoR, pR, gR) - _f(ps, rhoL, pL, gL))
     return RiemannSolution(*args, ps, us, False)

@@ -18,7 +18,6 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 SIGMA = {1: 2.0, 2: 2.0 * math.pi, 3: 4.0 * math.pi}
 
@@ -45,6 +44,7 @@ def _profile(nu: int, gamma: float):
     y0 = [math.log((gamma + 1) / (gamma - 1)), 2 / (gamma + 1), math.log(2 / (gamma + 1))]
     near_centre = lambda x, y, *a: abs(y[1] - 1.0 / gamma) - 1e-6
     near_centre.terminal = True
+    from scipy.integrate import solve_ivp  # here: only a Sedov solution loads scipy
     sol = solve_ivp(_rhs, (0.0, -40.0), y0, args=(nu, gamma, d), method="DOP853",
                     rtol=1e-11, atol=1e-12, dense_output=True, events=near_centre)
     if sol.status < 0:  # pragma: no cover
