@@ -29,7 +29,7 @@ ARRAY_PASSES = {
     "face_fluxes": 4 + 2,          # ux uy ux1 uy1 -> vfx vfy
     "pdv_correct": 6 + 2,          # rho e p q vfx vfy -> rho e
     "advect_cells (x, y)": 2 * (4 + 4),   # rho e vfx vfy -> mfx efx rho e
-    "advect_mom (x, y)": 2 * (6 + 3) + 12,  # rho u1 vf mf -> u1 dk; y: six 2D work arrays
+    "advect_mom (x, y)": 2 * (6 + 3),  # rho u1 vf mf -> u1 dk (the work: a line, a window)
     "ke_to_cells (x, y)": 2 * (2 + 1),
 }
 PASSES = sum(ARRAY_PASSES.values())

@@ -12,9 +12,11 @@
 # (a line's update reads only that line of the arrays it writes), so the kernels walk them in
 # memory order: line by line where a line is contiguous, else face by face across all the lines
 # (the y sweep's transposed arrays are contiguous across lines; a walk of the whole block's width
-# streams best: chunks of 32 or 128 lines cost the y sweeps 1.3-1.6x at 960^2); the result does
-# not depend on the walk. The lines are cut into one block per thread (cut(): equal blocks at
-# multiples of 8 lines), so the result does not depend on the thread count either. The bodies are compiled for either
+# streams best: chunks of 32 or 128 lines cost the y sweeps 1.3-1.6x at 960^2). Walking across,
+# the momentum sweep goes along the lines once, keeping the last RING positions of every line
+# (_mom_window) instead of a plane of work per quantity. The result does not depend on the walk.
+# The lines are cut into one block per thread (cut(): equal blocks at multiples of 8 lines), so
+# the result does not depend on the thread count either. The bodies are compiled for either
 # memory order (the fused type `lines`).
 #
 # order == 1: donor cell; order == 2: donor cell plus the van Leer-type limited correction of
@@ -48,6 +50,9 @@ cdef enum:
     FKE     # kinetic-energy flux
     NWORK
 
+cdef enum:
+    RING = 8  # the walk across the lines: a window of positions along them (j & (RING - 1))
+
 
 cdef class Direction:
     """One sweep direction in its line frame (the y sweep's arrays are the x sweep's transposed):
@@ -69,17 +74,16 @@ cdef class Direction:
 cdef class MomentumWork:
     """advect_mom's work, allocated once for lines of up to n nodes and `threads` threads: per
     node j of a line the NWORK quantities of the enum above. `line` (NWORK, threads, n rounded
-    up to rows of 128 bytes): thread t's line at row t, for a walk line by line; `block`
-    (NWORK, n, n): every line of the sweep, for a walk face by face across the lines (each
-    thread's block of lines at its own rows), quantity q of line w at block[q, w, j], the lines
-    adjacent in memory."""
-    cdef readonly object line, block
+    up to rows of 128 bytes): thread t's line at row t, for a walk line by line; `ring`
+    (NWORK, RING, n): the last RING positions of every line, for the walk across the lines
+    (_mom_window; each thread's block of lines at its own places, line r at r - the first)."""
+    cdef readonly object line, ring
     cdef readonly int threads
 
     def __init__(self, Py_ssize_t n, int threads=1):
         self.threads = threads
         self.line = np.zeros((NWORK, threads, (n + 15) // 16 * 16))  # rows of 128 bytes
-        self.block = np.zeros((NWORK, n, n)).transpose(0, 2, 1)
+        self.ring = np.zeros((NWORK, RING, n))
 
 
 cdef inline bint along_lines(a):
@@ -286,18 +290,21 @@ def advect_mom(bint first, int order, bint ke_fix, Direction d, MomentumWork wor
     energy is conserved); ke_to_cells hands it to the cells.
     """
     cdef bint along = along_lines(ux)
-    w = work.line if along else work.block
-    if w.shape[2] < ux.shape[1] or w.shape[1] < (work.threads if along else d.n1 - d.n0):
+    w = work.line
+    if w.shape[2] < ux.shape[1] or w.shape[1] < work.threads or work.ring.shape[2] < ux.shape[0]:
         raise ValueError(f"MomentumWork for lines of {w.shape[2]} nodes, given {ux.shape[1]}")
     if along:
-        _mom[rows](first, order, ke_fix, d, rho, ux, uy, other, mf, dk, *w, work.threads)
-    else:
-        _mom[cols](first, order, ke_fix, d, rho, ux, uy, other, mf, dk, *w, work.threads)
+        _mom[rows](first, order, ke_fix, d, rho, ux, uy, other, mf, dk, *w, work.ring, False,
+                   work.threads)
+    else:  # the window: the line work goes unused (seen across, as the arrays are)
+        _mom[cols](first, order, ke_fix, d, rho, ux, uy, other, mf, dk, *[a.T for a in w],
+                   work.ring, True, work.threads)
 
 
 cdef void _mom(bint first, int order, bint ke_fix, Direction d, lines rho, lines ux, lines uy,
                lines other, lines mf, lines dk, lines nflux, lines mpre, lines mpost, lines fux,
-               lines fuy, lines fke, int threads) except *:
+               lines fuy, lines fke, double[:, :, ::1] ring, bint window,
+               int threads) except *:
     """advect_mom on the node lines [d.n0, d.n1), cut into a block per thread; thread t's work
     line is row t (a line at a time), or line r's is row r - d.n0 (all lines together)."""
     cdef lines vol = d.vol
@@ -307,29 +314,94 @@ cdef void _mom(bint first, int order, bint ke_fix, Direction d, lines rho, lines
     if nb <= 1:
         with nogil:
             _mom_lines(first, order, ke_fix, r0, r1, 0, j0, j1, vol, width, rho, ux, uy, other,
-                       mf, dk, nflux, mpre, mpost, fux, fuy, fke)
+                       mf, dk, nflux, mpre, mpost, fux, fuy, fke, ring, window)
         return
     with nogil:
         for t in prange(nb, num_threads=nb, schedule="static"):
             wo = t if lines is rows else cut(r0, r1, t, nb) - r0
             _mom_lines(first, order, ke_fix, cut(r0, r1, t, nb), cut(r0, r1, t + 1, nb), wo,
                        j0, j1, vol, width, rho, ux, uy, other, mf, dk, nflux, mpre, mpost, fux,
-                       fuy, fke)
+                       fuy, fke, ring, window)
 
 
 cdef void _mom_lines(bint first, int order, bint ke_fix, Py_ssize_t r0, Py_ssize_t r1,
                      Py_ssize_t wo, Py_ssize_t j0, Py_ssize_t j1, lines vol, double[::1] width,
                      lines rho, lines ux, lines uy, lines other, lines mf, lines dk, lines nflux,
-                     lines mpre, lines mpost, lines fux, lines fuy, lines fke) noexcept nogil:
+                     lines mpre, lines mpost, lines fux, lines fuy, lines fke,
+                     double[:, :, ::1] ring, bint window) noexcept nogil:
     """advect_mom on the node lines [r0, r1), a line at a time or all together (work line
     w = r - c0 + wo for a walk from line c0): node masses, fluxes, then velocities."""
     cdef Py_ssize_t c0 = r0, c1
     while c0 < r1:
         c1 = c0 + 1 if lines is rows else r1
-        _node_masses(first, c0, c1, wo, vol, rho, other, mf, nflux, mpre, mpost)
-        _mom_fluxes(order, c0, c1, wo, j0, j1, width, ux, uy, nflux, mpre, fux, fuy, fke)
-        _mom_update(ke_fix, c0, c1, wo, j0, j1, ux, uy, dk, nflux, mpre, mpost, fux, fuy, fke)
+        if window:
+            _mom_window(first, order, ke_fix, c0, c1, wo, j0, j1, vol, width, rho, ux, uy,
+                        other, mf, dk, ring)
+        else:
+            _node_masses(first, c0, c1, wo, vol, rho, other, mf, nflux, mpre, mpost)
+            _mom_fluxes(order, c0, c1, wo, j0, j1, width, ux, uy, nflux, mpre, fux, fuy, fke)
+            _mom_update(ke_fix, c0, c1, wo, j0, j1, ux, uy, dk, nflux, mpre, mpost, fux, fuy,
+                        fke)
         c0 = c1
+
+
+cdef void _mom_window(bint first, int order, bint ke_fix, Py_ssize_t c0, Py_ssize_t c1,
+                      Py_ssize_t wo, Py_ssize_t j0, Py_ssize_t j1, lines vol, double[::1] width,
+                      lines rho, lines ux, lines uy, lines other, lines mf, lines dk,
+                      double[:, :, ::1] ring) noexcept nogil:
+    """advect_mom on the lines [c0, c1) in one pass along them (work line w = r - c0 + wo):
+    at position p, node p's masses and dual face p's mass flux, then dual face p - 3's fluxes
+    (they read nodes up to p), then node p - 5's velocity (after every face that reads it:
+    faces n - 3 .. n + 2 read node n). The quantities of _node_masses, _mom_fluxes and
+    _mom_update, computed alike, live in a ring of RING positions (ring[q, j & (RING - 1), w]):
+    the last seven positions are all any of them reads."""
+    cdef Py_ssize_t NC = rho.shape[1], NN = NC + 1, p, s, sm, f, n, r, w, don, q
+    cdef double mp
+    cdef double wq[5]
+    cdef double fl[3]
+    for p in range(NN + 5):
+        if p < NN:
+            s = p & (RING - 1)
+            sm = (p - 1) & (RING - 1)
+            for r in range(c0, c1):
+                w = r - c0 + wo
+                if p < NC:
+                    ring[NFLUX, s, w] = 0.25 * (mf[r - 1, p] + mf[r, p]
+                                                + mf[r - 1, p + 1] + mf[r, p + 1])
+                if 1 <= p < NC:
+                    mp = 0.25 * (rho[r - 1, p - 1] * start_volume(first, vol, other, r - 1, p - 1)
+                                 + rho[r - 1, p] * start_volume(first, vol, other, r - 1, p)
+                                 + rho[r, p - 1] * start_volume(first, vol, other, r, p - 1)
+                                 + rho[r, p] * start_volume(first, vol, other, r, p))
+                    ring[MPOST, s, w] = mp
+                    ring[MPRE, s, w] = mp - ring[NFLUX, sm, w] + ring[NFLUX, s, w]
+                    if p == 1:  # the first node copies its neighbour
+                        ring[MPOST, 0, w] = ring[MPOST, s, w]
+                        ring[MPRE, 0, w] = ring[MPRE, s, w]
+                if p == NN - 1:  # the last node copies its neighbour
+                    ring[MPOST, s, w] = ring[MPOST, sm, w]
+                    ring[MPRE, s, w] = ring[MPRE, sm, w]
+        f = p - 3
+        if j0 - 1 <= f < j1:
+            s = f & (RING - 1)
+            for r in range(c0, c1):
+                w = r - c0 + wo
+                don = f + 1 if ring[NFLUX, s, w] < 0.0 else f
+                for q in range(5 if order == 3 else 0):
+                    wq[q] = ring[MPRE, clamp(don - 2 + q, NN) & (RING - 1), w]
+                wq[2] = ring[MPRE, don & (RING - 1), w]
+                face_velocity(order, ring[NFLUX, s, w], r, f, NN, width, ux, uy, wq, fl)
+                ring[FUX, s, w] = fl[0]; ring[FUY, s, w] = fl[1]; ring[FKE, s, w] = fl[2]
+        n = p - 5
+        if j0 <= n < j1:
+            s = n & (RING - 1)
+            sm = (n - 1) & (RING - 1)
+            for r in range(c0, c1):
+                w = r - c0 + wo
+                node_velocity(ke_fix, ring[MPOST, s, w], ring[MPRE, s, w], ring[NFLUX, sm, w],
+                              ring[NFLUX, s, w], ring[FUX, sm, w], ring[FUX, s, w],
+                              ring[FUY, sm, w], ring[FUY, s, w], ring[FKE, sm, w],
+                              ring[FKE, s, w], &ux[r, n], &uy[r, n], &dk[r, n])
 
 
 cdef void _node_masses(bint first, Py_ssize_t c0, Py_ssize_t c1, Py_ssize_t wo, lines vol,
@@ -366,91 +438,113 @@ cdef void _mom_fluxes(int order, Py_ssize_t c0, Py_ssize_t c1, Py_ssize_t wo, Py
                       Py_ssize_t j1, double[::1] width, lines ux, lines uy, lines nflux,
                       lines mpre, lines fux, lines fuy, lines fke) noexcept nogil:
     """Lines [c0, c1): the velocity and kinetic-energy fluxes through the dual faces
-    [j0 - 1, j1) from the limited upwind velocity."""
+    [j0 - 1, j1) (face_velocity)."""
     cdef bint along = lines is rows
-    cdef Py_ssize_t NN = ux.shape[1], NC = NN - 1, a, b, r = 0, j = 0, w, don, up, dn, q, c
+    cdef Py_ssize_t NN = ux.shape[1], a, b, r = 0, j = 0, w, don, q
     cdef Py_ssize_t outer = c1 - c0 if along else j1 - j0 + 1
     cdef Py_ssize_t inner = j1 - j0 + 1 if along else c1 - c0
-    cdef double sig, wd, wdif, ax, ay, nf
     cdef double wq[5]
-    cdef double xa[5]
-    cdef double ya[5]
-    cdef bint done
+    cdef double f[3]
     for a in range(outer):
         for b in range(inner):
             walk(along, c0, a, b, &r, &j)
             j += j0 - 1
             w = r - c0 + wo
-            nf = nflux[w, j]
-            if nf < 0.0:
-                don = j + 1; up = clamp(j + 2, NN); dn = j
-                wdif = width[clamp(j + 1, NC)]
-            else:
-                don = j; up = clamp(j - 1, NN); dn = j + 1
-                wdif = width[clamp(j - 1, NC)]
-            ax = ux[r, don]
-            ay = uy[r, don]
-            done = False
-            if order == 3:
-                for q in range(5):
-                    c = clamp(don - 2 + q, NN)
-                    wq[q] = mpre[w, c]
-                    xa[q] = ux[r, c]
-                    ya[q] = uy[r, c]
-                if positive5(wq):
-                    sig = fabs(nf) / mpre[w, don]
-                    ax = ppm_face(xa, wq, sig, nf >= 0.0)
-                    ay = ppm_face(ya, wq, sig, nf >= 0.0)
-                    done = True
-            if not done and order >= 2 and mpre[w, don] > 0.0:
-                sig = fabs(nf) / mpre[w, don]
-                if sig > 1.0: sig = 1.0
-                wd = width[j]
-                ax = ax + mom_limited(ux[r, up], ux[r, don], ux[r, dn], sig, wd, wdif)
-                ay = ay + mom_limited(uy[r, up], uy[r, don], uy[r, dn], sig, wd, wdif)
-            fux[w, j] = nf * ax
-            fuy[w, j] = nf * ay
-            fke[w, j] = 0.5 * (fux[w, j] * ax + fuy[w, j] * ay)
+            don = j + 1 if nflux[w, j] < 0.0 else j
+            for q in range(5 if order == 3 else 0):
+                wq[q] = mpre[w, clamp(don - 2 + q, NN)]
+            wq[2] = mpre[w, don]
+            face_velocity(order, nflux[w, j], r, j, NN, width, ux, uy, wq, f)
+            fux[w, j] = f[0]; fuy[w, j] = f[1]; fke[w, j] = f[2]
+
+
+cdef inline void face_velocity(int order, double nf, Py_ssize_t r, Py_ssize_t j, Py_ssize_t NN,
+                               double[::1] width, lines ux, lines uy, double* wq,
+                               double* f) noexcept nogil:
+    """Dual face j of line r (between nodes j and j + 1), its mass flux nf: f = its x-velocity,
+    y-velocity and kinetic-energy fluxes from the limited upwind velocity. wq: the node masses
+    before the sweep at the five nodes around the donor don (j + 1 where nf < 0, else j),
+    clamped to the line (order 3; else only wq[2], the donor's)."""
+    cdef Py_ssize_t NC = NN - 1, don, up, dn, q, c
+    cdef double sig, wd, wdif, ax, ay
+    cdef double xa[5]
+    cdef double ya[5]
+    cdef bint done = False
+    if nf < 0.0:
+        don = j + 1; up = clamp(j + 2, NN); dn = j
+        wdif = width[clamp(j + 1, NC)]
+    else:
+        don = j; up = clamp(j - 1, NN); dn = j + 1
+        wdif = width[clamp(j - 1, NC)]
+    ax = ux[r, don]
+    ay = uy[r, don]
+    if order == 3:
+        for q in range(5):
+            c = clamp(don - 2 + q, NN)
+            xa[q] = ux[r, c]
+            ya[q] = uy[r, c]
+        if positive5(wq):
+            sig = fabs(nf) / wq[2]
+            ax = ppm_face(xa, wq, sig, nf >= 0.0)
+            ay = ppm_face(ya, wq, sig, nf >= 0.0)
+            done = True
+    if not done and order >= 2 and wq[2] > 0.0:
+        sig = fabs(nf) / wq[2]
+        if sig > 1.0: sig = 1.0
+        wd = width[j]
+        ax = ax + mom_limited(ux[r, up], ux[r, don], ux[r, dn], sig, wd, wdif)
+        ay = ay + mom_limited(uy[r, up], uy[r, don], uy[r, dn], sig, wd, wdif)
+    f[0] = nf * ax
+    f[1] = nf * ay
+    f[2] = 0.5 * (f[0] * ax + f[1] * ay)
 
 
 cdef void _mom_update(bint ke_fix, Py_ssize_t c0, Py_ssize_t c1, Py_ssize_t wo, Py_ssize_t j0,
                       Py_ssize_t j1, lines ux, lines uy, lines dk, lines nflux, lines mpre,
                       lines mpost, lines fux, lines fuy, lines fke) noexcept nogil:
-    """Lines [c0, c1): the velocities of the nodes [j0, j1) (and their kinetic-energy defect)."""
+    """Lines [c0, c1): the velocities of the nodes [j0, j1) (node_velocity)."""
     cdef bint along = lines is rows
     cdef Py_ssize_t a, b, r = 0, j = 0, w
     cdef Py_ssize_t outer = c1 - c0 if along else j1 - j0, inner = j1 - j0 if along else c1 - c0
-    cdef double m, fl, fr, kpre, nx_, ny_, ox, oy
     for a in range(outer):
         for b in range(inner):
             walk(along, c0, a, b, &r, &j)
             j += j0
             w = r - c0 + wo
-            m = mpost[w, j]
-            if m <= 0.0:  # no mass around the node (void): no velocity
-                ux[r, j] = 0.0
-                uy[r, j] = 0.0
-                if ke_fix:
-                    dk[r, j] = 0.0
-            elif m > 0.0:
-                # u_new m_post = u m_pre + F_in - F_out with m_pre = m_post - f_in + f_out,
-                # written as an increment: exact (no round-off) for a uniform velocity
-                fl = nflux[w, j - 1]
-                fr = nflux[w, j]
-                ox = ux[r, j]
-                oy = uy[r, j]
-                nx_ = ox + (fux[w, j - 1] - ox * fl - fux[w, j] + ox * fr) / m
-                ny_ = oy + (fuy[w, j - 1] - oy * fl - fuy[w, j] + oy * fr) / m
-                if outflow_exceeds(fl, fr, mpre[w, j]):
-                    nx_ = bounded(nx_, ox, fux[w, j - 1], fl, fux[w, j], fr)
-                    ny_ = bounded(ny_, oy, fuy[w, j - 1], fl, fuy[w, j], fr)
-                ux[r, j] = nx_
-                uy[r, j] = ny_
-                if ke_fix:
-                    kpre = ox * ox + oy * oy
-                    dk[r, j] = defect_bounded(0.5 * (kpre - nx_ * nx_ - ny_ * ny_) + (
-                        fke[w, j - 1] - 0.5 * fl * kpre - fke[w, j] + 0.5 * fr * kpre) / m,
-                        kpre, nx_ * nx_ + ny_ * ny_, fke[w, j - 1], fl, fke[w, j], fr)
+            node_velocity(ke_fix, mpost[w, j], mpre[w, j], nflux[w, j - 1], nflux[w, j],
+                          fux[w, j - 1], fux[w, j], fuy[w, j - 1], fuy[w, j], fke[w, j - 1],
+                          fke[w, j], &ux[r, j], &uy[r, j], &dk[r, j])
+
+
+cdef inline void node_velocity(bint ke_fix, double m, double mpre, double fl, double fr,
+                               double fxl, double fxr, double fyl, double fyr, double fkl,
+                               double fkr, double* u, double* v, double* dk) noexcept nogil:
+    """A node's velocity (u, v in place) after the sweep, from its mass m after and mpre before
+    it and the mass, velocity and kinetic-energy fluxes through its dual faces on either side
+    (left: fl, fxl, fyl, fkl); with ke_fix, dk = its kinetic-energy defect."""
+    cdef double kpre, nx_, ny_, ox, oy
+    if m <= 0.0:  # no mass around the node (void): no velocity
+        u[0] = 0.0
+        v[0] = 0.0
+        if ke_fix:
+            dk[0] = 0.0
+    elif m > 0.0:
+        # u_new m_post = u m_pre + F_in - F_out with m_pre = m_post - f_in + f_out,
+        # written as an increment: exact (no round-off) for a uniform velocity
+        ox = u[0]
+        oy = v[0]
+        nx_ = ox + (fxl - ox * fl - fxr + ox * fr) / m
+        ny_ = oy + (fyl - oy * fl - fyr + oy * fr) / m
+        if outflow_exceeds(fl, fr, mpre):
+            nx_ = bounded(nx_, ox, fxl, fl, fxr, fr)
+            ny_ = bounded(ny_, oy, fyl, fl, fyr, fr)
+        u[0] = nx_
+        v[0] = ny_
+        if ke_fix:
+            kpre = ox * ox + oy * oy
+            dk[0] = defect_bounded(0.5 * (kpre - nx_ * nx_ - ny_ * ny_) + (
+                fkl - 0.5 * fl * kpre - fkr + 0.5 * fr * kpre) / m,
+                kpre, nx_ * nx_ + ny_ * ny_, fkl, fl, fkr, fr)
 
 
 def ke_to_cells(double[:, ::1] dk, double[:, ::1] e, double[:, ::1] rho, double[:, ::1] vol,

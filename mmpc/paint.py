@@ -5,13 +5,15 @@ from __future__ import annotations
 import numpy as np
 
 from .geometry import G, Geometry
-from .scene import Rect, Scene, unsteady
+from .scene import Annulus, Circle, Everywhere, HalfPlane, Rect, Scene, unsteady
 
 def cell_fractions(shape, geom: Geometry, subsample: int) -> np.ndarray:
     """True-volume fraction of every interior cell inside `shape` (ny, nx).
 
     Exact for rectangles (planar and r-z); otherwise the mean over subsample^2 points per cell,
-    each weighted by its radius in r-z.
+    each weighted by its radius in r-z. A cell that a circle, an annulus or a half-plane holds
+    whole, or misses whole (its corners and nearest point say so, with a margin of 1e-9 for the
+    round-off of the test), is 1 or 0 without sampling: what its samples would give, exactly.
     """
     xl = geom.xn[G:G + geom.nx]
     xr = geom.xn[G + 1:G + geom.nx + 1]
@@ -26,17 +28,63 @@ def cell_fractions(shape, geom: Geometry, subsample: int) -> np.ndarray:
         else:
             fy = (hi ** 2 - lo ** 2) / (yt ** 2 - yb ** 2)
         return fy[:, None] * fx[None, :]
-    s = subsample
-    acc = np.zeros((geom.ny, geom.nx))
-    wsum = np.zeros((geom.ny, 1))
+    if isinstance(shape, Everywhere):
+        return np.ones((geom.ny, geom.nx))
+    whole = _whole_cells(shape, xl, xr, yb, yt)
+    if whole is None:
+        return _sampled(shape, geom.planar, subsample, xl[None, :], xr[None, :], yb[:, None],
+                        yt[:, None])
+    inside, outside = whole
+    out = inside.astype(float)
+    k, i = np.nonzero(~(inside | outside))
+    out[k, i] = _sampled(shape, geom.planar, subsample, xl[i], xr[i], yb[k], yt[k])
+    return out
+
+
+def _sampled(shape, planar, s, xl, xr, yb, yt):
+    """The radius-weighted mean of `shape.contains` over s^2 points of each cell (xl, xr, yb,
+    yt broadcast against each other)."""
+    acc = 0.0
+    wsum = 0.0
     for a in range(s):
         x = xl + (a + 0.5) / s * (xr - xl)
         for b in range(s):
             y = yb + (b + 0.5) / s * (yt - yb)
-            w = np.ones_like(y) if geom.planar else np.abs(y)
-            acc += w[:, None] * shape.contains(x[None, :], y[:, None])
-            wsum += w[:, None]
+            w = np.ones_like(y) if planar else np.abs(y)
+            acc = acc + w * shape.contains(x, y)
+            wsum = wsum + w
     return acc / wsum
+
+
+MARGIN = 1e-9  # _whole_cells: a cell within this (relative) of the boundary is sampled
+
+
+def _whole_cells(shape, xl, xr, yb, yt):
+    """(inside, outside) (ny, nx) booleans: the cells the shape holds whole or misses whole, for
+    a circle, an annulus or a half-plane; None for other shapes."""
+    if isinstance(shape, (Circle, Annulus)):
+        def reach(lo, hi, c):  # the nearest and farthest distance from c over [lo, hi]
+            return np.maximum(np.maximum(lo - c, c - hi), 0.0), np.maximum(abs(lo - c),
+                                                                          abs(hi - c))
+        nx_, fx = reach(xl, xr, shape.xc)
+        ny_, fy = reach(yb, yt, shape.yc)
+        near = ny_[:, None] ** 2 + nx_[None, :] ** 2
+        far = fy[:, None] ** 2 + fx[None, :] ** 2
+        lo2, hi2 = (0.0, shape.r ** 2) if isinstance(shape, Circle) else (shape.r0 ** 2,
+                                                                            shape.r1 ** 2)
+        inside = (near >= lo2 * (1 + MARGIN)) & (far <= hi2 * (1 - MARGIN))
+        if lo2 == 0.0:
+            inside = far <= hi2 * (1 - MARGIN)
+        outside = (near >= hi2 * (1 + MARGIN)) | (far <= lo2 * (1 - MARGIN))
+        return inside, outside
+    if isinstance(shape, HalfPlane):
+        vx = np.stack([shape.nx * xl, shape.nx * xr])
+        vy = np.stack([shape.ny * yb, shape.ny * yt])
+        hi = vy.max(0)[:, None] + vx.max(0)[None, :]
+        lo = vy.min(0)[:, None] + vx.min(0)[None, :]
+        tol = MARGIN * (abs(shape.c) + np.maximum(abs(hi), abs(lo)))
+        return hi <= shape.c - tol, lo > shape.c + tol
+    return None
 
 
 def visible_fractions(regions, geom: Geometry, subsample: int, cells):

@@ -144,3 +144,24 @@ def test_the_cases_use_only_the_public_modules():
             for name in names:
                 if name.split(".")[0] == "mmpc":
                     assert name in public, f"{path.name} imports {name}"
+
+
+@pytest.mark.parametrize("geometry", ["planar", "axisymmetric"])
+@pytest.mark.parametrize("n", [23, 64])
+def test_whole_cells_are_painted_as_their_samples_would_be(geometry, n):
+    # cell_fractions leaves unsampled the cells a circle, an annulus or a half-plane holds or
+    # misses whole: it must give, bit for bit, what sampling every cell gives (a cut cell taken
+    # for whole would be off by its cut fraction, up to 1)
+    from mmpc import Annulus, HalfPlane
+    from mmpc.geometry import G, Geometry
+    from mmpc.paint import _sampled, cell_fractions
+    g = Geometry(Grid(0.0, 1.0, 0.0, 1.0, n, n, geometry))
+    xl, xr = g.xn[G:G + n], g.xn[G + 1:G + n + 1]
+    yb, yt = g.yn[G:G + n], g.yn[G + 1:G + n + 1]
+    shapes = [Circle(0.5, 0.45, 0.3), Circle(0.0, 0.0, 0.61), Annulus(0.5, 0.0, 0.2, 0.37),
+              Annulus(0.31, 0.52, 0.0, 0.25), HalfPlane(1.0, 2.0, 1.1), HalfPlane(-1.0, 0.0, -0.507)]
+    for shape in shapes:
+        every = _sampled(shape, g.planar, 4, xl[None, :], xr[None, :], yb[:, None], yt[:, None])
+        got = cell_fractions(shape, g, 4)
+        assert np.array_equal(got, every), shape
+        assert 0 < np.count_nonzero((got > 0) & (got < 1)) < n * n / 2  # cut cells were sampled

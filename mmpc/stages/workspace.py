@@ -93,8 +93,8 @@ def _velocity_new(ws, scene, setup, shape, threads):
 
 
 def _momentum(ws, scene, setup, shape, threads):
-    """The momentum remap's work (per thread: a line in x, a chunk of lines in y) and the kinetic
-    energy it lost per node mass."""
+    """The momentum remap's work (a line per thread in x; in y, the last few positions of every
+    line) and the kinetic energy it lost per node mass."""
     NY, NX = shape
     ws.mom = _remap.MomentumWork(max(NY, NX) + 1, threads)
     ws.dk = np.zeros((NY + 1, NX + 1))
