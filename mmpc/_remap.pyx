@@ -292,7 +292,9 @@ def advect_mom(bint first, int order, bint ke_fix, Direction d, MomentumWork wor
     cdef bint along = along_lines(ux)
     w = work.line
     if w.shape[2] < ux.shape[1] or w.shape[1] < work.threads or work.ring.shape[2] < ux.shape[0]:
-        raise ValueError(f"MomentumWork for lines of {w.shape[2]} nodes, given {ux.shape[1]}")
+        raise ValueError(f"MomentumWork for {w.shape[1]} threads, lines of {w.shape[2]} nodes "
+                         f"and {work.ring.shape[2]} lines, given {work.threads} threads, "
+                         f"{ux.shape[0]} lines of {ux.shape[1]} nodes")
     if along:
         _mom[rows](first, order, ke_fix, d, rho, ux, uy, other, mf, dk, *w, work.ring, False,
                    work.threads)
@@ -330,7 +332,10 @@ cdef void _mom_lines(bint first, int order, bint ke_fix, Py_ssize_t r0, Py_ssize
                      lines mpre, lines mpost, lines fux, lines fuy, lines fke,
                      double[:, :, ::1] ring, bint window) noexcept nogil:
     """advect_mom on the node lines [r0, r1), a line at a time or all together (work line
-    w = r - c0 + wo for a walk from line c0): node masses, fluxes, then velocities."""
+    w = r - c0 + wo for a walk from line c0): node masses, fluxes, then velocities, in three
+    passes (along the lines) or in one window (`window`, the walk across them: advect_mom
+    passes it as a value, not as `lines is cols`, since either memory order's body keeps both
+    ways and a compile-time branch would leave each body's other work unused)."""
     cdef Py_ssize_t c0 = r0, c1
     while c0 < r1:
         c1 = c0 + 1 if lines is rows else r1

@@ -72,9 +72,7 @@ def _whole_cells(shape, xl, xr, yb, yt):
         far = fy[:, None] ** 2 + fx[None, :] ** 2
         lo2, hi2 = (0.0, shape.r ** 2) if isinstance(shape, Circle) else (shape.r0 ** 2,
                                                                             shape.r1 ** 2)
-        inside = (near >= lo2 * (1 + MARGIN)) & (far <= hi2 * (1 - MARGIN))
-        if lo2 == 0.0:
-            inside = far <= hi2 * (1 - MARGIN)
+        inside = (near >= lo2 * (1 + MARGIN)) & (far <= hi2 * (1 - MARGIN))  # a disc: lo2 = 0
         outside = (near >= hi2 * (1 + MARGIN)) | (far <= lo2 * (1 - MARGIN))
         return inside, outside
     if isinstance(shape, HalfPlane):
