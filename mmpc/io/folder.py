@@ -5,17 +5,30 @@ from __future__ import annotations
 
 import errno
 import fcntl
+import json
 import os
 from contextlib import contextmanager
 from pathlib import Path
+
+import numpy as np
 
 from ..scene import SceneError
 
 LOCK = ".mmpc.lock"
 CHECKPOINT = "checkpoint.npz"
-# the files a run writes (the lock file excepted): --overwrite removes exactly these
-RUN_FILES = ("run.pvd", "summary.json", CHECKPOINT, "grid_*.vtr", "grid_*.vts",
-             "particles_*.vtp", ".*.tmp*")
+# a run of N > 1 ranks: the manifest of its checkpoint, which names one piece per rank
+MANIFEST = "checkpoint.json"
+PIECES = "checkpoint_*_*.npz"
+# the files a run writes (the lock file excepted): --overwrite removes exactly these (and the
+# grid_NNNN/ folders of a parallel run's snapshot pieces, left empty)
+RUN_FILES = ("run.pvd", "summary.json", CHECKPOINT, MANIFEST, PIECES, "grid_*.vtr",
+             "grid_*.pvtr", "grid_*/piece_*.vtr", "grid_*.vts", "particles_*.vtp", ".*.tmp*",
+             "grid_*/.*.tmp*")
+
+
+def piece_name(step: int, rank: int) -> str:
+    """The file of one rank's checkpoint piece at a step (the manifest names it)."""
+    return f"checkpoint_{step:08d}_{rank}.npz"
 
 
 # what `mmpc render` and `mmpc export` write into a run folder by default (its PNGs, export/):
@@ -49,7 +62,7 @@ def run_folder(out, *, overwrite: bool = False, restart: bool = False,
     if restart:
         if not out.is_dir():
             raise SceneError(f"{flag}: no such run folder {out}")
-        if not (out / CHECKPOINT).is_file():
+        if not (out / CHECKPOINT).is_file() and not (out / MANIFEST).is_file():
             raise SceneError(f"{flag}: no checkpoint in {out}")
         _writable(out, flag)
         return out
@@ -100,6 +113,12 @@ def clear_run_files(out):
     left empty goes too (one holding anything else is kept)."""
     for p in run_files(out, RUN_FILES + POST_FILES):
         p.unlink()
+    for d in Path(out).glob("grid_*"):  # a parallel run's piece folders, now empty
+        if d.is_dir():
+            try:
+                d.rmdir()
+            except OSError:
+                pass
     try:
         (Path(out) / EXPORT).rmdir()
     except OSError:
@@ -169,3 +188,125 @@ def read_checkpoint(out):
         why = f"{type(e).__name__}: {e}" if str(e) else type(e).__name__
         raise SceneError(f"{ck} is damaged ({why}); rerun without --restart") from None
     return arrays, meta
+
+
+# ------------------------------------------------------------------ a parallel run's checkpoint
+def checkpoint_kind(out):
+    """Which checkpoint a run folder holds: CHECKPOINT (one process's, the whole grid),
+    MANIFEST (N ranks' pieces), or None. Each kind removes the other once it is in place; a
+    run killed in between leaves both, and the newer (the larger step) is the run's."""
+    out = Path(out)
+    npz, man = (out / CHECKPOINT).is_file(), (out / MANIFEST).is_file()
+    if not (npz and man):
+        return CHECKPOINT if npz else MANIFEST if man else None
+    steps = {}
+    for kind, step in ((CHECKPOINT, _npz_step), (MANIFEST, _manifest_step)):
+        try:
+            steps[kind] = int(step(out / kind))
+        except Exception:  # damaged: the other is the run's
+            pass
+    return MANIFEST if steps.get(MANIFEST, -1) > steps.get(CHECKPOINT, -1) else CHECKPOINT
+
+
+def _npz_step(path):
+    with np.load(path) as z:  # the metadata alone is read
+        return json.loads(bytes(z["__meta__"]).decode())["step"]
+
+
+def _manifest_step(path):
+    return json.loads(Path(path).read_text())["step"]
+
+
+MANIFEST_KEYS = ("step", "t", "ranks", "layout", "pieces", "case", "params", "entries")
+
+
+def read_manifest(out) -> dict:
+    """The manifest of a parallel run's checkpoint (its metadata, as a one-process checkpoint
+    holds it, and its pieces), or one line saying it is damaged."""
+    path = Path(out) / MANIFEST
+    try:
+        man = json.loads(path.read_text())
+        for key in MANIFEST_KEYS:
+            man[key]
+        for piece in man["pieces"]:
+            piece["file"], piece["bytes"], piece["sha256"], piece["rank"]
+        if len(man["pieces"]) != man["ranks"]:
+            raise ValueError(f"{len(man['pieces'])} pieces for {man['ranks']} ranks")
+    except Exception as e:
+        why = f"{type(e).__name__}: {e}" if str(e) else type(e).__name__
+        raise SceneError(f"{path} is damaged ({why}); rerun without --restart") from None
+    return man
+
+
+def read_piece(out, man: dict, rank: int):
+    """Rank `rank`'s piece of the checkpoint a manifest names: its arrays, after its size and
+    sha256 are the manifest's (a missing, truncated or replaced piece is one line)."""
+    from .checkpoint import file_sha256, load_checkpoint
+    entry = man["pieces"][rank]
+    path = Path(out) / entry["file"]
+    try:
+        if not path.is_file():
+            raise FileNotFoundError("missing")
+        size = path.stat().st_size
+        if size != entry["bytes"]:
+            raise ValueError(f"{size} bytes, the manifest says {entry['bytes']}")
+        if file_sha256(path) != entry["sha256"]:
+            raise ValueError("its sha256 is not the manifest's")
+        arrays, meta = load_checkpoint(path)
+        if meta.get("rank") != rank or meta.get("step") != man["step"]:
+            raise ValueError(f"it holds rank {meta.get('rank')}, step {meta.get('step')}")
+    except Exception as e:
+        why = f"{type(e).__name__}: {e}" if str(e) else type(e).__name__
+        raise SceneError(f"the checkpoint piece {path} of rank {rank} is damaged ({why}); "
+                         f"rerun without --restart") from None
+    return arrays
+
+
+def write_manifest(out, man: dict):
+    """The manifest, atomically, once every piece it names is complete; then the files of the
+    checkpoint it replaces: the pieces it does not name, a one-process checkpoint."""
+    from .atomic import write_json
+    out = Path(out)
+    write_json(out / MANIFEST, man)
+    keep = {p["file"] for p in man["pieces"]}
+    for p in out.glob(PIECES):
+        if p.name not in keep:
+            p.unlink(missing_ok=True)
+    (out / CHECKPOINT).unlink(missing_ok=True)
+
+
+def drop_manifest(out):
+    """A one-process checkpoint is in place: an earlier parallel stint's manifest goes, then
+    its pieces."""
+    out = Path(out)
+    if (out / MANIFEST).exists() or next(out.glob(PIECES), None) is not None:
+        (out / MANIFEST).unlink(missing_ok=True)
+        for p in out.glob(PIECES):
+            p.unlink(missing_ok=True)
+
+
+def read_meta(out):
+    """(t, metadata) of a run folder's checkpoint, either kind, or one line saying it is
+    damaged."""
+    if checkpoint_kind(out) == MANIFEST:
+        man = read_manifest(out)
+        return float(man["t"]), man
+    ck = Path(out) / CHECKPOINT
+    try:
+        with np.load(ck) as z:  # the metadata and t alone are read
+            meta = json.loads(bytes(z["__meta__"]).decode())
+            t = float(z["_t"])
+        for key in ("step", "case", "params", "entries"):
+            meta[key]
+    except Exception as e:
+        why = f"{type(e).__name__}: {e}" if str(e) else type(e).__name__
+        raise SceneError(f"{ck} is damaged ({why}); rerun without --restart") from None
+    return t, meta
+
+
+def checkpoint_time(out):
+    """The time a run folder's checkpoint holds, or None (none, or damaged)."""
+    try:
+        return read_meta(out)[0]
+    except Exception:
+        return None

@@ -1,6 +1,8 @@
-"""VTK series through the vtk library: rectilinear grid snapshots (.vtr) and the .pvd index."""
+"""VTK series through the vtk library: rectilinear grid snapshots (.vtr; a run of N > 1 ranks:
+a .vtr piece per rank and the parallel index .pvtr), the .pvd index."""
 from __future__ import annotations
 
+import sys
 import xml.etree.ElementTree as ET
 from contextlib import contextmanager
 from pathlib import Path
@@ -76,15 +78,21 @@ def _write_xml(writer, grid, path):
             raise OSError(f"could not write {path}")
 
 
-def write_grid(path, xn, yn, cell_data: dict, point_data: dict, time=None, names=None):
+def write_grid(path, xn, yn, cell_data: dict, point_data: dict, time=None, names=None,
+               origin=None):
     """One snapshot: cells (ny, nx) arrays, points (ny+1, nx+1[, 3]) arrays; x fastest;
-    time and material names as field data."""
+    time and material names as field data. origin = (i0, k0): the snapshot is the piece of a
+    larger grid whose first point is that grid's point (i0, k0) (its extent, as the .pvtr
+    index lists it); None: a whole grid, extent from 0."""
     from vtkmodules.util.numpy_support import numpy_to_vtk
     from vtkmodules.vtkCommonDataModel import vtkRectilinearGrid
     from vtkmodules.vtkIOXML import vtkXMLRectilinearGridWriter
 
     grid = vtkRectilinearGrid()
-    grid.SetDimensions(len(xn), len(yn), 1)
+    if origin is None:
+        grid.SetDimensions(len(xn), len(yn), 1)
+    else:
+        grid.SetExtent(*piece_extent(origin, len(xn) - 1, len(yn) - 1))
     for arr, setter in ((xn, grid.SetXCoordinates), (yn, grid.SetYCoordinates),
                         (np.zeros(1), grid.SetZCoordinates)):
         setter(numpy_to_vtk(np.ascontiguousarray(arr, dtype=float), deep=True))
@@ -108,11 +116,66 @@ def write_structured(path, X, Y, cell_data: dict, point_data: dict, time=None, n
     _write_xml(vtkXMLStructuredGridWriter(), grid, path)
 
 
+def piece_extent(origin, nx, ny):
+    """VTK's extent (i0, i1, k0, k1, 0, 0) of a piece of nx x ny cells whose first point is
+    the whole grid's point origin = (i0, k0): in point indices, so that neighbouring pieces
+    share their boundary points."""
+    i0, k0 = origin
+    return (int(i0), int(i0) + int(nx), int(k0), int(k0) + int(ny), 0, 0)
+
+
+def write_pgrid(path, nx, ny, pieces, cell_data: dict, point_data: dict):
+    """The parallel index (.pvtr) of a grid snapshot of nx x ny cells written as pieces
+    (write_grid with an origin): pieces = [(extent, file name relative to the index)], in
+    rank order; cell_data, point_data: the pieces' arrays (their names and component counts
+    are declared, the data stay in the pieces). The layout of vtkXMLPRectilinearGridWriter's
+    summary file (PRectilinearGrid: WholeExtent, GhostLevel 0, PPointData, PCellData,
+    PCoordinates, a Piece per file), written here with ElementTree because that writer learns
+    the pieces' extents through VTK's own MPI controller, which VTK's wheel does not have."""
+    order = "LittleEndian" if sys.byteorder == "little" else "BigEndian"
+    root = ET.Element("VTKFile", type="PRectilinearGrid", version="0.1", byte_order=order,
+                      header_type="UInt32", compressor="vtkZLibDataCompressor")
+    pg = ET.SubElement(root, "PRectilinearGrid",
+                       WholeExtent=" ".join(map(str, piece_extent((0, 0), nx, ny))),
+                       GhostLevel="0")
+    for tag, data, lead in (("PPointData", point_data, 2), ("PCellData", cell_data, 2)):
+        block = ET.SubElement(pg, tag)
+        for name, a in data.items():
+            a = np.asarray(a)
+            attrs = dict(type="Float64", Name=name)  # (write_grid writes every array as float)
+            if a.ndim > lead:
+                attrs["NumberOfComponents"] = str(a.shape[-1])
+            ET.SubElement(block, "PDataArray", **attrs)
+    coords = ET.SubElement(pg, "PCoordinates")
+    for _ in range(3):
+        ET.SubElement(coords, "PDataArray", type="Float64")
+    for extent, source in pieces:
+        ET.SubElement(pg, "Piece", Extent=" ".join(map(str, extent)), Source=str(source))
+    ET.indent(root)
+    with atomic_path(path) as tmp:
+        ET.ElementTree(root).write(tmp, xml_declaration=True, encoding="utf-8")
+
+
+def snapshot_files(path):
+    """The files a snapshot is made of: itself, and for a .pvtr index its pieces (as the index
+    names them; an unreadable index: itself alone)."""
+    path = Path(path)
+    if path.suffix != ".pvtr" or not path.is_file():
+        return [path]
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError:
+        return [path]
+    return [path] + [path.parent / p.get("Source") for p in root.iter("Piece")]
+
+
 def read_grid(path):
-    """Read a snapshot: dict with 'x', 'y' node coordinates and every cell/point array,
-    cell arrays shaped (ny, nx), point arrays (ny+1, nx+1[, 3])."""
+    """Read a snapshot (.vtr, .vts, or a .pvtr index and its pieces): dict with 'x', 'y' node
+    coordinates and every cell/point array, cell arrays shaped (ny, nx), point arrays
+    (ny+1, nx+1[, 3])."""
     from vtkmodules.util.numpy_support import vtk_to_numpy
-    from vtkmodules.vtkIOXML import vtkXMLRectilinearGridReader, vtkXMLStructuredGridReader
+    from vtkmodules.vtkIOXML import (vtkXMLPRectilinearGridReader, vtkXMLRectilinearGridReader,
+                                     vtkXMLStructuredGridReader)
 
     if str(path).endswith(".vts"):  # a moving mesh: 'X', 'Y' node coordinates (ny+1, nx+1)
         r = vtkXMLStructuredGridReader()
@@ -127,7 +190,8 @@ def read_grid(path):
         out = {"X": xyz[..., 0].copy(), "Y": xyz[..., 1].copy()}
         x, y = np.zeros(nx1), np.zeros(ny1)
     else:
-        r = vtkXMLRectilinearGridReader()
+        r = (vtkXMLPRectilinearGridReader() if str(path).endswith(".pvtr")
+             else vtkXMLRectilinearGridReader())
         r.SetFileName(str(path))
         with quiet_vtk():
             r.Update()

@@ -152,3 +152,38 @@ def root_decides(fn):
     if not ok:
         raise SceneError(value)
     return value
+
+
+def each(fn, comm=None):
+    """fn() on every rank of comm (the world's by default), the values of every rank in rank
+    order on every rank: each rank's own files written or read. An exception on any rank is
+    raised on every rank, so that none goes on to wait for one that stopped: the rank's own;
+    on the others the first failing rank's, as a SceneError (a refusal: its line, said by
+    rank 0), an OSError (naming the rank: the disk) or a RuntimeError naming the rank.
+    Collective (not in the step: the values are pickled)."""
+    comm = comm if comm is not None else world().comm
+    if comm is None:
+        return [fn()]
+    err = None
+    try:
+        mine = (True, fn())
+    except Exception as e:
+        err = e
+        kind = "scene" if isinstance(e, SceneError) else "os" if isinstance(e, OSError) \
+            else "other"
+        text = (e.strerror or str(e)) if kind == "os" else str(e) if kind == "scene" else \
+            f"{type(e).__name__}: {e}"
+        mine = (False, (kind, getattr(e, "errno", None) or 0, text,
+                        getattr(e, "filename", None)))
+    every = comm.allgather(mine)
+    if err is not None:
+        raise err
+    for r, (ok, v) in enumerate(every):
+        if not ok:
+            kind, code, text, name = v
+            if kind == "scene":
+                raise SceneError(text)
+            if kind == "os":
+                raise OSError(code, f"rank {r}: {text}", name)
+            raise RuntimeError(f"rank {r}: {text}")
+    return [v for _, v in every]

@@ -12,7 +12,7 @@ import copy
 import numpy as np
 
 from ..geometry import G, Geometry
-from .communicator import world
+from .communicator import each, world
 from .decomposition import Blocks, layout
 from .exchange import exchange
 
@@ -74,16 +74,7 @@ class Domain:
         return s
 
     def _pieces(self, rank, cells: bool):
-        """(local, whole): the part of a rank's block, in its own arrays and in the whole
-        grid's, that it gives the whole state: its interior and the ghost layers on the
-        domain's sides (an edge node shared with a neighbour is given by the block above or
-        to the right of it)."""
-        k0, i0, ny, nx = self.blocks.block(rank)
-        left, right, bottom, top = self.blocks.physical(rank)
-        e = 0 if cells else 1
-        r0, r1 = (0 if bottom else G), (ny + e + 2 * G if top else G + ny)
-        c0, c1 = (0 if left else G), (nx + e + 2 * G if right else G + nx)
-        return (slice(r0, r1), slice(c0, c1)), (slice(k0 + r0, k0 + r1), slice(i0 + c0, i0 + c1))
+        return given(self.blocks, rank, cells)
 
     def _cell_fields(self, s):
         out = [s.rho, s.e, s.p, s.cs, s.q]
@@ -145,6 +136,11 @@ class Domain:
         g = self.gather(solver.state)
         return WholeRun(solver, g) if g is not None else None
 
+    def each(self, fn):
+        """fn() on every rank, the values of every rank in rank order on every rank; a failure
+        on any rank raised on every rank (communicator.each). Collective."""
+        return each(fn, self.cart) if self.cart is not None else [fn()]
+
     # ------------------------------------------------------------ reductions in the step
     def global_dt(self, solver, dt):
         """The run's stable dt: the smallest of the ranks', and what limited it (its cell in
@@ -188,6 +184,47 @@ class Domain:
         whole = np.empty(int(counts.sum()))
         self.cart.Allgatherv(mine, [whole, counts])
         return np.ascontiguousarray(whole.reshape(-1, nm).T).sum(axis=axis)
+
+
+def given(blocks, rank, cells: bool):
+    """(local, whole): the part of a rank's block, in its own arrays and in the whole grid's,
+    that it gives the whole state: its interior and the ghost layers on the domain's sides (an
+    edge node shared with a neighbour is given by the block above or to the right of it). The
+    parts of all ranks tile the whole grid's arrays, ghosts included, once."""
+    k0, i0, ny, nx = blocks.block(rank)
+    left, right, bottom, top = blocks.physical(rank)
+    e = 0 if cells else 1
+    r0, r1 = (0 if bottom else G), (ny + e + 2 * G if top else G + ny)
+    c0, c1 = (0 if left else G), (nx + e + 2 * G if right else G + nx)
+    return (slice(r0, r1), slice(c0, c1)), (slice(k0 + r0, k0 + r1), slice(i0 + c0, i0 + c1))
+
+
+NODE_FIELDS = ("ux", "uy")  # of State.FIELDS, the node arrays (the others are cells')
+
+
+def assemble(scene, px, py, piece):
+    """The whole grid's checkpoint arrays (State.checkpoint's schema) from the pieces of a run
+    on px x py ranks, piece(r) giving rank r's arrays (read one at a time): every field as
+    `given` tiles it (interior and the domain's ghost layers), the books rank 0's (every rank
+    holds the run's), the ranks' kinetic-energy floor sums added in rank order, as gather
+    adds them."""
+    from ..state import State
+    blocks = Blocks.of(scene.grid.nx, scene.grid.ny, px, py)
+    NY, NX = Geometry(scene.grid).shape
+    out, floor = None, 0.0
+    for r in range(px * py):
+        a = piece(r)
+        if out is None:
+            out = {k: np.array(v) for k, v in a.items() if k not in State.FIELDS}
+            for k in State.FIELDS:
+                e = 1 if k in NODE_FIELDS else 0
+                out[k] = np.zeros(a[k].shape[:-2] + (NY + e, NX + e), a[k].dtype)
+        for k in State.FIELDS:
+            loc, glob = given(blocks, r, k not in NODE_FIELDS)
+            out[k][(Ellipsis,) + glob] = a[k][(Ellipsis,) + loc]
+        floor += float(a["_ke_floor"])
+    out["_ke_floor"] = np.float64(floor)
+    return out
 
 
 class WholeRun:
