@@ -67,9 +67,8 @@ def cmd_run(args):
                 raise SceneError(f"--restart: {flag} cannot be given (a restart continues the "
                                  f"run recorded in {args.restart} as it was set up)")
         out = parallel.root_decides(lambda: folder.run_folder(args.restart, restart=True))
-        arrays, meta = folder.read_checkpoint(out)
-        case = cases.restart_case(meta, float(arrays["_t"]), sets, where=out)
-        del arrays
+        t, meta = folder.read_meta(out)
+        case = cases.restart_case(meta, t, sets, where=out)
     else:
         if args.case is None:
             raise SceneError("run: give a CASE (see `mmpc cases`) or --restart DIR")
@@ -130,12 +129,9 @@ def _write_failure(e: OSError, out: Path) -> str:
     from .io import folder
     what = "disk full" if e.errno in (errno.ENOSPC, errno.EDQUOT) else (e.strerror or str(e))
     where = f" writing {e.filename}" if e.filename else ""
-    try:
-        arrays, _ = folder.read_checkpoint(out)
-        keep = (f"the checkpoint holds t = {float(arrays['_t']):.6g}; make room, then "
-                f"`mmpc run --restart {out}`")
-    except Exception:
-        keep = "no checkpoint was written yet; make room and run again"
+    t = folder.checkpoint_time(out)
+    keep = (f"the checkpoint holds t = {t:.6g}; make room, then `mmpc run --restart {out}`"
+            if t is not None else "no checkpoint was written yet; make room and run again")
     return (f"run failed: {what}{where}: the files in {out} are whole (each is written "
             f"aside and moved into place); {keep}")
 

@@ -96,13 +96,21 @@ def material_totals(state: State):
 
 
 class Output:
-    """The VTK series of one run folder."""
+    """The VTK series of one run folder. domain: the run's decomposition (Solver.domain);
+    with N > 1 ranks each rank writes its block's piece of a grid snapshot
+    (grid_NNNN/piece_R.vtr) and rank 0 the snapshot's parallel index grid_NNNN.pvtr, which
+    run.pvd lists; one process (None, or the 1 x 1 decomposition) writes grid_NNNN.vtr."""
 
-    def __init__(self, out: Path, entries=None):
+    def __init__(self, out: Path, entries=None, domain=None):
         self.out = out
         self.entries = list(entries or [])
+        self.domain = domain if domain is not None and not domain.whole else None
 
     def write(self, state, scene, part=None, mesh=None):
+        """The snapshot of `state`: the whole grid's with one process, this rank's block
+        under N > 1 ranks (collective there)."""
+        if self.domain is not None:
+            return self._write_pieces(state, scene)
         g = state.geom
         j = len(self.entries)
         name = f"grid_{j:04d}.vts" if mesh is not None else f"grid_{j:04d}.vtr"
@@ -121,6 +129,35 @@ class Output:
                           cells, points, time=state.t, names=names)
         self.entries.append((state.t, name, pname))
         io.write_pvd(self.out / "run.pvd", self.entries)
+
+    def _write_pieces(self, state, scene):
+        """Every rank its block's piece (interior cells, and the nodes on its edges, which a
+        neighbouring piece shares: VTK's extents overlap by one point), then, once all are
+        written, rank 0 the index and run.pvd (a run killed between the two lists only whole
+        snapshots)."""
+        d, g = self.domain, state.geom
+        j = len(self.entries)
+        name, folder = f"grid_{j:04d}.pvtr", f"grid_{j:04d}"
+        cells, points = snapshot_fields(state, scene)
+        k0, i0, ny, nx = d.block
+        piece = f"{folder}/piece_{d.rank}.vtr"
+
+        def mine():
+            (self.out / folder).mkdir(exist_ok=True)
+            io.write_grid(self.out / piece, g.xn[g.interior_nodes[1]],
+                          g.yn[g.interior_nodes[0]], cells, points, time=state.t,
+                          names=[m.name for m in scene.materials], origin=(i0, k0))
+        d.each(mine)
+        self.entries.append((state.t, name, ""))
+
+        def index():
+            pieces = []
+            for r in range(d.size):
+                rk0, ri0, rny, rnx = d.blocks.block(r)
+                pieces.append((io.piece_extent((ri0, rk0), rnx, rny), f"{folder}/piece_{r}.vtr"))
+            io.write_pgrid(self.out / name, scene.grid.nx, scene.grid.ny, pieces, cells, points)
+            io.write_pvd(self.out / "run.pvd", self.entries)
+        d.each(index if d.root else lambda: None)  # (rank 0's failure stops every rank)
 
 
 

@@ -21,6 +21,7 @@ from .results import Output, Result, Snapshot, summary, totals
 from .scene import Scene, SceneError, with_method
 
 CHECKPOINT = "checkpoint.npz"
+PIECE_KEYS = ("step", "ranks", "layout", "pieces")  # of a parallel checkpoint's manifest
 # a run whose first stable time step says it needs more steps than this is refused before it
 # starts (`mmpc run --long-run`, run(long_run=True): run it all the same); 1e7 steps is days
 # on this machine for the smallest grids
@@ -28,9 +29,26 @@ STEP_LIMIT = 1e7
 
 
 def _restore(scene, out, threads, ranks=None):
-    """The run a folder's checkpoint holds (older schemas kept their books in the metadata)."""
-    for tmp in out.glob(".*.tmp*") if parallel.is_root() else ():
-        tmp.unlink()  # half-written files of a killed run (io.atomic_path)
+    """The run a folder's checkpoint holds (older schemas kept their books in the metadata)
+    and its metadata. A parallel run's pieces: on the decomposition that wrote them each rank
+    reads its own; on another (N, or px x py) every rank reads them all into the whole grid's
+    state and keeps its block, as a start from a one-process checkpoint does."""
+    if parallel.is_root():  # half-written files of a killed run (io.atomic_path)
+        for tmp in [*out.glob(".*.tmp*"), *out.glob("grid_*/.*.tmp*")]:
+            tmp.unlink()
+    if folder.checkpoint_kind(out) == folder.MANIFEST:
+        man = folder.read_manifest(out)
+        w = parallel.world()
+        px, py = parallel.layout(scene, w.size, ranks)
+        if w.size > 1 and (w.size, [px, py]) == (man["ranks"], list(man["layout"])):
+            mine = {}  # (a damaged piece is every rank's refusal: none is left waiting)
+            parallel.each(lambda: mine.update(arrays=folder.read_piece(out, man, w.rank)))
+            arrays = mine["arrays"]
+            return Solver.from_checkpoint(scene, arrays, threads=threads, ranks=ranks,
+                                          piece=True), man
+        arrays = parallel.assemble(scene, *man["layout"],
+                                   lambda r: folder.read_piece(out, man, r))
+        return Solver.from_checkpoint(scene, arrays, threads=threads, ranks=ranks), man
     arrays, meta = folder.read_checkpoint(out)
     if "_schema" not in arrays:  # schema 1
         arrays = dict(arrays, _step=meta["step"], _mass_out_m=np.array(meta["mass_out_m"]),
@@ -80,7 +98,9 @@ def run(scene: Scene, out=None, *, method: Optional[str] = None,
     steps (refused otherwise, before anything is written, as is a non-finite initial pressure
     or sound speed).
     ranks: (px, py) of a run under mpiexec (either may be None; None: chosen), mmpc/parallel;
-    rank 0 holds the folder and writes every file, the other ranks return its summary.
+    rank 0 holds the folder and writes the series' index, the checkpoint's manifest and
+    summary.json, every rank its own pieces of the snapshots and the checkpoint; the other
+    ranks return rank 0's summary.
     """
     if not isinstance(scene, Scene):
         hint = (f" (a case by name or script: mmpc.run_case({scene!r}))"
@@ -146,6 +166,8 @@ class Run:
     n_initial: int = 0
     wall_before: float = 0.0
     signal: Optional[int] = None  # SIGINT / SIGTERM received (the run stops after the step)
+    # N > 1 ranks: the pieces of the checkpoint in place ({step, ranks, layout, pieces})
+    pieces: Optional[dict] = None
 
     def start(self, restart: bool):
         """A new run (painted, seeded, its first snapshot written) or the folder's checkpoint."""
@@ -156,11 +178,14 @@ class Run:
             self.n_out = sum(1 for o in scene.control.output_times() if o <= self.solver.state.t)
             for entry in meta["entries"]:  # the series the restart extends must be whole
                 for name in entry[1:]:
-                    if name and not (self.out / name).is_file():
-                        raise SceneError(f"--restart: the snapshot {self.out / name} of the "
-                                         f"run's series is missing (run.pvd would list it); "
-                                         f"put it back, or rerun without --restart")
-            self.writer = Output(self.out, meta["entries"])
+                    for f in io.snapshot_files(self.out / name) if name else ():
+                        if not f.is_file():
+                            raise SceneError(f"--restart: the snapshot {f} of the run's "
+                                             f"series is missing (run.pvd would list it); "
+                                             f"put it back, or rerun without --restart")
+            self.writer = Output(self.out, meta["entries"], self.solver.domain)
+            if "pieces" in meta:  # the parallel checkpoint in place (save_checkpoint)
+                self.pieces = {k: meta[k] for k in PIECE_KEYS}
             self.totals0 = (meta["mass0"], meta["energy0"], meta["materials0"])
             self.n_initial, self.wall_before = meta["particles"]["initial"], meta["wall_s"]
             self.check_start()
@@ -169,7 +194,7 @@ class Run:
             self.solver = solver = Solver(scene, threads=self.threads, ranks=self.ranks)
         self.check_start()  # before anything is written
         if self.out is not None:
-            self.writer = Output(self.out)
+            self.writer = Output(self.out, domain=solver.domain)
             self.write()
         self.output()
         self.totals0 = solver.domain.on_root(solver, totals)
@@ -230,11 +255,10 @@ class Run:
 
     def save_checkpoint(self, wall):
         """The run's checkpoint (Solver.checkpoint: state | store | mesh) and the run's
-        metadata, atomically: a crash while writing leaves the previous checkpoint whole."""
+        metadata, atomically: a crash while writing leaves the previous checkpoint whole.
+        Under N > 1 ranks (collective): each rank's block in a piece of its own, then rank 0's
+        manifest naming them (save_pieces)."""
         solver, scene = self.solver, self.scene
-        arrays = solver.checkpoint()  # the whole grid's, on rank 0 (collective)
-        if arrays is None:
-            return
         s, part = solver.state, solver.part
         mass0, energy0, mat0 = self.totals0
         pcount = {"initial": self.n_initial, "final": part.n if part else 0,
@@ -250,7 +274,30 @@ class Run:
                         script_sha256=script_hash(self.script))
         else:
             meta["python_scene"] = True  # no script to rebuild it from (mmpc run --restart says)
-        io.save_checkpoint(self.out / CHECKPOINT, arrays, meta)
+        if not solver.domain.whole:
+            return self.save_pieces(meta)
+        io.save_checkpoint(self.out / CHECKPOINT, solver.checkpoint(), meta)
+        folder.drop_manifest(self.out)  # (an earlier parallel stint's: older)
+
+    def save_pieces(self, meta):
+        """N > 1 ranks: every rank its block's arrays (ghosts included: what the restore on
+        this decomposition needs) in checkpoint_SSSSSSSS_R.npz, then, once every piece is
+        complete, rank 0 the manifest (checkpoint.json: the metadata, step, t, the ranks and
+        their layout, each piece's file, size and sha256), which replaces the previous one;
+        the previous pieces go only after it (io.folder.write_manifest). A checkpoint at the
+        step of the one in place (a run stopped at an output) keeps its pieces: the state is
+        theirs."""
+        d, s = self.solver.domain, self.solver.state
+        if self.pieces is None or self.pieces["step"] != s.step:
+            name = folder.piece_name(s.step, d.rank)
+            own = {"rank": d.rank, "step": s.step, "ranks": d.size, "layout": [d.px, d.py],
+                   "block": list(d.block)}
+            every = d.each(lambda: dict(rank=d.rank, file=name, block=list(d.block),
+                                        **io.save_piece(self.out / name, s.checkpoint(), own)))
+            self.pieces = {"step": s.step, "ranks": d.size, "layout": [d.px, d.py],
+                           "pieces": every}
+        man = dict(meta, t=s.t, **self.pieces)
+        d.each(lambda: folder.write_manifest(self.out, man) if d.root else None)
 
     @contextmanager
     def _signals(self):
@@ -314,10 +361,13 @@ class Run:
             Result(solver.state, summ, solver)
 
     def write(self):
-        """The snapshot of the whole grid, by rank 0 (collective)."""
-        whole = self.solver.domain.view(self.solver)
-        if whole is not None:
-            self.writer.write(whole.state, self.scene, whole.part, whole.moving_mesh)
+        """The snapshot: one process's of the whole grid; under N > 1 ranks each rank's piece
+        of its block, and rank 0's index (collective)."""
+        solver = self.solver
+        if not solver.domain.whole:
+            self.writer.write(solver.state, self.scene)
+            return
+        self.writer.write(solver.state, self.scene, solver.part, solver.moving_mesh)
 
     def output(self):
         """on_output's Snapshot of the whole run, on rank 0 (collective)."""
@@ -415,11 +465,7 @@ def _origin(e: Exception) -> str:
 
 
 def _checkpoint_time(out: Path):
-    try:
-        arrays, _ = folder.read_checkpoint(out)
-        return float(arrays["_t"])
-    except Exception:
-        return None
+    return folder.checkpoint_time(out)
 
 
 def _progress_bar(progress, scene, solver):

@@ -85,10 +85,12 @@ class Solver:
     Solver(scene) starts from the painted (and seeded) initial state; Solver(scene, state=...,
     store=...) continues a given state (a checkpoint's: nothing painted or seeded). The state
     given or painted is the whole grid's; under mpiexec each rank keeps its block of it
-    (ranks = (px, py), either may be None: the decomposition, mmpc/parallel)."""
+    (ranks = (px, py), either may be None: the decomposition, mmpc/parallel). domain: the
+    decomposition whose block (this rank's) the given state already is: a rank's checkpoint
+    piece."""
 
     def __init__(self, scene: Scene, state: State | None = None, *, threads: int = 1,
-                 store=None, ranks=None):
+                 store=None, ranks=None, domain: Domain | None = None):
         self.scene = scene
         self.threads = check_threads(threads)
         self.gas, self.gas_reason = resolve_effects(scene)
@@ -96,8 +98,12 @@ class Solver:
         fresh = state is None
         if not fresh and scene.particles.active and store is None:
             raise SceneError("Solver: a given state with particles needs its particle store")
-        self.domain = Domain(scene, ranks)
-        self.state = s = self.domain.local(State(scene) if fresh else state)
+        if domain is not None and not fresh:
+            self.domain, self.state = domain, state
+        else:
+            self.domain = Domain(scene, ranks)
+            self.state = self.domain.local(State(scene) if fresh else state)
+        s = self.state
         self.timer = StageTimer()
         self.halos = Halos(scene, self.domain)
         self.setup = Setup(scene, s.geom, self.gas)
@@ -160,10 +166,14 @@ class Solver:
         return out
 
     @classmethod
-    def from_checkpoint(cls, scene: Scene, arrays, *, threads: int = 1, ranks=None):
+    def from_checkpoint(cls, scene: Scene, arrays, *, threads: int = 1, ranks=None,
+                        piece: bool = False):
         """The run a checkpoint holds (State.checkpoint's schema), built without painting or
-        seeding."""
-        state = State.from_checkpoint(scene, arrays)
+        seeding: the whole grid's, or (piece) this rank's block of a parallel run's checkpoint
+        on the decomposition that wrote it."""
+        domain = Domain(scene, ranks) if piece else None
+        state = State.from_checkpoint(scene, arrays,
+                                      geom=domain.geometry() if piece else None)
         store = None
         if scene.particles.active:
             from .particles import ParticleStore
@@ -171,7 +181,7 @@ class Solver:
                                   grid_shape=(len(scene.materials),) + state.rho.shape)
             store.load({k: v for k, v in arrays.items() if k.startswith("p_")},
                        int(arrays["_next_id"]))
-        h = cls(scene, state, threads=threads, store=store, ranks=ranks)
+        h = cls(scene, state, threads=threads, store=store, ranks=ranks, domain=domain)
         if h.moving_mesh is not None:
             h.moving_mesh.load(arrays, state)
         return h

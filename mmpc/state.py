@@ -92,9 +92,10 @@ class State:
         return out
 
     @classmethod
-    def from_checkpoint(cls, scene: Scene, arrays):
-        """The state a checkpoint holds (nothing painted)."""
-        s = cls(scene, paint=False)
+    def from_checkpoint(cls, scene: Scene, arrays, geom: Geometry | None = None):
+        """The state a checkpoint holds (nothing painted); geom: of the block a rank's
+        checkpoint piece holds (else the whole grid's)."""
+        s = cls(scene, paint=False, geom=geom)
         for k in cls.FIELDS:
             getattr(s, k)[...] = arrays[k]
         s.t, s.step = float(arrays["_t"]), int(arrays["_step"])

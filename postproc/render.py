@@ -55,13 +55,12 @@ def exact_line(run_dir, meta=None):
     The case is the one the checkpoint records (its script, if unchanged since the run: its
     sha256), its parameters the run's; the case provides `exact_line(p, x, t)`."""
     from mmpc import cases
-    from mmpc.io.folder import CHECKPOINT
+    from mmpc.io.folder import read_meta
     from mmpc.params import Params
     run_dir = Path(run_dir)
     meta = _meta(run_dir) if meta is None else meta
-    try:
-        with np.load(run_dir / CHECKPOINT) as z:  # only the metadata is read
-            ck = json.loads(bytes(z["__meta__"]).decode())
+    try:  # the checkpoint's metadata (a parallel run's: its manifest)
+        ck = read_meta(run_dir)[1]
     except Exception:
         ck = {}
     if ck.get("python_scene"):
