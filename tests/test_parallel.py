@@ -1,8 +1,11 @@
 """Runs over several MPI processes (`mpiexec -n N mmpc run ...`, the `mpi` extra) against one
-process: the same checkpoint (every field, ghosts included, the books, t, step) and the same
-summary bit for bit; the refusals of what cannot be decomposed, one line from rank 0 with
-every rank gone; and the decomposition's choice of blocks. The MPI runs are subprocesses
-through the mpiexec of the mpich wheel in the environment (./run setup installs it)."""
+process: the same checkpoint (every field, ghosts included, the books, t, step: the ranks'
+pieces put together) and the same summary bit for bit; the snapshots (a .vtr piece per rank
+and a .pvtr index) read back, by mmpc, vtk and pyvista, as the one-process .vtr; the
+checkpoint's pieces and manifest, and restarts from them on the same and on other numbers of
+ranks; the refusals of what cannot be decomposed, one line from rank 0 with every rank gone;
+and the decomposition's choice of blocks. The MPI runs are subprocesses through the mpiexec of
+the mpich wheel in the environment (./run setup installs it)."""
 from __future__ import annotations
 
 import importlib.util
@@ -17,7 +20,8 @@ import pytest
 
 from helpers import booked_mass_error, cli, refused_in_one_line
 from mmpc.geometry import G
-from mmpc.parallel import choose, split
+from mmpc.io import read_grid, read_series
+from mmpc.parallel import Blocks, assemble, choose, split
 
 BIN = Path(sys.executable).parent
 MPIEXEC = BIN / "mpiexec" if (BIN / "mpiexec").exists() else shutil.which("mpiexec")
@@ -39,19 +43,75 @@ def mpi_run(n, args, timeout=300):
     return p.returncode, p.stdout, p.stderr
 
 
+def checkpoint_arrays(out: Path):
+    """(arrays, metadata less the wall time) of a run folder's checkpoint: one process's
+    checkpoint.npz, or a parallel run's pieces (checkpoint.json names them) put together into
+    the whole grid's arrays (each piece's interior is checked against them on its own)."""
+    if (out / "checkpoint.json").is_file():
+        assert not (out / "checkpoint.npz").exists()  # the manifest replaced it
+        man = json.loads((out / "checkpoint.json").read_text())
+        pieces = []
+        for r, p in enumerate(man["pieces"]):
+            with np.load(out / p["file"]) as z:
+                pieces.append({k: z[k] for k in z.files if k != "__meta__"})
+        scene = _scene_of(man)
+        whole = assemble(scene, *man["layout"], lambda r: pieces[r])
+        blocks = Blocks.of(scene.grid.nx, scene.grid.ny, *man["layout"])
+        for r, piece in enumerate(pieces):  # every block's interior is the whole grid's there
+            k0, i0, ny, nx = blocks.block(r)
+            assert man["pieces"][r]["block"] == [k0, i0, ny, nx]
+            for k in ("rho", "e", "vf", "rho_m", "e_m"):
+                assert np.array_equal(piece[k][..., G:G + ny, G:G + nx],
+                                      whole[k][..., k0 + G:k0 + G + ny, i0 + G:i0 + G + nx])
+        meta = {k: v for k, v in man.items() if k not in ("t", "ranks", "layout", "pieces")}
+        assert man["t"] == float(whole["_t"]) and man["step"] == int(whole["_step"])
+    else:
+        assert not (out / "checkpoint.json").exists()
+        with np.load(out / "checkpoint.npz") as z:
+            whole = {k: z[k] for k in z.files if k != "__meta__"}
+            meta = json.loads(z["__meta__"].tobytes())
+    meta.pop("wall_s")
+    return whole, meta
+
+
+def _scene_of(meta):
+    from mmpc import cases
+    return cases.prepare(meta["case"], meta["params"], meta["method"], None).scene
+
+
 def final(out: Path):
     """The checkpoint's arrays, its metadata less the wall time, the summary less its clock."""
-    with np.load(out / "checkpoint.npz") as z:
-        arrays = {k: z[k] for k in z.files if k != "__meta__"}
-        meta = json.loads(z["__meta__"].tobytes())
-    meta.pop("wall_s")
+    arrays, meta = checkpoint_arrays(out)
     summ = json.loads((out / "summary.json").read_text())
     return arrays, meta, {k: v for k, v in summ.items() if k not in UNTIMED}
 
 
+def assert_same_arrays(a1, an, where=""):
+    assert a1.keys() == an.keys()
+    for k in a1:
+        if k in FLOOR:
+            assert an[k] == pytest.approx(a1[k], rel=1e-12, abs=0.0), (where, k)
+        else:
+            assert np.array_equal(a1[k], an[k]), (where, k)  # ghosts included: bit for bit
+
+
+def assert_same_series(one: Path, many: Path):
+    """The snapshots of a parallel run read back as one process's: the same times in run.pvd,
+    and each .pvtr (its pieces put together by VTK's reader) gives the one-process .vtr's
+    coordinates and every cell and point array, bit for bit."""
+    s1, sn = read_series(one), read_series(many)
+    assert [t for t, _ in sn] == [t for t, _ in s1] and len(s1) > 1
+    for (t, f1), (_, fn) in zip(s1, sn):
+        assert f1.suffix == ".vtr" and fn.suffix == ".pvtr", (f1, fn)
+        g1, gn = read_grid(f1), read_grid(fn)
+        assert g1.keys() == gn.keys() and "density" in g1
+        for k in g1:
+            assert g1[k].shape == gn[k].shape and np.array_equal(g1[k], gn[k]), (fn, k)
+
+
 def assert_same_run(tmp_path, n, case, *args, ranks=()):
     """The case on n ranks (ranks: --ranks-x / --ranks-y) ends where one process ends, bit for
-    bit; returns its summary."""
+    bit, and writes the same snapshots; returns its summary."""
     one, many = tmp_path / "one", tmp_path / "many"
     code, _, err = cli("run", case, *args, "--out", str(one), "--quiet")
     assert code == 0, err
@@ -59,18 +119,14 @@ def assert_same_run(tmp_path, n, case, *args, ranks=()):
     assert code == 0, err
     a1, m1, s1 = final(one)
     an, mn, sn = final(many)
-    assert a1.keys() == an.keys()
-    for k in a1:
-        if k in FLOOR:
-            assert an[k] == pytest.approx(a1[k], rel=1e-12, abs=0.0), k
-        else:
-            assert np.array_equal(a1[k], an[k]), k  # every field, ghosts included: bit for bit
+    assert_same_arrays(a1, an)
+    # the series on record: the same times, each grid snapshot a parallel index
+    e1, en = m1.pop("entries"), mn.pop("entries")
+    assert en == [[t, g.replace(".vtr", ".pvtr"), p] for t, g, p in e1]
     assert mn == m1
     assert sn.pop(FLOOR[1]) == pytest.approx(s1.pop(FLOOR[1]), rel=1e-12, abs=0.0)
     assert sn == s1  # totals per material, books, dt control, errors: the same numbers
-    # the snapshots: the same series, each read back the same
-    assert sorted(p.name for p in many.glob("grid_*.vtr")) == \
-        sorted(p.name for p in one.glob("grid_*.vtr"))
+    assert_same_series(one, many)
     return sn
 
 
@@ -184,23 +240,259 @@ def test_three_ranks_of_unequal_blocks_are_the_one_process_run(tmp_path):
                     "ny=40", "--set", "size=8", ranks=("--ranks-x", "3"))
 
 
+# ------------------------------------------------------------------ files of a parallel run
+BLAST = ["blast", "--method", "grid", "--set", "nx=40", "--set", "ny=40", "--set", "size=8"]
+
+
+@pytest.fixture(scope="module")
+def blast_pair(tmp_path_factory):
+    """The small blast (r-z) by one process and by 2 ranks: (one, many) run folders."""
+    if not HAVE_MPI:
+        pytest.skip("mpi4py or mpiexec not installed")
+    base = tmp_path_factory.mktemp("blast_pair")
+    one, many = base / "one", base / "many"
+    code, _, err = cli("run", *BLAST, "--out", str(one), "--quiet")
+    assert code == 0, err
+    code, _, err = mpi_run(2, ["run", *BLAST, "--out", str(many), "--quiet"])
+    assert code == 0, err
+    return one, many
+
+
 @needs_mpi
-def test_a_two_rank_run_stopped_early_restarts_on_two_ranks_or_one_bit_for_bit(tmp_path):
-    # the checkpoint is the whole grid's (rank 0 gathers it): a restart on any number of
-    # processes continues the same run
+def test_each_rank_writes_its_piece_and_rank_0_the_index_that_vtk_reads(blast_pair):
+    import xml.etree.ElementTree as ET
+    one, many = blast_pair
+    nx = ny = 40
+    blocks = Blocks.of(nx, ny, *choose(nx, ny, 2))
+    series = read_series(many)
+    for j, (t, index) in enumerate(series):
+        assert index.name == f"grid_{j:04d}.pvtr"
+        root = ET.parse(index).getroot()
+        assert root.get("type") == "PRectilinearGrid"
+        grid = root.find("PRectilinearGrid")
+        assert grid.get("WholeExtent") == f"0 {nx} 0 {ny} 0 0" and grid.get("GhostLevel") == "0"
+        pieces = grid.findall("Piece")
+        assert [p.get("Source") for p in pieces] == [f"grid_{j:04d}/piece_{r}.vtr"
+                                                     for r in range(2)]
+        for r, p in enumerate(pieces):  # point extents: a shared edge is in both pieces
+            k0, i0, bny, bnx = blocks.block(r)
+            assert p.get("Extent") == f"{i0} {i0 + bnx} {k0} {k0 + bny} 0 0"
+            assert (index.parent / p.get("Source")).is_file()
+        declared = {a.get("Name") for a in grid.find("PCellData")}
+        assert declared == {k for k, v in read_grid(index.parent / pieces[0].get("Source")).items()
+                            if k not in ("x", "y", "velocity")}
+    # the one process's files are the one process's (no index, no pieces)
+    assert not list(one.glob("*.pvtr")) and not list(one.glob("grid_*/"))
+
+
+@needs_mpi
+def test_pyvista_opens_the_parallel_series_as_the_one_process_series(blast_pair):
+    import pyvista as pv
+    one, many = blast_pair
+    s1, sn = read_series(one), read_series(many)
+    for (t, f1), (_, fn) in zip(s1, sn):  # each snapshot, through its .pvtr
+        g1, gn = pv.read(f1), pv.read(fn)
+        assert isinstance(gn, pv.RectilinearGrid) and gn.dimensions == g1.dimensions
+        assert np.array_equal(gn.x, g1.x) and np.array_equal(gn.y, g1.y)
+        assert set(gn.cell_data.keys()) == set(g1.cell_data.keys()) and len(g1.cell_data) > 5
+        for k in g1.cell_data.keys():
+            assert np.array_equal(gn.cell_data[k], g1.cell_data[k]), (fn, k)
+        assert np.array_equal(gn.point_data["velocity"], g1.point_data["velocity"])
+        assert np.array_equal(gn.field_data["TimeValue"], g1.field_data["TimeValue"])
+    # and the series through run.pvd: the same times, the same grid at each
+    r1, rn = pv.get_reader(one / "run.pvd"), pv.get_reader(many / "run.pvd")
+    assert rn.time_values == r1.time_values
+    for t in (r1.time_values[1], r1.time_values[-1]):
+        r1.set_active_time_value(t)
+        rn.set_active_time_value(t)
+        b1, bn = r1.read()[0], rn.read()[0]
+        for k in b1.cell_data.keys():
+            assert np.array_equal(bn.cell_data[k], b1.cell_data[k]), (t, k)
+
+
+@needs_mpi
+def test_render_and_export_read_a_parallel_run_as_the_one_process_run(blast_pair, tmp_path):
+    import matplotlib.image as mpimg
+    import meshio
+    one, many = blast_pair
+    for d in (one, many):
+        code, _, err = cli("render", str(d), "--out", str(tmp_path / f"{d.name}.png"))
+        assert code == 0, err
+    # the same data drawn the same way: the same picture, pixel for pixel
+    assert np.array_equal(mpimg.imread(tmp_path / "one.png"), mpimg.imread(tmp_path / "many.png"))
+    for d in (one, many):
+        code, _, err = cli("export", str(d), "--format", "vtu", "--out", str(tmp_path / d.name))
+        assert code == 0, err
+    files = sorted(p.name for p in (tmp_path / "one").glob("grid_*.vtu"))
+    assert len(files) == len(read_series(one)) and \
+        files == sorted(p.name for p in (tmp_path / "many").glob("grid_*.vtu"))
+    for name in files:
+        m1, mn = meshio.read(tmp_path / "one" / name), meshio.read(tmp_path / "many" / name)
+        assert np.array_equal(m1.points, mn.points)
+        for k in m1.cell_data:
+            assert np.array_equal(m1.cell_data[k][0], mn.cell_data[k][0]), (name, k)
+
+
+@needs_mpi
+def test_the_files_table_names_a_parallel_run_s_files_and_overwrite_clears_them(tmp_path):
+    import re
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    table = readme[readme.index("## Files"):readme.index("Units are the scene's own")]
+    out = tmp_path / "r"
+    code, _, err = mpi_run(2, ["run", "sod", "--out", str(out), "--quiet", "--max-steps", "5"])
+    assert code == 0, err
+    names = set()
+    for p in out.rglob("*"):
+        if p.is_file():
+            name = p.relative_to(out).as_posix()
+            name = re.sub(r"checkpoint_\d{8}_\d+", "checkpoint_SSSSSSSS_R", name)
+            names.add(re.sub(r"piece_\d+", "piece_R", re.sub(r"\d{4}", "NNNN", name)))
+    assert {"grid_NNNN.pvtr", "grid_NNNN/piece_R.vtr", "checkpoint.json",
+            "checkpoint_SSSSSSSS_R.npz"} <= names
+    for name in names:
+        assert f"`{name}`" in table, name
+    # another run into the folder: refused, or with --overwrite every file of it cleared
+    refused_in_one_line(["run", "sod", "--out", str(out), "--quiet"], "another run's files")
+    code, _, err = cli("run", "sod", "--out", str(out), "--quiet", "--max-steps", "5",
+                       "--overwrite")
+    assert code == 0, err
+    left = sorted(p.relative_to(out).as_posix() for p in out.rglob("*"))
+    assert left == sorted([".mmpc.lock", "checkpoint.npz", "run.pvd", "summary.json"]
+                          + [f"grid_{j:04d}.vtr" for j in range(len(read_series(out)))]), left
+
+
+@needs_mpi
+def test_a_parallel_checkpoint_is_a_piece_per_rank_named_by_its_manifest(tmp_path):
+    import hashlib
+    out = tmp_path / "run"
+    code, _, err = mpi_run(2, ["run", *BLAST, "--out", str(out), "--quiet", "--max-steps", "75"])
+    assert code == 0, err
+    man = json.loads((out / "checkpoint.json").read_text())
+    summ = json.loads((out / "summary.json").read_text())
+    assert (man["step"], man["t"]) == (summ["steps"], summ["t"]) == (75, man["t"])
+    assert man["ranks"] == 2 and man["layout"] == list(choose(40, 40, 2))
+    blocks = Blocks.of(40, 40, *man["layout"])
+    assert [p["file"] for p in man["pieces"]] == [f"checkpoint_00000075_{r}.npz"
+                                                  for r in range(2)]
+    for r, p in enumerate(man["pieces"]):
+        data = (out / p["file"]).read_bytes()
+        assert len(data) == p["bytes"] and hashlib.sha256(data).hexdigest() == p["sha256"]
+        with np.load(out / p["file"]) as z:  # the block, ghosts included
+            k0, i0, ny, nx = blocks.block(r)
+            assert z["rho"].shape == (ny + 2 * G, nx + 2 * G)
+            assert z["ux"].shape == (ny + 2 * G + 1, nx + 2 * G + 1)
+            assert int(z["_step"]) == 75
+    # the earlier checkpoints' pieces (the start's, the output's at step 60) are gone, and
+    # no one-process checkpoint is written
+    assert sorted(p.name for p in out.glob("checkpoint*")) == \
+        ["checkpoint.json"] + [p["file"] for p in man["pieces"]]
+
+
+def _output_steps(case_args):
+    """The steps at which a case (as `mmpc run` args: the case, --method, --set) writes its
+    outputs, from a one-process run in this process (no files)."""
+    import mmpc
+    from mmpc import cases
+    name, method = case_args[0], case_args[case_args.index("--method") + 1]
+    sets = cases.parse_sets([case_args[j + 1] for j, a in enumerate(case_args) if a == "--set"])
+    case = cases.prepare(name, sets, method, None)
+    steps = []
+    mmpc.run(case.scene, None, method=case.method,
+             on_output=lambda snap: steps.append(snap.solver.state.step))
+    return steps
+
+
+@needs_mpi
+def test_a_two_rank_run_stopped_at_an_output_restarts_bit_for_bit(tmp_path):
     case = ["cross", "--method", "grid", "--set", "gas_dynamics=on"]
-    ref = tmp_path / "ref"
+    at = _output_steps(case)[2]  # the second output after the start's
+    one, whole, stopped = tmp_path / "one", tmp_path / "whole", tmp_path / "stopped"
+    assert cli("run", *case, "--out", str(one), "--quiet")[0] == 0
+    code, _, err = mpi_run(2, ["run", *case, "--out", str(whole), "--quiet"])
+    assert code == 0, err
+    code, _, err = mpi_run(2, ["run", *case, "--out", str(stopped), "--quiet",
+                               "--max-steps", str(at)])
+    assert code == 0, err
+    man = json.loads((stopped / "checkpoint.json").read_text())
+    assert man["step"] == at and len(man["entries"]) == 3  # stopped at the output
+    code, _, err = mpi_run(2, ["run", "--restart", str(stopped), "--quiet"])
+    assert code == 0, err
+    a1, m1, s1 = final(one)
+    for where in (whole, stopped):
+        an, mn, sn = final(where)
+        assert mn["step"] == m1["step"] > at
+        assert_same_arrays(a1, an, where.name)
+        assert sn.pop(FLOOR[1]) == pytest.approx(s1[FLOOR[1]], rel=1e-12, abs=0.0)
+        assert sn == {k: v for k, v in s1.items() if k != FLOOR[1]}
+    # the restarted run and the uninterrupted one: the same files, bit for bit (the floor's
+    # per-rank sums included: each rank continues its own)
+    aw, mw, sw = final(whole)
+    ar, mr, sr = final(stopped)
+    assert all(np.array_equal(aw[k], ar[k]) for k in aw) and sw == sr and mw == mr
+    assert_same_series(one, stopped)
+
+
+@needs_mpi
+@pytest.mark.parametrize("first,then", [(2, 2), (2, 1), (2, 3), (1, 2)],
+                         ids=["2-on-2", "2-on-1", "2-on-3", "1-on-2"])
+def test_a_run_stopped_early_restarts_on_any_number_of_ranks_bit_for_bit(tmp_path, first, then):
+    # the same decomposition reads each rank's piece; another puts the pieces together into
+    # the whole grid (docs/decisions.md); one process writes checkpoint.npz, N ranks pieces
+    # and the manifest, each removing the other kind (final() checks that one is left)
+    case = ["cross", "--method", "grid", "--set", "gas_dynamics=on"]
+    ref, where = tmp_path / "ref", tmp_path / "run"
     assert cli("run", *case, "--out", str(ref), "--quiet")[0] == 0
     a1, m1, s1 = final(ref)
-    for n, where in ((2, tmp_path / "two"), (1, tmp_path / "one")):
-        code, _, err = mpi_run(2, ["run", *case, "--out", str(where), "--quiet",
+    code, _, err = mpi_run(first, ["run", *case, "--out", str(where), "--quiet",
                                    "--max-steps", "30"])
-        assert code == 0, err
-        code, _, err = mpi_run(n, ["run", "--restart", str(where), "--quiet"])
-        assert code == 0, err
-        an, mn, sn = final(where)
-        assert mn["step"] == m1["step"] > 30
-        for k in a1:
-            assert np.array_equal(a1[k], an[k]), (n, k)
-        assert {k: v for k, v in sn.items() if k != "energy_floor_added"} == \
-            {k: v for k, v in s1.items() if k != "energy_floor_added"}
+    assert code == 0, err
+    assert (where / ("checkpoint.json" if first > 1 else "checkpoint.npz")).is_file()
+    code, _, err = mpi_run(then, ["run", "--restart", str(where), "--quiet"])
+    assert code == 0, err
+    an, mn, sn = final(where)
+    assert (where / ("checkpoint.json" if then > 1 else "checkpoint.npz")).is_file()
+    assert mn["step"] == m1["step"] > 30
+    assert_same_arrays(a1, an)
+    assert {k: v for k, v in sn.items() if k != FLOOR[1]} == \
+        {k: v for k, v in s1.items() if k != FLOOR[1]}
+
+
+@needs_mpi
+def test_a_damaged_or_foreign_piece_is_refused_and_unnamed_pieces_are_ignored(tmp_path):
+    import shutil
+    case = ["cross", "--method", "grid", "--set", "gas_dynamics=on"]
+    ref, run = tmp_path / "ref", tmp_path / "run"
+    code, _, err = mpi_run(2, ["run", *case, "--out", str(ref), "--quiet"])
+    assert code == 0, err
+    code, _, err = mpi_run(2, ["run", *case, "--out", str(run), "--quiet", "--max-steps", "30"])
+    assert code == 0, err
+    man = json.loads((run / "checkpoint.json").read_text())
+    # a run killed after writing the next step's pieces, before its manifest: pieces the
+    # manifest does not name are not the checkpoint (the restart reads the named ones), and
+    # the next manifest removes them
+    for r in range(2):
+        shutil.copy(run / man["pieces"][1 - r]["file"], run / f"checkpoint_00000040_{r}.npz")
+    saved = tmp_path / "saved"
+    shutil.copytree(run, saved)
+    code, _, err = mpi_run(2, ["run", "--restart", str(run), "--quiet"])
+    assert code == 0, err
+    aw, _, sw = final(ref)
+    ar, _, sr = final(run)
+    assert all(np.array_equal(aw[k], ar[k]) for k in aw) and sw == sr
+    assert not (run / "checkpoint_00000040_0.npz").exists()
+    # a piece of another rank (or step) in a piece's place, or a truncated piece: refused in
+    # one line by rank 0, naming the piece, every rank gone (on the same ranks, and on others,
+    # which read every piece)
+    for n, damage in ((2, "swap"), (1, "truncate")):
+        bad = tmp_path / f"bad_{damage}"
+        shutil.copytree(saved, bad)
+        p0, p1 = (bad / man["pieces"][r]["file"] for r in range(2))
+        if damage == "swap":
+            shutil.copy(p0, p1)
+        else:
+            p1.write_bytes(p1.read_bytes()[:1000])
+        code, stdout, err = mpi_run(n, ["run", "--restart", str(bad), "--quiet"], timeout=120)
+        assert code == 2, err
+        lines = err.strip().splitlines()
+        assert len(lines) == 1 and p1.name in lines[0] and "damaged" in lines[0], err
+        assert "Traceback" not in err and stdout == ""
