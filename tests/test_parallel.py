@@ -331,6 +331,19 @@ def test_render_and_export_read_a_parallel_run_as_the_one_process_run(blast_pair
         assert np.array_equal(m1.points, mn.points)
         for k in m1.cell_data:
             assert np.array_equal(m1.cell_data[k][0], mn.cell_data[k][0]), (name, k)
+    # XDMF: one mesh and the series' data, read through the .pvtr as through the .vtr
+    data = {}
+    for d in (one, many):
+        code, _, err = cli("export", str(d), "--out", str(tmp_path / f"x_{d.name}"))
+        assert code == 0, err
+        with meshio.xdmf.TimeSeriesReader(str(tmp_path / f"x_{d.name}" / "grid.xdmf")) as rd:
+            points, _ = rd.read_points_cells()
+            data[d.name] = [points] + [rd.read_data(k) for k in range(rd.num_steps)]
+    assert np.array_equal(data["one"][0], data["many"][0])
+    assert len(data["one"]) == len(read_series(one)) + 1
+    for (t1, _, c1), (tn, _, cn) in zip(data["one"][1:], data["many"][1:]):
+        assert t1 == tn and c1.keys() == cn.keys()
+        assert all(np.array_equal(c1[k][0], cn[k][0]) for k in c1)
 
 
 @needs_mpi
