@@ -468,6 +468,15 @@ def test_a_run_stopped_early_restarts_on_any_number_of_ranks_bit_for_bit(tmp_pat
     assert_same_arrays(a1, an)
     assert {k: v for k, v in sn.items() if k != FLOOR[1]} == \
         {k: v for k, v in s1.items() if k != FLOOR[1]}
+    # the series goes on in the restarted run's kind of snapshot; each reads back as one
+    # process's
+    kind = lambda n: ".pvtr" if n > 1 else ".vtr"
+    series, s_ref = read_series(where), read_series(ref)
+    assert {f.suffix for _, f in series} == {kind(first), kind(then)}
+    assert series[0][1].suffix == kind(first) and series[-1][1].suffix == kind(then)
+    for (_, f1), (_, fn) in zip(s_ref, series):
+        g1, gn = read_grid(f1), read_grid(fn)
+        assert g1.keys() == gn.keys() and all(np.array_equal(g1[k], gn[k]) for k in g1), fn
 
 
 @needs_mpi
