@@ -139,7 +139,7 @@ class Output:
         j = len(self.entries)
         name, folder = f"grid_{j:04d}.pvtr", f"grid_{j:04d}"
         cells, points = snapshot_fields(state, scene)
-        k0, i0, ny, nx = d.block
+        k0, i0 = d.block[:2]
         piece = f"{folder}/piece_{d.rank}.vtr"
 
         def mine():

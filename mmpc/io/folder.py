@@ -1,6 +1,7 @@
 """Run folders (README, "Files"): one run writes into a folder at a time (a lock), a folder
 holding another run's files is refused unless it is to be overwritten, and every path problem
-is one line (a SceneError) before anything is written."""
+is one line (a SceneError) before anything is written. The folder's checkpoint: one process's
+checkpoint.npz, or a parallel run's manifest checkpoint.json and the pieces it names."""
 from __future__ import annotations
 
 import errno
