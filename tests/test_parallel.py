@@ -374,6 +374,39 @@ def test_the_files_table_names_a_parallel_run_s_files_and_overwrite_clears_them(
                           + [f"grid_{j:04d}.vtr" for j in range(len(read_series(out)))]), left
 
 
+COUNT_GATHERS = """
+import json, sys
+from mmpc import cli
+from mmpc.parallel import domain, world
+calls = []
+gather = domain.Domain.gather
+domain.Domain.gather = lambda self, state: calls.append(1) or gather(self, state)
+code = cli.main(sys.argv[2:])
+if world().rank == 0:
+    open(sys.argv[1], "w").write(json.dumps(len(calls)))
+sys.exit(code)
+"""
+
+
+@needs_mpi
+def test_snapshots_and_checkpoints_do_not_gather_the_grid_on_rank_0(tmp_path):
+    # rank 0 gathers the whole grid for the start's checks and totals and for the summary and
+    # the Result at the end (docs/decisions.md), as many times whatever the number of outputs:
+    # the snapshots and checkpoints between are written from each rank's block
+    script = tmp_path / "count.py"
+    script.write_text(COUNT_GATHERS)
+    counts = {}
+    for outputs in (2, 6):
+        out, got = tmp_path / f"run{outputs}", tmp_path / f"count{outputs}.json"
+        p = subprocess.run([str(MPIEXEC), "-n", "2", sys.executable, str(script), str(got),
+                            "run", "sod", "--out", str(out), "--quiet", "--set",
+                            f"outputs={outputs}"], capture_output=True, text=True, timeout=300)
+        assert p.returncode == 0, p.stderr
+        assert len(read_series(out)) == outputs + 1
+        counts[outputs] = json.loads(got.read_text())
+    assert counts[2] == counts[6] > 0, counts
+
+
 @needs_mpi
 def test_a_parallel_checkpoint_is_a_piece_per_rank_named_by_its_manifest(tmp_path):
     import hashlib
