@@ -166,28 +166,38 @@ def _exact_visible(regions, geom: Geometry, fr, cut):
     return done
 
 
-def node_velocity(scene: Scene, geom: Geometry, t: float = 0.0):
+def node_velocity(scene: Scene, geom: Geometry, t: float = 0.0, known=None):
     """Node velocity: that of the last region whose shape (at t = 0) contains the node; a
-    velocity f(x, y, t) is taken at time t (the initial one at t = 0)."""
+    velocity f(x, y, t) is taken at time t (the initial one at t = 0). known: region index ->
+    its function's values at these nodes and t, already evaluated (state.check_velocities)."""
     X, Y = np.meshgrid(geom.xn, geom.yn)
     ux = np.zeros_like(X)
     uy = np.zeros_like(X)
-    for r in scene.regions:
+    for j, r in enumerate(scene.regions):
         inside = r.shape.contains(X, Y)
+        whole = bool(np.all(inside))
         if callable(r.velocity):
-            vx, vy = r.velocity(X, Y, t) if unsteady(r.velocity) else r.velocity(X, Y)
+            if known is not None and j in known:
+                vx, vy = known[j]
+            else:
+                vx, vy = r.velocity(X, Y, t) if unsteady(r.velocity) else r.velocity(X, Y)
             vx = np.broadcast_to(vx, X.shape)
             vy = np.broadcast_to(vy, X.shape)
-            ux[inside] = vx[inside]
-            uy[inside] = vy[inside]
+            if whole:
+                ux[...] = vx
+                uy[...] = vy
+            else:
+                ux[inside] = vx[inside]
+                uy[inside] = vy[inside]
         else:
             ux[inside] = r.velocity[0]
             uy[inside] = r.velocity[1]
     return ux, uy
 
 
-def paint(state, scene: Scene):
-    """Paint the regions in order into volume fractions, masses and energies."""
+def paint(state, scene: Scene, velocities=None):
+    """Paint the regions in order into volume fractions, masses and energies; the node
+    velocity (velocities: the regions' functions already evaluated at the nodes at t = 0)."""
     g = state.geom
     nm = state.nmat
     vol = g.vol[g.interior]
@@ -200,8 +210,9 @@ def paint(state, scene: Scene):
     # on top: exactly where only rectangles cut it, else sampled); covering each earlier one
     # pro rata would make void between two regions that touch inside the cell
     # (docs/decisions.md, "Painting")
-    cut = sum(((0.0 < f) & (f < 1.0)).astype(int) for f in fr) >= 2
-    if cut.any():
+    cut = (sum(((0.0 < f) & (f < 1.0)).astype(int) for f in fr) >= 2 if len(fr) >= 2
+           else np.zeros(vol.shape, bool))
+    if len(fr) >= 2 and cut.any():
         # exact where only rectangles cut the cell, else sampled
         rest = cut & ~_exact_visible(scene.regions, g, fr, cut)
         if rest.any():
@@ -210,21 +221,23 @@ def paint(state, scene: Scene):
                 f[rest] = fv[rest]
     for j, r in enumerate(scene.regions):
         f = fr[j]
-        keep = np.where(cut, 1.0, 1.0 - f)
-        vf *= keep
-        mass *= keep
-        ie *= keep
+        if j > 0:  # (nothing is painted under the first region)
+            keep = np.where(cut, 1.0, 1.0 - f)
+            vf *= keep
+            mass *= keep
+            ie *= keep
         m = scene.material_index(r.material)
         vf[m] += f
         mass[m] += f * r.rho * vol
         ie[m] += f * r.rho * r.e * vol
-    with np.errstate(invalid="ignore", divide="ignore"):
-        rho_m = np.where(vf > 0, mass / (vf * vol), 0.0)
-        e_m = np.where(mass > 0, ie / mass, 0.0)
     if nm == 1:
         state.rho[g.interior] = mass[0] / vol
-        state.e[g.interior] = e_m[0]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            state.e[g.interior] = np.where(mass[0] > 0, ie[0] / mass[0], 0.0)
     else:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            rho_m = np.where(vf > 0, mass / (vf * vol), 0.0)
+            e_m = np.where(mass > 0, ie / mass, 0.0)
         state.vf[(slice(None),) + g.interior] = vf
         state.rho_m[(slice(None),) + g.interior] = rho_m
         state.e_m[(slice(None),) + g.interior] = e_m
@@ -232,4 +245,4 @@ def paint(state, scene: Scene):
         state.rho[g.interior] = mtot / vol
         with np.errstate(invalid="ignore", divide="ignore"):
             state.e[g.interior] = np.where(mtot > 0, ie.sum(axis=0) / mtot, 0.0)
-    state.ux[...], state.uy[...] = node_velocity(scene, g)
+    state.ux[...], state.uy[...] = node_velocity(scene, g, 0.0, velocities)

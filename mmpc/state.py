@@ -116,8 +116,7 @@ class State:
         once the regions are known to cover every cell (check_coverage) and their velocity
         functions to give finite real velocities at the nodes (check_velocities)."""
         check_coverage(scene, self.geom)
-        check_velocities(scene, self.geom)
-        paint(self, scene)
+        paint(self, scene, check_velocities(scene, self.geom))
 
     # ------------------------------------------------------------------ totals
     def mass(self):
@@ -205,8 +204,10 @@ def check_velocities(scene: Scene, geom: Geometry):
     """Refuse (SceneError, one line) a region's velocity function that raises or does not give
     a pair (ux, uy) of finite real numbers or node arrays, tried at the nodes as painting and
     the frozen field evaluate it: f(x, y) once, f(x, y, t) at VELOCITY_TIMES times from 0 to
-    t_end."""
+    t_end. Returns each such region's velocity at the nodes at t = 0 (by region index), the
+    values painting would evaluate again."""
     X, Y = np.meshgrid(geom.xn, geom.yn)
+    at0 = {}
     for j, r in enumerate(scene.regions):
         f = r.velocity
         if not callable(f):
@@ -224,6 +225,9 @@ def check_velocities(scene: Scene, geom: Geometry):
             except Exception as e:
                 raise SceneError(f"{where} raised {type(e).__name__}: {e}") from None
             _check_velocity_value(where, out, X.shape)
+            if t == 0.0:
+                at0[j] = tuple(out)
+    return at0
 
 
 def _check_velocity_value(where, out, shape):

@@ -78,6 +78,31 @@ def test_region_velocity_callable_reaches_nodes():
     assert np.array_equal(s.ux, X) and np.array_equal(s.uy, -Y)
 
 
+@pytest.mark.parametrize("timed", [False, True])
+def test_a_velocity_function_is_evaluated_once_for_the_start(timed):
+    # the check before painting and the painting share the nodes' values at t = 0 (a function
+    # costs a pass over the nodes: Noh's radial one was a fifth of the painting at 960^2); a
+    # time-dependent one is tried at VELOCITY_TIMES times, t = 0 among them, and no more.
+    # Under a smaller region the later region's velocity still wins where it lies
+    from mmpc.state import VELOCITY_TIMES
+    calls = []
+
+    def swirl(x, y, t=None):
+        calls.append(t)
+        return y, -x
+
+    f = (lambda x, y, t: swirl(x, y, t)) if timed else (lambda x, y: swirl(x, y))
+    sc = base(regions=[Region(Everywhere(), "gas", 1.0, velocity=f),
+                       Region(Rect(0.0, 0.5, 0.0, 1.0), "gas", 1.0, velocity=(2.0, 3.0))])
+    s = State(sc)
+    assert len(calls) == (VELOCITY_TIMES if timed else 1)
+    X, Y = np.meshgrid(s.geom.xn, s.geom.yn)
+    inner = (X > 0.0) & (X < 1.0) & (Y > 0.0) & (Y < 1.0)  # (the walls' nodes are theirs)
+    left, right = inner & (X <= 0.5), inner & (X > 0.5)
+    assert np.array_equal(s.ux[right], Y[right]) and np.array_equal(s.uy[right], -X[right])
+    assert np.all(s.ux[left] == 2.0) and np.all(s.uy[left] == 3.0)
+
+
 def test_the_scene_layer_imports_no_compiled_module():
     # a user builds a scene (history variables and all) without loading a kernel: mmpc.scene's
     # import graph is pure Python (history.py once loaded _plagrange for its codes)

@@ -65,13 +65,15 @@ def _points(x, y):
 
 
 def _write_xml(writer, grid, path):
-    """Write grid with a vtkXML*Writer, appended and zlib-compressed, atomically."""
+    """Write grid with a vtkXML*Writer, appended and LZ4-compressed, atomically (LZ4: a
+    960^2 snapshot in 0.08 s against zlib's 1.3 s, 1.2x its size; docs/decisions.md,
+    "Snapshots compressed with LZ4")."""
     with atomic_path(path) as tmp:
         writer.SetFileName(str(tmp))
         writer.SetInputData(grid)
         writer.SetDataModeToAppended()
         writer.EncodeAppendedDataOff()
-        writer.SetCompressorTypeToZLib()
+        writer.SetCompressorTypeToLZ4()
         if writer.Write() != 1:
             raise OSError(f"could not write {path}")
 
