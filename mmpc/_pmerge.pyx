@@ -351,6 +351,218 @@ cdef Py_ssize_t _repartition(Py_ssize_t* idx, int n, double xlo, double xhi, dou
     return n - nb
 
 
+cdef Py_ssize_t _join_lineages(int[::1] order, Py_ssize_t b0, Py_ssize_t b1, double[::1] x,
+                               double[::1] y, double[::1] wx, double[::1] wy, double[::1] vol,
+                               double[::1] rho, double[::1] e, int[::1] mat, long[::1] pid,
+                               long[::1] lin, double[:, ::1] ph,
+                               int[::1] hmax) noexcept nogil:
+    """Merge, step 1: in the cell's particles order[b0:b1], the pieces of one lineage join
+    where together (or two of them) they form a box (BOX_TOL). Returns the number merged away."""
+    cdef Py_ssize_t a, b, p, q, g, surv, merged = 0
+    cdef long root
+    cdef int again
+    cdef Mom M
+    cdef Box B
+    # 1. pieces of one lineage
+    again = 1
+    while again and b1 - b0 > 1:
+        again = 0
+        for a in range(b0, b1):
+            p = order[a]
+            if vol[p] <= 0.0:
+                continue
+            root = lin[p] if lin[p] >= 0 else pid[p]
+            _mom_start(&M, x[p], y[p])
+            g = 0
+            surv = p
+            for b in range(b0, b1):
+                q = order[b]
+                if vol[q] <= 0.0 or mat[q] != mat[p]:
+                    continue
+                if (lin[q] if lin[q] >= 0 else pid[q]) != root:
+                    continue
+                _mom_add(&M, x[q], y[q], wx[q], wy[q], vol[q])
+                g += 1
+                if pid[q] == root:
+                    surv = q
+            if g < 2:
+                continue
+            if _excess(&M) <= BOX_TOL:
+                B = _mom_box(&M)
+                for b in range(b0, b1):
+                    q = order[b]
+                    if q == surv or vol[q] <= 0.0 or mat[q] != mat[p]:
+                        continue
+                    if (lin[q] if lin[q] >= 0 else pid[q]) != root:
+                        continue
+                    _absorb(surv, q, vol, rho, e, ph, hmax)
+                    merged += 1
+                x[surv] = B.cx
+                y[surv] = B.cy
+                wx[surv] = B.wx
+                wy[surv] = B.wy
+                again = 1
+                continue
+            for b in range(a + 1, b1):
+                q = order[b]
+                if vol[q] <= 0.0 or mat[q] != mat[p] or vol[p] <= 0.0:
+                    continue
+                if (lin[q] if lin[q] >= 0 else pid[q]) != root:
+                    continue
+                _mom_start(&M, x[p], y[p])
+                _mom_add(&M, x[p], y[p], wx[p], wy[p], vol[p])
+                _mom_add(&M, x[q], y[q], wx[q], wy[q], vol[q])
+                if _excess(&M) <= BOX_TOL:
+                    _merge_pair(p, q, x, y, wx, wy, vol, rho, e, pid, lin, ph, hmax)
+                    merged += 1
+                    again = 1
+    return merged
+
+
+cdef Py_ssize_t _join_states(int[::1] order, Py_ssize_t b0, Py_ssize_t b1, double xlo,
+                             double xhi, double ylo, double yhi, bint rz, double[::1] x,
+                             double[::1] y, double[::1] wx, double[::1] wy, double[::1] vol,
+                             double[::1] rho, double[::1] e, int[::1] mat, double[:, ::1] ph,
+                             int[::1] hmax, bint joins) noexcept nogil:
+    """Merge, step 1b: each material's particles of one state in the cell [xlo, xhi] x
+    [ylo, yhi] (order[b0:b1]) as the fewest slabs of their union (_repartition); not for
+    classical PIC (joins False). Returns the number merged away."""
+    cdef Py_ssize_t a, b, p, q, g, merged = 0
+    cdef Py_ssize_t idx[MAXR]
+    cdef Py_ssize_t s
+    cdef unsigned int done = 0  # the materials whose whole group was refused
+    # 1b. each material's particles of one state: the fewest slabs of their union
+    # (_repartition); not for classical PIC (joins False), whose particles are points
+    # that move whole. A material's whole group that _repartition refused is not tried
+    # again from another of its particles: the refusal depends on the set alone (its
+    # boxes' overlaps and bands), not on which particle leads it. (Slabs it made may join
+    # again from the next particle: their edges are the clusters' means.)
+    for a in range(b0, b1 if joins else b0):
+        p = order[a]
+        if vol[p] <= 0.0 or (done >> mat[p]) & 1:
+            continue
+        # p's material's particles, p first, each of p's state (else none)
+        idx[0] = p
+        g = 1
+        for b in range(b0, b1):
+            q = order[b]
+            if vol[q] <= 0.0 or q == p or mat[q] != mat[p]:
+                continue
+            if g < MAXR and _same_state(p, q, rho, e, ph):
+                idx[g] = q
+                g += 1
+            else:
+                g = MAXR + 1
+                break
+        if 2 <= g <= MAXR:
+            s = _repartition(idx, g, xlo, xhi, ylo, yhi, rz, x, y, wx, wy, vol, rho, e, ph,
+                             hmax)
+            if s == 0:
+                done |= 1u << mat[p]
+            merged += s
+    return merged
+
+
+cdef Py_ssize_t _small_and_surplus(int[::1] order, Py_ssize_t b0, Py_ssize_t b1,
+                                   double cellvol, double dxc, double dyc, double dist,
+                                   double vmin, int nmax, double[::1] x, double[::1] y,
+                                   double[::1] wx, double[::1] wy, double[::1] vol,
+                                   double[::1] rho, double[::1] e, int[::1] mat,
+                                   long[::1] pid, long[::1] lin, double[:, ::1] ph,
+                                   int[::1] hmax) noexcept nogil:
+    """Merge, step 2: in the cell (volume cellvol, widths dxc, dyc; order[b0:b1]) a particle
+    below vmin of the cell, then (dist > 0) any two closer than dist cell widths both ways,
+    then the smallest of a material above nmax merge with the partner that smears the least.
+    Returns the number merged away."""
+    cdef Py_ssize_t a, b, p, q, s, count, merged = 0
+    # 2. small particles, close pairs (dist > 0), then the cap per material
+    for a in range(b0, b1):
+        p = order[a]
+        if vol[p] <= 0.0 or not vol[p] < vmin * cellvol:
+            continue
+        q = _least_smear(p, b0, b1, order, mat, x, y, wx, wy, vol)
+        if q >= 0:
+            _merge_pair(q, p, x, y, wx, wy, vol, rho, e, pid, lin, ph, hmax)
+            merged += 1
+    if dist > 0.0:
+        for a in range(b0, b1):
+            p = order[a]
+            for b in range(a + 1, b1):
+                q = order[b]
+                if vol[p] > 0.0 and vol[q] > 0.0 and mat[q] == mat[p] and \
+                        fabs(x[p] - x[q]) < dist * dxc and \
+                        fabs(y[p] - y[q]) < dist * dyc:
+                    _merge_pair(p, q, x, y, wx, wy, vol, rho, e, pid, lin, ph, hmax)
+                    merged += 1
+    for a in range(b0, b1):
+        p = order[a]
+        if vol[p] <= 0.0:
+            continue
+        # once per material: at its first particle in the cell
+        count = 0
+        for b in range(b0, a):
+            if vol[order[b]] > 0.0 and mat[order[b]] == mat[p]:
+                count = 1
+                break
+        if count:
+            continue
+        for b in range(a, b1):
+            if vol[order[b]] > 0.0 and mat[order[b]] == mat[p]:
+                count += 1
+        while count > nmax:
+            # the smallest merges with the partner that smears the least
+            s = -1
+            for b in range(b0, b1):
+                q = order[b]
+                if vol[q] > 0.0 and mat[q] == mat[p] and (s < 0 or vol[q] < vol[s]):
+                    s = q
+            q = _least_smear(s, b0, b1, order, mat, x, y, wx, wy, vol)
+            if q < 0:
+                break
+            _merge_pair(q, s, x, y, wx, wy, vol, rho, e, pid, lin, ph, hmax)
+            merged += 1
+            count -= 1
+            if vol[p] <= 0.0:  # p itself merged away: the survivor holds its place
+                p = q
+    return merged
+
+
+cdef void _fit_boxes(int[::1] order, Py_ssize_t b0, Py_ssize_t b1, double dxc, double dyc,
+                     bint rz, double[::1] y, double[::1] wx, double[::1] wy,
+                     double[::1] vol) noexcept nogil:
+    """Merge, step 3: every box of the cell (order[b0:b1]) takes the area of its volume (over
+    its radius in r-z) unless it has it to FULL, within the cell's widths dxc, dyc, and in r-z
+    off the axis."""
+    cdef Py_ssize_t a, p
+    cdef double target, area, fit
+    # 3. the boxes follow their volumes, inside the cell's widths
+    for a in range(b0, b1):
+        p = order[a]
+        if vol[p] <= 0.0:
+            continue
+        target = vol[p]
+        if rz:
+            if y[p] < 0.5 * wy[p] or y[p] <= 0.0:
+                y[p] = 0.5 * wy[p] if wy[p] > 0.0 else 0.25 * dyc
+            target = vol[p] / y[p]
+        area = wx[p] * wy[p]
+        if fabs(target - area) <= FULL * area:
+            pass
+        elif area > 0.0 and target > 0.0:
+            fit = sqrt(target / area)
+            wx[p] *= fit
+            wy[p] *= fit
+        elif target > 0.0:
+            wx[p] = sqrt(target)
+            wy[p] = wx[p]
+        if wx[p] > dxc:
+            wx[p] = dxc
+        if wy[p] > dyc:
+            wy[p] = dyc
+        if rz and y[p] < 0.5 * wy[p]:
+            y[p] = 0.5 * wy[p]
+
+
 def merge(ParticleArrays P, Py_ssize_t n, ParticleWork W, double[::1] xn, double[::1] yn,
           double[:, ::1] cvol, double dist, double vmin, int nmax,
           int[::1] hmax, bint rz, bint joins=True):
@@ -376,13 +588,8 @@ def merge(ParticleArrays P, Py_ssize_t n, ParticleWork W, double[::1] xn, double
     A merged-away particle gets vol = 0 (compacted by the caller). History (P.h, hmax): max or
     mass-weighted. Returns the number merged away."""
     cdef Py_ssize_t NX = cvol.shape[1]
-    cdef Py_ssize_t c, nk = cvol.shape[0] * NX, a, b, p, q, k, i, merged = 0, count, s, g, surv
-    cdef long root
-    cdef double target, area, fit, dxc, dyc
-    cdef int again
-    cdef Py_ssize_t idx[MAXR]
-    cdef Mom M
-    cdef Box B
+    cdef Py_ssize_t c, nk = cvol.shape[0] * NX, k, i, b0, b1, merged = 0
+    cdef double dxc, dyc
     cdef double[::1] x = P.x, y = P.y, wx = P.wx, wy = P.wy, vol = P.vol, rho = P.rho, e = P.e
     cdef int[::1] mat = P.mat
     cdef long[::1] pid = P.pid, lin = P.lin
@@ -394,161 +601,19 @@ def merge(ParticleArrays P, Py_ssize_t n, ParticleWork W, double[::1] xn, double
     with nogil:
         bucket_cells(&P.pk[0], &P.pi[0], n, NX, start, order, W.cursor)
         for c in range(nk):
-            if start[c + 1] == start[c]:
+            b0 = start[c]
+            b1 = start[c + 1]
+            if b1 == b0:
                 continue
             k = c // NX
             i = c - k * NX
             dxc = xn[i + 1] - xn[i]
             dyc = yn[k + 1] - yn[k]
-            # 1. pieces of one lineage
-            again = 1
-            while again and start[c + 1] - start[c] > 1:
-                again = 0
-                for a in range(start[c], start[c + 1]):
-                    p = order[a]
-                    if vol[p] <= 0.0:
-                        continue
-                    root = lin[p] if lin[p] >= 0 else pid[p]
-                    _mom_start(&M, x[p], y[p])
-                    g = 0
-                    surv = p
-                    for b in range(start[c], start[c + 1]):
-                        q = order[b]
-                        if vol[q] <= 0.0 or mat[q] != mat[p]:
-                            continue
-                        if (lin[q] if lin[q] >= 0 else pid[q]) != root:
-                            continue
-                        _mom_add(&M, x[q], y[q], wx[q], wy[q], vol[q])
-                        g += 1
-                        if pid[q] == root:
-                            surv = q
-                    if g < 2:
-                        continue
-                    if _excess(&M) <= BOX_TOL:
-                        B = _mom_box(&M)
-                        for b in range(start[c], start[c + 1]):
-                            q = order[b]
-                            if q == surv or vol[q] <= 0.0 or mat[q] != mat[p]:
-                                continue
-                            if (lin[q] if lin[q] >= 0 else pid[q]) != root:
-                                continue
-                            _absorb(surv, q, vol, rho, e, ph, hmax)
-                            merged += 1
-                        x[surv] = B.cx
-                        y[surv] = B.cy
-                        wx[surv] = B.wx
-                        wy[surv] = B.wy
-                        again = 1
-                        continue
-                    for b in range(a + 1, start[c + 1]):
-                        q = order[b]
-                        if vol[q] <= 0.0 or mat[q] != mat[p] or vol[p] <= 0.0:
-                            continue
-                        if (lin[q] if lin[q] >= 0 else pid[q]) != root:
-                            continue
-                        _mom_start(&M, x[p], y[p])
-                        _mom_add(&M, x[p], y[p], wx[p], wy[p], vol[p])
-                        _mom_add(&M, x[q], y[q], wx[q], wy[q], vol[q])
-                        if _excess(&M) <= BOX_TOL:
-                            _merge_pair(p, q, x, y, wx, wy, vol, rho, e, pid, lin, ph, hmax)
-                            merged += 1
-                            again = 1
-            # 1b. each material's particles of one state: the fewest slabs of their union
-            # (_repartition); not for classical PIC (joins False), whose particles are points
-            # that move whole
-            for a in range(start[c], start[c + 1] if joins else start[c]):
-                p = order[a]
-                if vol[p] <= 0.0:
-                    continue
-                # p's material's particles, p first, each of p's state (else none)
-                idx[0] = p
-                g = 1
-                for b in range(start[c], start[c + 1]):
-                    q = order[b]
-                    if vol[q] <= 0.0 or q == p or mat[q] != mat[p]:
-                        continue
-                    if g < MAXR and _same_state(p, q, rho, e, ph):
-                        idx[g] = q
-                        g += 1
-                    else:
-                        g = MAXR + 1
-                        break
-                if 2 <= g <= MAXR:
-                    merged += _repartition(idx, g, xn[i], xn[i + 1], yn[k], yn[k + 1], rz,
-                                           x, y, wx, wy, vol, rho, e, ph, hmax)
-            # 2. small particles, close pairs (dist > 0), then the cap per material
-            for a in range(start[c], start[c + 1]):
-                p = order[a]
-                if vol[p] <= 0.0 or not vol[p] < vmin * cvol[k, i]:
-                    continue
-                q = _least_smear(p, start[c], start[c + 1], order, mat, x, y, wx, wy, vol)
-                if q >= 0:
-                    _merge_pair(q, p, x, y, wx, wy, vol, rho, e, pid, lin, ph, hmax)
-                    merged += 1
-            if dist > 0.0:
-                for a in range(start[c], start[c + 1]):
-                    p = order[a]
-                    for b in range(a + 1, start[c + 1]):
-                        q = order[b]
-                        if vol[p] > 0.0 and vol[q] > 0.0 and mat[q] == mat[p] and \
-                                fabs(x[p] - x[q]) < dist * dxc and \
-                                fabs(y[p] - y[q]) < dist * dyc:
-                            _merge_pair(p, q, x, y, wx, wy, vol, rho, e, pid, lin, ph, hmax)
-                            merged += 1
-            for a in range(start[c], start[c + 1]):
-                p = order[a]
-                if vol[p] <= 0.0:
-                    continue
-                # once per material: at its first particle in the cell
-                count = 0
-                for b in range(start[c], a):
-                    if vol[order[b]] > 0.0 and mat[order[b]] == mat[p]:
-                        count = 1
-                        break
-                if count:
-                    continue
-                for b in range(a, start[c + 1]):
-                    if vol[order[b]] > 0.0 and mat[order[b]] == mat[p]:
-                        count += 1
-                while count > nmax:
-                    # the smallest merges with the partner that smears the least
-                    s = -1
-                    for b in range(start[c], start[c + 1]):
-                        q = order[b]
-                        if vol[q] > 0.0 and mat[q] == mat[p] and (s < 0 or vol[q] < vol[s]):
-                            s = q
-                    q = _least_smear(s, start[c], start[c + 1], order, mat, x, y, wx, wy, vol)
-                    if q < 0:
-                        break
-                    _merge_pair(q, s, x, y, wx, wy, vol, rho, e, pid, lin, ph, hmax)
-                    merged += 1
-                    count -= 1
-                    if vol[p] <= 0.0:  # p itself merged away: the survivor holds its place
-                        p = q
-            # 3. the boxes follow their volumes, inside the cell's widths
-            for a in range(start[c], start[c + 1]):
-                p = order[a]
-                if vol[p] <= 0.0:
-                    continue
-                target = vol[p]
-                if rz:
-                    if y[p] < 0.5 * wy[p] or y[p] <= 0.0:
-                        y[p] = 0.5 * wy[p] if wy[p] > 0.0 else 0.25 * dyc
-                    target = vol[p] / y[p]
-                area = wx[p] * wy[p]
-                if fabs(target - area) <= FULL * area:
-                    pass
-                elif area > 0.0 and target > 0.0:
-                    fit = sqrt(target / area)
-                    wx[p] *= fit
-                    wy[p] *= fit
-                elif target > 0.0:
-                    wx[p] = sqrt(target)
-                    wy[p] = wx[p]
-                if wx[p] > dxc:
-                    wx[p] = dxc
-                if wy[p] > dyc:
-                    wy[p] = dyc
-                if rz and y[p] < 0.5 * wy[p]:
-                    y[p] = 0.5 * wy[p]
+            merged += _join_lineages(order, b0, b1, x, y, wx, wy, vol, rho, e, mat, pid, lin,
+                                     ph, hmax)
+            merged += _join_states(order, b0, b1, xn[i], xn[i + 1], yn[k], yn[k + 1], rz, x, y,
+                                   wx, wy, vol, rho, e, mat, ph, hmax, joins)
+            merged += _small_and_surplus(order, b0, b1, cvol[k, i], dxc, dyc, dist, vmin, nmax,
+                                         x, y, wx, wy, vol, rho, e, mat, pid, lin, ph, hmax)
+            _fit_boxes(order, b0, b1, dxc, dyc, rz, y, wx, wy, vol)
     return merged
