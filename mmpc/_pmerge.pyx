@@ -351,6 +351,11 @@ cdef Py_ssize_t _repartition(Py_ssize_t* idx, int n, double xlo, double xhi, dou
     return n - nb
 
 
+cdef inline long _root(Py_ssize_t p, long[::1] lin, long[::1] pid) noexcept nogil:
+    """p's lineage: its mother's id (lin), or its own where it has none (lin < 0)."""
+    return lin[p] if lin[p] >= 0 else pid[p]
+
+
 cdef Py_ssize_t _join_lineages(int[::1] order, Py_ssize_t b0, Py_ssize_t b1, double[::1] x,
                                double[::1] y, double[::1] wx, double[::1] wy, double[::1] vol,
                                double[::1] rho, double[::1] e, int[::1] mat, long[::1] pid,
@@ -371,7 +376,7 @@ cdef Py_ssize_t _join_lineages(int[::1] order, Py_ssize_t b0, Py_ssize_t b1, dou
             p = order[a]
             if vol[p] <= 0.0:
                 continue
-            root = lin[p] if lin[p] >= 0 else pid[p]
+            root = _root(p, lin, pid)
             _mom_start(&M, x[p], y[p])
             g = 0
             surv = p
@@ -379,7 +384,7 @@ cdef Py_ssize_t _join_lineages(int[::1] order, Py_ssize_t b0, Py_ssize_t b1, dou
                 q = order[b]
                 if vol[q] <= 0.0 or mat[q] != mat[p]:
                     continue
-                if (lin[q] if lin[q] >= 0 else pid[q]) != root:
+                if _root(q, lin, pid) != root:
                     continue
                 _mom_add(&M, x[q], y[q], wx[q], wy[q], vol[q])
                 g += 1
@@ -393,7 +398,7 @@ cdef Py_ssize_t _join_lineages(int[::1] order, Py_ssize_t b0, Py_ssize_t b1, dou
                     q = order[b]
                     if q == surv or vol[q] <= 0.0 or mat[q] != mat[p]:
                         continue
-                    if (lin[q] if lin[q] >= 0 else pid[q]) != root:
+                    if _root(q, lin, pid) != root:
                         continue
                     _absorb(surv, q, vol, rho, e, ph, hmax)
                     merged += 1
@@ -407,7 +412,7 @@ cdef Py_ssize_t _join_lineages(int[::1] order, Py_ssize_t b0, Py_ssize_t b1, dou
                 q = order[b]
                 if vol[q] <= 0.0 or mat[q] != mat[p] or vol[p] <= 0.0:
                     continue
-                if (lin[q] if lin[q] >= 0 else pid[q]) != root:
+                if _root(q, lin, pid) != root:
                     continue
                 _mom_start(&M, x[p], y[p])
                 _mom_add(&M, x[p], y[p], wx[p], wy[p], vol[p])
