@@ -551,3 +551,90 @@ def test_a_damaged_or_foreign_piece_is_refused_and_unnamed_pieces_are_ignored(tm
         lines = err.strip().splitlines()
         assert len(lines) == 1 and p1.name in lines[0] and "damaged" in lines[0], err
         assert "Traceback" not in err and stdout == ""
+
+
+def _ranks_of(folder: Path):
+    """The pids of the processes running `mmpc run ... --out folder` (not the launcher)."""
+    pids = []
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            argv = (d / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if str(folder).encode() in argv and b"run" in argv and b"mpiexec" not in argv[0] \
+                and not any(b"mpiexec" in a for a in argv[:2]):
+            pids.append(int(d.name))
+    return pids
+
+
+@needs_mpi
+@pytest.mark.parametrize("fault", ["kill-a-rank", "term-the-launcher"])
+def test_a_fault_stops_every_rank_and_the_last_checkpoint_restarts_bit_for_bit(tmp_path, fault):
+    # SIGKILL of one rank: the launcher (mpich's hydra) ends the others; SIGTERM to the
+    # launcher: it passes the signal on and every rank stops after the same step with a
+    # checkpoint (the runner's signal flag is agreed on by all ranks). Either way the
+    # folder's last manifest names whole pieces of one step, and the restart ends where an
+    # uninterrupted one-process run ends, bit for bit
+    import os
+    import signal
+    import time
+    case = ["cross", "--method", "grid", "--set", "gas_dynamics=on", "--set", "nx=120",
+            "--set", "ny=120"]
+    ref, where = tmp_path / "ref", tmp_path / "run"
+    assert cli("run", *case, "--out", str(ref), "--quiet")[0] == 0
+    a1, m1, s1 = final(ref)
+    proc = subprocess.Popen([str(MPIEXEC), "-n", "2", str(BIN / "mmpc"), "run", *case,
+                             "--out", str(where), "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    man = where / "checkpoint.json"
+    while time.monotonic() < deadline and proc.poll() is None:  # past the first output
+        if man.exists() and json.loads(man.read_text())["step"] > 0:
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, "the run ended before the fault (make it longer)"
+    if fault == "kill-a-rank":
+        ranks = _ranks_of(where)
+        assert len(ranks) == 2, ranks
+        os.kill(max(ranks), signal.SIGKILL)
+    else:
+        proc.send_signal(signal.SIGTERM)
+    t0 = time.monotonic()
+    proc.communicate(timeout=30)
+    gone = time.monotonic() - t0
+    assert proc.returncode != 0 and gone < 10, (proc.returncode, gone)  # within seconds
+    for _ in range(50):  # every rank gone
+        if not _ranks_of(where):
+            break
+        time.sleep(0.1)
+    assert not _ranks_of(where)
+    if fault == "term-the-launcher":
+        assert json.loads((where / "summary.json").read_text())["stopped_by"] == "SIGTERM"
+    code, _, err = mpi_run(2, ["run", "--restart", str(where), "--quiet"])
+    assert code == 0, err
+    an, mn, sn = final(where)
+    assert mn["step"] == m1["step"]
+    assert_same_arrays(a1, an)
+    assert {k: v for k, v in sn.items() if k not in (FLOOR[1], "stopped_by")} == \
+        {k: v for k, v in s1.items() if k not in (FLOOR[1], "stopped_by")}
+
+
+@needs_mpi
+@pytest.mark.parametrize("case", [
+    ["noh", "--set", "geometry=cylindrical", "--set", "nx=40", "--set", "ny=40"],
+    ["noh", "--set", "geometry=axisymmetric", "--set", "nx=40", "--set", "ny=40"],
+    ["sod", "--set", "problem=toro123", "--set", "t_end=0.15", "--set", "nx=200"],
+    ["blast", "--method", "grid", "--set", "nx=40", "--set", "ny=40", "--set", "size=4.0",
+     "--set", "t_end=20.0", "--set", "ambient_energy=1e-12"],
+    pytest.param(["shell", "--method", "grid", "--set", "nx=44", "--set", "ny=44", "--set",
+                  "t_end=0.55"], marks=pytest.mark.slow),
+], ids=["noh-cylindrical", "noh-rz", "toro123", "sedov-near-zero-ambient", "shell-rebound"])
+def test_the_grid_hard_cases_at_two_ranks_end_where_one_process_ends(tmp_path, case):
+    # tests/stability checks these (the grid-only hard cases) after every step in one
+    # process; at 2 ranks every field of the end (ghosts included) and every total is the
+    # one process's bit for bit, so what those checks hold, holds here (the shell goes past
+    # its peak compression into the rebound, with void outside)
+    summ = assert_same_run(tmp_path, 2, *case)
+    assert summ["complete"]
