@@ -1,6 +1,6 @@
 """Helpers the test modules share (no test module imports another): running a case, a
-session-wide cache of runs, the CLI in-process, mass bookkeeping and the hand-made particle
-line of tests/test_particles.py."""
+session-wide cache of runs, the CLI in-process, mass bookkeeping, the hand-made particle
+line and the one-cell merge of tests/test_particles.py and tests/test_reference.py."""
 import contextlib
 import io
 import sys
@@ -139,15 +139,16 @@ def booked_mass_error(summary):
 
 # ---- the hand-made line of cells (tests/test_particles.py, tests/test_history.py) ----------
 
-def line(heavy=(1.0, 2.0), n=3, ppc=1, u=1.0, **part):
-    """n unit cells in a row; heavy (on particles) over `heavy` (an interval or a list of them),
-    light grid material elsewhere."""
+def line(heavy=(1.0, 2.0), n=3, ppc=1, u=1.0, y=(0.0, 1.0), geometry="planar", **part):
+    """n unit cells in a row (y: the row's extent; geometry "axisymmetric": y is the radius);
+    heavy (on particles) over `heavy` (an interval or a list of them), light grid material
+    elsewhere."""
     from mmpc import (Boundaries, Boundary, Control, Everywhere, Grid, IdealGas, Material,
                       Particles, Rect, Region, Scene)
     from mmpc.solver import Solver
     inflow = Boundary("inflow", material="light", rho=1.0, velocity=(u, 0.0))
     spans = heavy if isinstance(heavy, list) else [heavy]
-    sc = Scene(grid=Grid(0.0, float(n), 0.0, 1.0, n, 1),
+    sc = Scene(grid=Grid(0.0, float(n), y[0], y[1], n, 1, geometry=geometry),
                materials=[Material("light", IdealGas(1.4)), Material("heavy", IdealGas(1.4))],
                regions=[Region(Everywhere(), "light", 1.0, velocity=(u, 0.0))]
                + [Region(Rect(a, b, -1, 2), "heavy", 10.0, velocity=(u, 0.0)) for a, b in spans],
@@ -166,3 +167,39 @@ def parts(h):
     o = np.argsort(P.x[:n])
     return [dict(x=P.x[j], wx=P.wx[j], cell=P.pi[j] - G, vol=P.vol[j], id=P.pid[j],
                  lin=P.lin[j]) for j in o]
+
+
+def no_merge(h):
+    """Look at a step's sweeps alone (merging would fit the boxes to their volumes): the
+    solver's plan without its merge stage."""
+    import dataclasses
+    after = tuple(s for s in h.plan.after if s.name != "particles_merge")
+    assert len(after) == len(h.plan.after) - 1
+    h.plan = dataclasses.replace(h.plan, after=after)
+
+
+# ---- one cell's merge (tests/test_particles.py, tests/test_reference.py) -------------------
+
+def merge_kernel(x, y, wx, wy, vol, lin, pid=None, vmin=1e-6, nmax=16, e=None, joins=True,
+                 rho=2.0, cell=(0.0, 1.0, 0.0, 1.0), rz=False):
+    """_pmerge.merge on particles of one material in one cell (x0, x1, y0, y1; cell key 0; in
+    r-z y is the radius and the cell's volume its area times the radius of its centre); e:
+    their specific energies (default 0, 1, 2, ...: each its own state); joins: step 1b (MPM)."""
+    from mmpc import _particles, _pmerge
+    from mmpc.particles import ParticleStore
+    n = len(x)
+    P = ParticleStore(cap=n)
+    P.add(x=x, y=y, wx=wx, wy=wy, pk=0, pi=0, mat=0, vol=vol, rho=rho,
+          e=np.arange(n) if e is None else e)
+    if pid is not None:
+        P.pid[:] = pid
+    P.lin[:] = lin
+    x0, x1, y0, y1 = cell
+    cvol = (x1 - x0) * (y1 - y0) * (0.5 * (y0 + y1) if rz else 1.0)
+    _pmerge.merge(P.kernel_arrays(), n, _particles.ParticleWork(1, 1, (1, 1)),
+                  np.array([x0, x1]), np.array([y0, y1]), np.full((1, 1), cvol), 0.0, vmin,
+                  nmax, np.zeros(0, np.int32), rz, joins)
+    keep = P.vol > 0
+    return {name: getattr(P, name)[keep].copy()
+            for name in ("x", "y", "wx", "wy", "vol", "rho", "e", "pid", "lin")} | \
+        {"id": P.pid[keep].copy()}

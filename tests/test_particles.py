@@ -1,11 +1,9 @@
 """Marker particles: the monotone particle method's rules on hand-made grids, exactness of 1D
 advection, conservation cell by cell, and the comparison with classical PIC."""
-import dataclasses
-
 import numpy as np
 import pytest
 
-from helpers import line, parts, run_case, shared_run
+from helpers import line, merge_kernel, no_merge, parts, run_case, shared_run
 from mmpc.checks import invariants
 from mmpc.state import G
 
@@ -20,14 +18,6 @@ def heavy_volumes(h):
 def moment(h):
     P = h.part
     return float(np.sum(P.vol[:P.n] * P.x[:P.n]))
-
-
-def no_merge(h):
-    """Look at a step's sweeps alone (merging would fit the boxes to their volumes): the
-    solver's plan without its merge stage."""
-    after = tuple(s for s in h.plan.after if s.name != "particles_merge")
-    assert len(after) == len(h.plan.after) - 1
-    h.plan = dataclasses.replace(h.plan, after=after)
 
 
 def test_dV_negative_gives_the_leading_part_pro_rata():
@@ -83,27 +73,6 @@ def test_translation_cuts_boxes_exactly_and_merges_them_back():
     assert [q["x"] for q in p] == pytest.approx([1.8, 2.3])
     assert [q["wx"] for q in p] == pytest.approx([0.4, 0.6])
     assert heavy_volumes(h) == pytest.approx([0.0, 0.4, 0.6], abs=ROUND)
-
-
-def merge_kernel(x, y, wx, wy, vol, lin, pid=None, vmin=1e-6, nmax=16, e=None, joins=True):
-    """_pmerge.merge on particles of one material in the unit cell (cell key 0); e: their
-    specific energies (default 0, 1, 2, ...: each its own state); joins: step 1b (MPM)."""
-    from mmpc import _particles, _pmerge
-    from mmpc.particles import ParticleStore
-    n = len(x)
-    P = ParticleStore(cap=n)
-    P.add(x=x, y=y, wx=wx, wy=wy, pk=0, pi=0, mat=0, vol=vol, rho=2.0,
-          e=np.arange(n) if e is None else e)
-    if pid is not None:
-        P.pid[:] = pid
-    P.lin[:] = lin
-    _pmerge.merge(P.kernel_arrays(), n, _particles.ParticleWork(1, 1, (1, 1)),
-                  np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones((1, 1)), 0.0, vmin, nmax,
-                  np.zeros(0, np.int32), False, joins)
-    x, y, wx, wy, vol, pid, e = P.x, P.y, P.wx, P.wy, P.vol, P.pid, P.e
-    keep = vol > 0
-    return dict(x=x[keep], y=y[keep], wx=wx[keep], wy=wy[keep], vol=vol[keep], id=pid[keep],
-                e=e[keep])
 
 
 def test_pieces_of_one_particle_merge_only_into_a_box():
