@@ -141,8 +141,10 @@ def shares(offers, F, grid_in_donor):
     S = sum(offers)
     if S <= 0.0:
         return [0.0] * len(offers)
-    if S > F * (1.0 + SLIVER) or (not grid_in_donor and S < F):
-        return [o * F / S for o in offers]
+    if S > F * (1.0 + SLIVER):
+        return [o * F / S for o in offers]  # pro rata
+    if not grid_in_donor and S < F:
+        return [o * F / S for o in offers]  # as much more
     return list(offers)
 
 
