@@ -81,10 +81,12 @@ def from_centre(x, y, wx, wy, vol, **kw):
 
 
 def table(boxes):
-    """The boxes as an array of rows (x0, x1, y0, y1, vol), sorted: what the tests compare.
-    Sorted by the values rounded to 1e-9, so that two rows whose x0 differ by round-off only
-    are ordered by what follows (the same order for two sets equal to round-off)."""
-    rows = np.array([(b.x0, b.x1, b.y0, b.y1, b.vol) for b in boxes], dtype=float).reshape(-1, 5)
+    """The boxes as an array of rows (x0, x1, y0, y1, vol, rho, e), sorted: what the tests
+    compare. Sorted by the values rounded to 1e-9, so that two rows whose x0 differ by
+    round-off only are ordered by what follows (the same order for two sets equal to
+    round-off)."""
+    rows = np.array([(b.x0, b.x1, b.y0, b.y1, b.vol, b.rho, b.e) for b in boxes],
+                    dtype=float).reshape(-1, 7)
     key = np.round(rows, 9)
     return rows[np.lexsort(key.T[::-1])]
 

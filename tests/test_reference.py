@@ -72,7 +72,7 @@ def reference_line(cells, dt, cell_volume=1.0):
 
 def compare_line(cells, dt, y=(0.0, 1.0), geometry="planar"):
     """The kernel's step against the reference's: the boxes left in the donor and made in the
-    acceptor (sorted (x0, x1, y0, y1, vol)), and the heavy volume, mass and first moment that
+    acceptor (sorted (x0, x1, y0, y1, vol, rho, e)), and the heavy volume, mass and first moment that
     crossed the face x = 2 (what cell 2 holds beyond what it held: its own boxes stay)."""
     cv = (y[1] - y[0]) * (0.5 * (y[0] + y[1]) if geometry == "axisymmetric" else 1.0)
     got, V, M = kernel_line(cells, dt, y, geometry)
@@ -187,11 +187,11 @@ def run_merge(boxes, cell=Cell(0.0, 1.0, 0.0, 1.0), **kw):
 
 
 def compare_merge(boxes, cell=Cell(0.0, 1.0, 0.0, 1.0), moment=True, **kw):
-    """The merged boxes (sorted (x0, x1, y0, y1, vol): the union's shape and the count), the
-    totals of volume, mass and energy, and Σ V x, Σ V y where the method keeps them: a merge
-    is the box of the moments, step 3 scales about the centre, and planar slabs of pieces whose
-    volumes are their areas hold the same volume where it was. Not kept (moment=False): in r-z
-    the slabs' share by area x radius and the push off the axis."""
+    """The merged boxes (sorted (x0, x1, y0, y1, vol, rho, e): the union's shape, the count and
+    each one's state), the totals of volume, mass and energy, and Σ V x, Σ V y where the method
+    keeps them: a merge is the box of the moments, step 3 scales about the centre, and planar
+    slabs of pieces whose volumes are their areas hold the same volume where it was. Not kept
+    (moment=False): in r-z the slabs' share by area x radius and the push off the axis."""
     got, want = run_merge(boxes, cell, **kw)
     a, b = table(got), table(want)
     assert a.shape == b.shape, (a, b)
@@ -284,11 +284,11 @@ def test_overlapping_boxes_of_one_state_stay():
     "so in a cell holding two states the particles of each state join; _pmerge.merge joins "
     "only when every particle of the material in the cell is of one state (else none)"))
 def test_each_state_of_a_cell_joins_its_own_slabs():
-    # two boxes of state e = 3 form [0, 1] x [0, .5]; a third of state e = 4 lies above
+    # two boxes of state e = 3 form [0, 1] x [0, .5]; a third of state e = 4 lies above: the
+    # doc's rule makes two boxes (the reference's), the kernel leaves three
     boxes = [piece(0.0, 0.5, 0.0, 0.5, 0, e=3.0), piece(0.5, 1.0, 0.0, 0.5, 1, e=3.0),
              piece(0.0, 0.5, 0.5, 1.0, 2, e=4.0)]
-    got, _ = compare_merge(boxes, moment=False)
-    assert len(got) == 2
+    compare_merge(boxes)
 
 
 def test_a_small_particle_merges_where_it_smears_least():
