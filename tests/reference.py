@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import List, Optional
+from typing import List
 
 import numpy as np
 
@@ -103,6 +103,7 @@ class Transfer:
 
     @property
     def volume(self):
+        """All the face took (docs/method.md: a face takes exactly its volume flux)."""
         return self.grid + sum(b.vol for b in self.made)
 
     @property
@@ -138,8 +139,8 @@ def part_beyond(box, edge):
 def shares(offers, F, grid_in_donor):
     """Step 1: what each box gives of the flux F. The parts beyond fill it: if they offer more
     than F, each gives the same share of its part (pro rata); if less and the donor holds no
-    grid material, each gives as much more (the same factor), up to all of itself (`cap`
-    below, in give_leading's caller)."""
+    grid material, each gives as much more (the same factor), up to all of itself
+    (face_transfer holds each share to its box's volume)."""
     S = sum(offers)
     if S <= 0.0:
         return [0.0] * len(offers)
@@ -338,11 +339,11 @@ def fewest_slabs(boxes, cell):
     xs = snapped([b.x0 for b in boxes] + [b.x1 for b in boxes], tx)
     ys = snapped([b.y0 for b in boxes] + [b.y1 for b in boxes], ty)
 
-    def idx(v, levels, tol):
+    def idx(v, levels):  # the snapped edge an edge is
         return min(range(len(levels)), key=lambda i: abs(levels[i] - v))
 
-    ix = [(idx(b.x0, xs, tx), idx(b.x1, xs, tx)) for b in boxes]
-    iy = [(idx(b.y0, ys, ty), idx(b.y1, ys, ty)) for b in boxes]
+    ix = [(idx(b.x0, xs), idx(b.x1, xs)) for b in boxes]
+    iy = [(idx(b.y0, ys), idx(b.y1, ys)) for b in boxes]
     bands = []
     for j in range(len(ys) - 1):
         cov = np.zeros(len(xs) - 1, bool)

@@ -67,13 +67,15 @@ def reference_line(cells, dt, cell_volume=1.0):
     t = face_transfer(moved[1], F, 2.0, (1.0, 2.0), (2.0, 3.0), light[1])
     out = face_transfer(moved[2], F, 3.0, (2.0, 3.0), (3.0, 4.0), light[2])
     assert not out.made and out.grid == pytest.approx(F)  # cell 2 gives only light
+    assert t.volume == pytest.approx(F, abs=TOL)  # the reference's face takes its flux
     return [[], t.left, moved[2] + t.made], t
 
 
 def compare_line(cells, dt, y=(0.0, 1.0), geometry="planar"):
     """The kernel's step against the reference's: the boxes left in the donor and made in the
-    acceptor (sorted (x0, x1, y0, y1, vol, rho, e)), and the heavy volume, mass and first moment that
-    crossed the face x = 2 (what cell 2 holds beyond what it held: its own boxes stay)."""
+    acceptor (sorted (x0, x1, y0, y1, vol, rho, e)), and the heavy volume, mass and first
+    moment that crossed the face x = 2 (what cell 2 holds beyond what it held: its own boxes
+    stay)."""
     cv = (y[1] - y[0]) * (0.5 * (y[0] + y[1]) if geometry == "axisymmetric" else 1.0)
     got, V, M = kernel_line(cells, dt, y, geometry)
     want, t = reference_line(cells, dt, cv)
