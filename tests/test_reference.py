@@ -5,9 +5,10 @@ tests/test_particles.py, merging off) and one cell's merge (_pmerge.merge).
 Tolerances. Every number here is O(1) and comes out of a few to a few tens of floating-point
 operations (a cut, a shift, a moments box's sqrt of a variance), so kernel and reference agree
 to ~1e-15; the two compute in different orders, and the sweep's cell update scales each volume
-by its cell's ratio (1 to round-off). TOL = 1e-12 is a thousand times that round-off and a
-thousand times below the smallest error of a rule (a wrong share, cut or slab moves an edge or
-a volume by >= 1e-3 in these cells)."""
+by its cell's ratio (1 to round-off). TOL = 1e-12 is a thousand times that round-off and far
+below the smallest error of a rule (a wrong share, cut or slab moves an edge or a volume by
+>= 1e-3 in these cells). The cases stay far from the method's own tolerances but one: a box
+1e-10 off its volume, which step 3 leaves (1e-9) and a rescale would move by 5e-12 > TOL."""
 import numpy as np
 import pytest
 
