@@ -429,14 +429,14 @@ cdef Py_ssize_t _join_states(int[::1] order, Py_ssize_t b0, Py_ssize_t b1, doubl
                              double[::1] y, double[::1] wx, double[::1] wy, double[::1] vol,
                              double[::1] rho, double[::1] e, int[::1] mat, double[:, ::1] ph,
                              int[::1] hmax, bint joins) noexcept nogil:
-    """Merge, step 1b: each material's particles of one state in the cell [xlo, xhi] x
-    [ylo, yhi] (order[b0:b1]) as the fewest slabs of their union (_repartition); not for
-    classical PIC (joins False). Returns the number merged away."""
+    """Merge, step 1b: each material whose particles in the cell [xlo, xhi] x [ylo, yhi]
+    (order[b0:b1]) all hold one state, as the fewest slabs of their union (_repartition);
+    not for classical PIC (joins False). Returns the number merged away."""
     cdef Py_ssize_t a, b, p, q, g, merged = 0
     cdef Py_ssize_t idx[MAXR]
     cdef Py_ssize_t s
     cdef unsigned int done = 0  # the materials whose whole group was refused
-    # 1b. each material's particles of one state: the fewest slabs of their union
+    # 1b. each material's particles, all of one state: the fewest slabs of their union
     # (_repartition); not for classical PIC (joins False), whose particles are points
     # that move whole. A material's whole group that _repartition refused is not tried
     # again from another of its particles: the refusal depends on the set alone (its
@@ -577,9 +577,10 @@ def merge(ParticleArrays P, Py_ssize_t n, ParticleWork W, double[::1] xn, double
     1. Pieces of one particle (one lineage: a mother and her daughters) merge when together, or
        two of them, they form a box (BOX_TOL): what a split cut apart is joined again, and a
        merge never smears a piece over where the material is not.
-    1b. A material's particles of one state (SAME) in a cell whose boxes do not overlap are
-       re-partitioned into the fewest slabs of their union (_repartition): joins across
-       lineages that change neither shape nor state.
+    1b. A material whose particles in a cell all hold one state (SAME) and whose boxes do not
+       overlap is re-partitioned into the fewest slabs of their union (_repartition): joins
+       across lineages that change neither shape nor state. A material of two or more states
+       in the cell keeps its boxes (docs/decisions.md).
     2. A particle smaller than vmin of the cell volume, or the smallest of a material holding
        more than nmax particles in the cell, merges with the particle of its material whose
        union smears the least area (_pair_cost); with dist > 0 also any two closer than dist

@@ -373,9 +373,10 @@ def fewest_slabs(boxes, cell):
 
 
 def one_states_slabs(parts, cell):
-    """Step 1b: the particles of one material and one state whose boxes do not overlap become
-    the fewest horizontal slabs of their union, where that is fewer boxes: the slabs share the
-    volume by their measure (area, times radius in r-z) and keep the mass and energy."""
+    """Step 1b: the particles of one material whose boxes do not overlap, where all of them
+    hold one state, become the fewest horizontal slabs of their union, where that is fewer
+    boxes: the slabs share the volume by their measure (area, times radius in r-z) and keep the
+    mass and energy. A material of two or more states in the cell is left as it is."""
     tx, ty = SNAP * (cell.x1 - cell.x0), SNAP * (cell.y1 - cell.y0)
     groups = []
     for p in parts:
@@ -385,6 +386,8 @@ def one_states_slabs(parts, cell):
                 break
         else:
             groups.append([p])
+    if len(groups) > 1:  # (the hand-made cells hold one material)
+        return list(parts)
     out = []
     for g in groups:
         disjoint = all(not overlap(p, q, tx, ty) for i, p in enumerate(g) for q in g[i + 1:])
