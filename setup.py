@@ -36,4 +36,8 @@ extensions = [
     )
     for name in KERNELS
 ]
-setup(ext_modules=cythonize(extensions, compiler_directives=directives))
+# both steps on every core: Cython's translation and the C compiler's (a fresh build is a
+# third of CI's time on two cores)
+JOBS = os.cpu_count() or 1
+setup(ext_modules=cythonize(extensions, compiler_directives=directives, nthreads=JOBS),
+      options={"build_ext": {"parallel": JOBS}})

@@ -210,6 +210,7 @@ def blast_peaks(n):
             float(np.median(pk["peak_cell_pressure"] / pk["p_s"])))
 
 
+@pytest.mark.slow  # a convergence study: three resolutions of the blast with particles (1 min)
 def test_blast_peak_pressure_follows_sedov_and_converges():
     # The scheme's own shock is smeared over ~3 cells, and the Sedov pressure falls steeply
     # behind the front (p = 0.75 p_s at xi = 0.95), so the captured peak is below p_s by an

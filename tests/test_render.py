@@ -20,6 +20,9 @@ def test_density_raster_png(tmp_path):
     assert img[..., :3].std() > 0.05  # not blank: a blast wave on a background
 
 
+# (slow: a minute of runs; CI's wheel step runs `mmpc figures --quick` and checks its index and
+# pictures exist, this checks each figure)
+@pytest.mark.slow
 def test_figures_quick_writes_every_figure_and_the_index(tmp_path):
     from postproc.figures import figures
     import matplotlib.image as mpimg

@@ -109,8 +109,10 @@ FALLING = [
     ("cross", "grid-2nd", ""), ("cross", "mpm-all", "1"), ("cross", "mpm-all", "4"),
     ("sod", "grid-donor", ""), ("sod", "grid-2nd", ""),
     ("sod", "lagrangian", ""),
-    ("shock1d", "grid-2nd", ""), ("shock1d", "mpm-all", "4"), ("blast", "grid-2nd", ""),
-    ("blast", "mpm-all", "1")]
+    ("shock1d", "grid-2nd", ""), ("blast", "grid-2nd", ""),
+    # (slow: the two longest particle studies; the cross's MPM curves stay in the default run)
+    pytest.param("shock1d", "mpm-all", "4", marks=pytest.mark.slow),
+    pytest.param("blast", "mpm-all", "1", marks=pytest.mark.slow)]
 
 
 def check_errors_fall(curve, problem, method, ppc):

@@ -73,7 +73,7 @@ def check_vortex(n, cfl):
     return mpm
 
 
-@pytest.mark.parametrize("cfl", [0.5, 0.1])
+@pytest.mark.parametrize("cfl", [0.5, pytest.param(0.1, marks=pytest.mark.slow)])
 def test_rotation_without_lag(cfl):
     check_vortex(50, cfl)
 
