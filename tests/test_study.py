@@ -172,7 +172,7 @@ def test_whole_quick_study(tmp_path):
     check_outputs(out, rows, list(S.PROBLEMS))
     curve = rows_curve(rows)
     check_cross_mpm_at_n_beats_grid_at_2n(curve)
-    for problem, method, ppc in FALLING:
+    for problem, method, ppc in (getattr(f, "values", f) for f in FALLING):
         check_errors_fall(curve, problem, method, ppc)
     for cfl in ("0.5", "0.25", "0.1"):
         check_rotating_disc(curve, cfl)
