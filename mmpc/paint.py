@@ -175,7 +175,6 @@ def node_velocity(scene: Scene, geom: Geometry, t: float = 0.0, known=None):
     uy = np.zeros_like(X)
     for j, r in enumerate(scene.regions):
         inside = r.shape.contains(X, Y)
-        whole = bool(np.all(inside))
         if callable(r.velocity):
             if known is not None and j in known:
                 vx, vy = known[j]
@@ -183,7 +182,7 @@ def node_velocity(scene: Scene, geom: Geometry, t: float = 0.0, known=None):
                 vx, vy = r.velocity(X, Y, t) if unsteady(r.velocity) else r.velocity(X, Y)
             vx = np.broadcast_to(vx, X.shape)
             vy = np.broadcast_to(vy, X.shape)
-            if whole:
+            if np.all(inside):
                 ux[...] = vx
                 uy[...] = vy
             else:

@@ -563,8 +563,8 @@ def _ranks_of(folder: Path):
             argv = (d / "cmdline").read_bytes().split(b"\0")
         except OSError:
             continue
-        if str(folder).encode() in argv and b"run" in argv and b"mpiexec" not in argv[0] \
-                and not any(b"mpiexec" in a for a in argv[:2]):
+        if str(folder).encode() in argv and b"run" in argv and \
+                not any(b"mpiexec" in a for a in argv[:2]):
             pids.append(int(d.name))
     return pids
 
