@@ -15,9 +15,9 @@ class Geometry:
     (one rank's, mmpc/parallel), its arrays cut from the whole grid's, so that every
     coordinate and factor is the whole grid's bit for bit."""
 
-    def __init__(self, grid, block=None):
+    def __init__(self, grid, block=None, *, volumes=True):
         if block is not None and tuple(block) != (0, 0, grid.ny, grid.nx):
-            whole = Geometry(grid)
+            whole = Geometry(grid, volumes=False)  # (its 1D factors alone)
             k0, i0, ny, nx = block
             self.nx, self.ny, self.planar = nx, ny, whole.planar
             X, Y = slice(i0, i0 + nx + 2 * G + 1), slice(k0, k0 + ny + 2 * G + 1)
@@ -25,7 +25,10 @@ class Geometry:
             self.xn, self.yn, self.ry = whole.xn[X].copy(), whole.yn[Y].copy(), whole.ry[Y].copy()
             self.dxc, self.xc = whole.dxc[Xc].copy(), whole.xc[Xc].copy()
             self.dyc, self.yc, self.rc = whole.dyc[Yc].copy(), whole.yc[Yc].copy(), whole.rc[Yc].copy()
-            self.vol = whole.vol[Yc, Xc].copy()
+            # (the whole grid's product, factor by factor: its cells' volumes bit for bit,
+            # without the whole grid's array on every rank)
+            self.vol = self.dyc[:, None] * self.rc[:, None] * self.dxc[None, :]
+            self.origin = (k0, i0)
             self.interior = (slice(G, G + ny), slice(G, G + nx))
             self.interior_nodes = (slice(G, G + ny + 1), slice(G, G + nx + 1))
             return
@@ -48,7 +51,9 @@ class Geometry:
             # mirror-symmetric about the axis: |y| (volume per radian = dx dy rc)
             self.ry = np.abs(self.yn)
             self.rc = 0.5 * (np.abs(self.yn[1:]) + np.abs(self.yn[:-1]))
-        self.vol = self.dyc[:, None] * self.rc[:, None] * self.dxc[None, :]
+        self.vol = (self.dyc[:, None] * self.rc[:, None] * self.dxc[None, :] if volumes
+                    else None)
+        self.origin = (0, 0)  # the block's first cell (k, i) in the whole grid
         self.interior = (slice(G, G + grid.ny), slice(G, G + grid.nx))
         self.interior_nodes = (slice(G, G + grid.ny + 1), slice(G, G + grid.nx + 1))
 

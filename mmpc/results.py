@@ -75,9 +75,10 @@ def snapshot_fields(state: State, scene: Scene):
     return cells, {"velocity": vel}
 
 
-def material_totals(state: State):
+def material_totals(state: State, total=None):
     """Per material (mass, energy): internal energy plus the material's mass share of each
-    cell's kinetic energy; with one material the totals of the grid."""
+    cell's kinetic energy; with one material the totals of the grid. total: as State.mass's
+    (Domain.cell_sum on a rank's block)."""
     g = state.geom
     I = g.interior
     ke_cell = state.kinetic_energy_cells()
@@ -85,13 +86,14 @@ def material_totals(state: State):
     out = []
     for m in range(state.nmat):
         if state.nmat == 1:
-            mass, ie = state.mass(), state.internal_energy()
+            mass, ie = state.mass(total), state.internal_energy(total)
             share = 1.0
         else:
-            mass, ie = state.material_mass(m), state.material_internal_energy(m)
+            mass, ie = state.material_mass(m, total), state.material_internal_energy(m, total)
             mm = (state.vf[m] * state.rho_m[m])[I] * g.vol[I]
             share = np.where(m_cell > 0, mm / np.where(m_cell > 0, m_cell, 1.0), 0.0)
-        out.append((mass, ie + float(np.sum(share * ke_cell))))
+        out.append((mass, ie + (float(np.sum(share * ke_cell)) if total is None
+                                else total(share * ke_cell))))
     return out
 
 
@@ -193,10 +195,12 @@ def particles_of(solver: Solver) -> dict:
 
 
 
-def totals(solver: Solver):
-    """(mass, total energy, per material (mass, energy)) of the grid."""
+def totals(solver: Solver, total=None):
+    """(mass, total energy, per material (mass, energy)) of the grid; total: as State.mass's
+    (Domain.cell_sum: on every rank of a run over MPI, collective)."""
     s = solver.state
-    return s.mass(), s.internal_energy() + s.kinetic_energy(), material_totals(s)
+    return (s.mass(total), s.internal_energy(total) + s.kinetic_energy(total),
+            material_totals(s, total))
 
 
 def summary(solver: Solver, scene: Scene, *, case, wall, interrupted, totals0, n_initial,

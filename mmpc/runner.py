@@ -197,7 +197,7 @@ class Run:
             self.writer = Output(self.out, domain=solver.domain)
             self.write()
         self.output()
-        self.totals0 = solver.domain.on_root(solver, totals)
+        self.totals0 = totals(solver, solver.domain.cell_sum)  # (collective)
         self.n_initial = solver.part.n if solver.part is not None else 0
 
     def check_start(self):
@@ -210,8 +210,8 @@ class Run:
         s = solver.state
         with np.errstate(all="ignore"):
             dt = solver._stable_dt()
-        if solver.gas:  # on the whole grid (under mpiexec rank 0's view, said on every rank)
-            msg = solver.domain.on_root(solver, lambda v: _not_finite(v.state, scene))
+        if solver.gas:  # on the whole grid (under mpiexec every block's, said on every rank)
+            msg = _not_finite(solver.domain.each(lambda: _bad_cells(s, scene)), scene)
             if msg:
                 raise SceneError(msg)
         if not (dt > 0 and math.isfinite(dt)):
@@ -348,15 +348,20 @@ class Run:
         wall = time.perf_counter() - t0 + self.wall_before
         if bar is not None:
             bar.close()
-        summ = solver.domain.on_root(solver, lambda v: summary(
-            v, scene, case=self.case, wall=wall, interrupted=interrupted, totals0=self.totals0,
-            n_initial=self.n_initial, analyse=self.analyse, monitor=self.monitor,
-            command=self.command, stopped_by=stopped_by))
         if self.out is not None:
             self.save_checkpoint(wall)
-            if solver.domain.root:
-                io.write_json(self.out / "summary.json", summ)
-        whole = solver.domain.view(solver)  # the whole grid's state on rank 0
+        d = solver.domain
+        if not d.whole:  # (the steps are over: the work arrays go before the grid gathers)
+            solver.ws = None
+        whole = d.view(solver)  # the whole grid's state on rank 0, gathered once
+        summ = summary(whole, scene, case=self.case, wall=wall, interrupted=interrupted,
+                       totals0=self.totals0, n_initial=self.n_initial, analyse=self.analyse,
+                       monitor=self.monitor, command=self.command, stopped_by=stopped_by) \
+            if whole is not None else None
+        if not d.whole:
+            summ = d.cart.bcast(summ, root=0)
+        if self.out is not None and d.root:
+            io.write_json(self.out / "summary.json", summ)
         return Result(whole.state, summ, whole) if whole is not None else \
             Result(solver.state, summ, solver)
 
@@ -430,18 +435,36 @@ class Run:
         return cls(msg)
 
 
-def _not_finite(s, scene):
-    """The line naming the first cell whose initial pressure or sound speed is not finite, or
-    None."""
+def _bad_cells(s, scene):
+    """For the initial pressure and sound speed: (the cells of s's block where it is not
+    finite, the first of them in row order as (k, i) in the whole grid's indices with the
+    materials there), the first None where there is none."""
     I = s.geom.interior
-    for name, a in (("pressure", s.p), ("sound speed", s.cs)):
+    k0, i0 = s.geom.origin
+    out = []
+    for a in (s.p, s.cs):
         bad = ~np.isfinite(a[I])
-        if bad.any():
-            k, i = (int(v[0]) for v in np.nonzero(bad))
-            here = [m.name for j, m in enumerate(scene.materials) if s.vf[j][I][k, i] > 0]
-            return (f"the initial {name} is not finite in {int(bad.sum())} of {bad.size} cells "
-                    f"(cell ({i}, {k}), material {', '.join(here)}): check the equation of "
-                    f"state's constants and the region's rho and e")
+        n = int(bad.sum())
+        if not n:
+            out.append((0, None))
+            continue
+        k, i = (int(v[0]) for v in np.nonzero(bad))
+        here = [m.name for j, m in enumerate(scene.materials) if s.vf[j][I][k, i] > 0]
+        out.append((n, (k + k0, i + i0, here)))
+    return out
+
+
+def _not_finite(blocks, scene):
+    """The line naming the first cell whose initial pressure or sound speed is not finite, or
+    None; blocks: every block's _bad_cells (one process: the grid's)."""
+    for j, name in enumerate(("pressure", "sound speed")):
+        n = sum(b[j][0] for b in blocks)
+        if n:
+            k, i, here = min(b[j][1] for b in blocks if b[j][0])
+            return (f"the initial {name} is not finite in {n} of "
+                    f"{scene.grid.nx * scene.grid.ny} cells (cell ({i}, {k}), material "
+                    f"{', '.join(here)}): check the equation of state's constants and the "
+                    f"region's rho and e")
     return None
 
 

@@ -83,9 +83,10 @@ class Solver:
     """The step of one scene: its plan (chosen once), the run state, the workspace.
 
     Solver(scene) starts from the painted (and seeded) initial state; Solver(scene, state=...,
-    store=...) continues a given state (a checkpoint's: nothing painted or seeded). The state
-    given or painted is the whole grid's; under mpiexec each rank keeps its block of it
-    (ranks = (px, py), either may be None: the decomposition, mmpc/parallel). domain: the
+    store=...) continues a given state (a checkpoint's: nothing painted or seeded). Under
+    mpiexec (ranks = (px, py), either may be None: the decomposition, mmpc/parallel) each rank
+    paints its own block; a given state is the whole grid's, of which each rank keeps its
+    block. domain: the
     decomposition whose block (this rank's) the given state already is: a rank's checkpoint
     piece."""
 
@@ -100,9 +101,13 @@ class Solver:
             raise SceneError("Solver: a given state with particles needs its particle store")
         if domain is not None and not fresh:
             self.domain, self.state = domain, state
+        elif fresh:  # each rank paints its block (the whole grid with one process)
+            self.domain = Domain(scene, ranks)
+            self.state = State(scene, paint=False, geom=self.domain.geometry())
+            self.state.paint(scene, self.domain)
         else:
             self.domain = Domain(scene, ranks)
-            self.state = self.domain.local(State(scene) if fresh else state)
+            self.state = self.domain.local(state)
         s = self.state
         self.timer = StageTimer()
         self.halos = Halos(scene, self.domain)
@@ -206,7 +211,7 @@ class Solver:
         run them for this state)."""
         s, plan = self.state, self.plan
         if s.step == 0:  # the masses the run starts from (as given: a test may set the state)
-            s.books.mass0_m = self.domain.on_root(self, lambda v: v.state.material_masses())
+            s.books.mass0_m = s.material_masses(self.domain.cell_sum)
         if self._dt_at_step != s.step:
             self._stable_dt()
         for st in plan.lagrange:

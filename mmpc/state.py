@@ -112,41 +112,46 @@ class State:
             s.p0 = np.array(arrays["_p0"])
         return s
 
-    def paint(self, scene: Scene):
+    def paint(self, scene: Scene, domain=None):
         """Paint the regions in order into volume fractions, masses and energies (mmpc/paint.py),
         once the regions are known to cover every cell (check_coverage) and their velocity
-        functions to give finite real velocities at the nodes (check_velocities)."""
-        check_coverage(scene, self.geom)
-        paint(self, scene, check_velocities(scene, self.geom))
+        functions to give finite real velocities at the nodes (check_velocities). domain: the
+        run's decomposition (mmpc/parallel) when this is a rank's block: the rank paints its
+        block alone (every cell and node from its own coordinates: the whole grid's values bit
+        for bit), the checks said for the whole grid on every rank (collective)."""
+        check_coverage(scene, self.geom, domain)
+        paint(self, scene, check_velocities(scene, self.geom, domain))
 
     # ------------------------------------------------------------------ totals
-    def mass(self):
+    # total: how a per-cell array of the interior becomes the grid's total (Domain.cell_sum
+    # on a rank's block: the whole grid's sum on every rank, bit for bit); by default np.sum
+    def mass(self, total=None):
         g = self.geom
-        return float(np.sum(self.rho[g.interior] * g.vol[g.interior]))
+        return _total(total, self.rho[g.interior] * g.vol[g.interior])
 
-    def material_mass(self, m):
+    def material_mass(self, m, total=None):
         g = self.geom
         I = (m,) + g.interior
-        return float(np.sum(self.vf[I] * self.rho_m[I] * g.vol[g.interior]))
+        return _total(total, self.vf[I] * self.rho_m[I] * g.vol[g.interior])
 
-    def material_masses(self):
+    def material_masses(self, total=None):
         """Every material's mass (one material: the cells')."""
         if self.nmat == 1:
-            return np.array([self.mass()])
-        return np.array([self.material_mass(m) for m in range(self.nmat)])
+            return np.array([self.mass(total)])
+        return np.array([self.material_mass(m, total) for m in range(self.nmat)])
 
-    def material_internal_energy(self, m):
+    def material_internal_energy(self, m, total=None):
         g = self.geom
         I = (m,) + g.interior
-        return float(np.sum(self.vf[I] * self.rho_m[I] * self.e_m[I] * g.vol[g.interior]))
+        return _total(total, self.vf[I] * self.rho_m[I] * self.e_m[I] * g.vol[g.interior])
 
-    def internal_energy(self):
+    def internal_energy(self, total=None):
         g = self.geom
-        return float(np.sum(self.rho[g.interior] * self.e[g.interior] * g.vol[g.interior]))
+        return _total(total, self.rho[g.interior] * self.e[g.interior] * g.vol[g.interior])
 
-    def kinetic_energy(self):
+    def kinetic_energy(self, total=None):
         """Each cell's mass is shared 1/4 to each corner node: KE = sum m_c/4 sum_corners u^2/2."""
-        return float(np.sum(self.kinetic_energy_cells()))
+        return _total(total, self.kinetic_energy_cells())
 
     def kinetic_energy_cells(self):
         """Per interior cell: m_c / 4 * sum over its corners of u^2 / 2."""
@@ -161,11 +166,40 @@ class State:
         return m * corners / 8.0
 
 
-def check_coverage(scene: Scene, geom: Geometry):
+def _total(total, cells):
+    return float(np.sum(cells)) if total is None else total(cells)
+
+
+def check_coverage(scene: Scene, geom: Geometry, domain=None):
     """Refuse (SceneError, one line) a region that covers no cell of the grid, and regions that
     leave cells uncovered (their volume fractions would sum to 0), naming how many and one.
     A cell centre inside a shape settles it; only shapes that hold no centre, or cells no
-    centre of which is held, are sampled as painting samples them (cell_fractions)."""
+    centre of which is held, are sampled as painting samples them (cell_fractions). domain:
+    geom is a rank's block; what each block finds is put together (collective), so the line
+    is the one process's."""
+    facts = _on_every_rank(domain, lambda: _coverage(scene, geom))
+    for j, r in enumerate(scene.regions):
+        if not any(f[0][j] for f in facts):
+            gr = scene.grid
+            raise SceneError(f"region {j + 1} ({r.material}, {r.shape}): covers no cell of "
+                             f"the grid [{gr.x0}, {gr.x1}] x [{gr.y0}, {gr.y1}]")
+    n = sum(f[1] for f in facts)
+    if n:
+        k, i, x, y = min(f[2] for f in facts if f[1])
+        raise SceneError(f"regions: {n} of {scene.grid.nx * scene.grid.ny} cells are covered by "
+                         f"no region, e.g. cell ({i}, {k}) at ({x:.6g}, {y:.6g}); start with a "
+                         "region over Everywhere()")
+
+
+def _on_every_rank(domain, fn):
+    """[fn()] with one process; under mpiexec every rank's fn() in rank order on every rank (a
+    failure on any rank raised on every rank: Domain.each)."""
+    return [fn()] if domain is None else domain.each(fn)
+
+
+def _coverage(scene: Scene, geom: Geometry):
+    """(whether each region covers a cell of geom's, the cells no region covers, the first of
+    them in row order as (k, i, x, y) in the whole grid's indices, or None)."""
     g = geom
     X, Y = np.meshgrid(g.xc[G:G + g.nx], g.yc[G:G + g.ny])
     covered = np.zeros(X.shape, bool)
@@ -176,37 +210,43 @@ def check_coverage(scene: Scene, geom: Geometry):
             fractions[j] = cell_fractions(r.shape, g, scene.numerics.subsample)
         return fractions[j]
 
+    touches = []
     for j, r in enumerate(scene.regions):
         if isinstance(r.shape, Everywhere):
             covered[...] = True
+            touches.append(True)
             continue
         inside = np.broadcast_to(np.asarray(r.shape.contains(X, Y), bool), X.shape)
-        if not inside.any() and not (fraction(j, r) > 0).any():
-            gr = scene.grid
-            raise SceneError(f"region {j + 1} ({r.material}, {r.shape}): covers no cell of "
-                             f"the grid [{gr.x0}, {gr.x1}] x [{gr.y0}, {gr.y1}]")
+        touches.append(bool(inside.any()) or bool((fraction(j, r) > 0).any()))
         covered |= inside
     if covered.all():
-        return
+        return touches, 0, None
     for j, r in enumerate(scene.regions):
         covered |= fraction(j, r) > 0
     n = int((~covered).sum())
-    if n:
-        k, i = (int(a[0]) for a in np.nonzero(~covered))
-        raise SceneError(f"regions: {n} of {covered.size} cells are covered by no region, "
-                         f"e.g. cell ({i}, {k}) at ({X[k, i]:.6g}, {Y[k, i]:.6g}); start with a "
-                         "region over Everywhere()")
+    if not n:
+        return touches, 0, None
+    k, i = (int(a[0]) for a in np.nonzero(~covered))
+    k0, i0 = g.origin
+    return touches, n, (k + k0, i + i0, float(X[k, i]), float(Y[k, i]))
 
 
 VELOCITY_TIMES = 5  # the times in [0, t_end] a velocity f(x, y, t) is tried at before a run
 
 
-def check_velocities(scene: Scene, geom: Geometry):
+def check_velocities(scene: Scene, geom: Geometry, domain=None):
     """Refuse (SceneError, one line) a region's velocity function that raises or does not give
     a pair (ux, uy) of finite real numbers or node arrays, tried at the nodes as painting and
     the frozen field evaluate it: f(x, y) once, f(x, y, t) at VELOCITY_TIMES times from 0 to
     t_end. Returns each such region's velocity at the nodes at t = 0 (by region index), the
-    values painting would evaluate again."""
+    values painting would evaluate again. domain: geom is a rank's block, whose nodes the rank
+    tries (collective: a refusal on one rank is said on every rank, its counts the block's)."""
+    at0 = {}
+    _on_every_rank(domain, lambda: at0.update(_velocities(scene, geom)))
+    return at0
+
+
+def _velocities(scene: Scene, geom: Geometry):
     X, Y = np.meshgrid(geom.xn, geom.yn)
     at0 = {}
     for j, r in enumerate(scene.regions):

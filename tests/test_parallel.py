@@ -76,7 +76,8 @@ def checkpoint_arrays(out: Path):
 
 def _scene_of(meta):
     from mmpc import cases
-    return cases.prepare(meta["case"], meta["params"], meta["method"], None).scene
+    return cases.prepare(meta.get("script", meta["case"]), meta["params"], meta["method"],
+                         None).scene
 
 
 def final(out: Path):
@@ -209,6 +210,104 @@ def test_a_parallel_run_that_cannot_be_decomposed_is_refused_by_rank_0(tmp_path,
     assert len(lines) == 1 and word in lines[0], err  # one line, from rank 0 only
     assert "Traceback" not in err and stdout == ""
     assert not out.exists()  # nothing written
+
+
+SPLIT_SCENE = """
+import mmpc
+PARAMS = {}
+
+def scene(p):
+    return mmpc.Scene(
+        name="split", grid=mmpc.Grid(0.0, 1.0, 0.0, 1.0, 8, 8),
+        materials=[mmpc.Material("gas", mmpc.IdealGas(1.4)),
+                   mmpc.Material("dye", EOS)],
+        regions=[REGIONS], control=mmpc.Control(t_end=0.05, outputs=1))
+"""
+LEFT, RIGHT = "mmpc.Rect(0.0, 0.5, 0.0, 1.0)", "mmpc.Rect(0.5, 1.0, 0.0, 1.0)"
+
+
+def _split_scene(tmp_path, regions, eos="mmpc.IdealGas(1.4)"):
+    script = tmp_path / "split.py"
+    script.write_text(SPLIT_SCENE.replace("REGIONS", regions).replace("EOS", eos))
+    return script
+
+
+@needs_mpi
+@pytest.mark.parametrize("regions,eos,word", [
+    # cells (6..7, k) uncovered: on rank 1, whose own index for the first is (2, 0)
+    (f'mmpc.Region(mmpc.Rect(0.0, 0.7, 0.0, 1.0), "gas", 1.0, 1.0)', None, "cell (6, 0)"),
+    # a region of neither block
+    (f'mmpc.Region(mmpc.Everywhere(), "gas", 1.0, 1.0), '
+     f'mmpc.Region(mmpc.Circle(3.0, 0.5, 0.2), "dye", 2.0, 1.0)', None, "covers no cell"),
+    # a pressure that overflows in rank 1's cells alone
+    (f'mmpc.Region(mmpc.Everywhere(), "gas", 1.0, 1.0), mmpc.Region({RIGHT}, "dye", 1.0, 1.0)',
+     "mmpc.ThreeTerm(rho0=1.0, c0=1e200, n=4.0, gamma=1.4)", "cell (4, 0)"),
+], ids=["uncovered", "no-cell", "not-finite"])
+def test_each_rank_paints_its_block_and_the_start_s_refusals_are_one_process_s(
+        tmp_path, regions, eos, word):
+    # each rank checks and paints its own block (docs/decisions.md, "Start"); what the blocks
+    # find is put together, so the refusal is the one process's line, whole-grid indices and
+    # counts included
+    script = _split_scene(tmp_path, regions, eos or "mmpc.IdealGas(1.4)")
+    code, _, err1 = cli("run", str(script), "--out", str(tmp_path / "one"), "--quiet")
+    assert code == 2 and word in err1, err1
+    code, _, err2 = mpi_run(2, ["run", str(script), "--ranks-x", "2", "--out",
+                                str(tmp_path / "two"), "--quiet"], timeout=120)
+    assert code == 2, err2
+    assert err2.strip() == err1.strip()  # one line from rank 0, the one process's
+
+
+@needs_mpi
+def test_regions_that_each_miss_a_block_paint_as_one_process_paints(tmp_path):
+    # each region covers no cell of one of the two blocks: no refusal, and the painted and run
+    # state is the one process's bit for bit
+    script = _split_scene(tmp_path, f'mmpc.Region({LEFT}, "gas", 1.0, 2.5), '
+                                    f'mmpc.Region({RIGHT}, "dye", 0.125, 2.0)')
+    assert_same_run(tmp_path, 2, str(script), ranks=("--ranks-x", "2"))
+
+
+WHOLE_GRID = """
+import json, sys
+import numpy as np
+from mmpc import cli, solver
+from mmpc.geometry import Geometry
+from mmpc.parallel import domain, world
+events = []
+init = Geometry.__init__
+def geometry(self, grid, *a, **k):
+    init(self, grid, *a, **k)
+    if self.vol is not None and self.vol.shape == self.shape and \
+            (self.nx, self.ny) == (grid.nx, grid.ny):
+        events.append("whole")
+Geometry.__init__ = geometry
+step = solver.Solver.step
+solver.Solver.step = lambda self, dt: events.append("step") or step(self, dt)
+gather = domain.Domain.gather
+domain.Domain.gather = lambda self, s: events.append("gather") or gather(self, s)
+code = cli.main(sys.argv[2:])
+open(sys.argv[1] + str(world().rank), "w").write(json.dumps(events))
+sys.exit(code)
+"""
+
+
+@needs_mpi
+def test_no_rank_holds_the_whole_grid_before_the_steps_end(tmp_path):
+    # each rank paints its block, and the start's checks and totals sum one per-cell array at
+    # a time (Domain.cell_sum): no whole-grid geometry or state exists before the last step; the
+    # summary and the case's analysis gather the state at the end (docs/decisions.md)
+    script = tmp_path / "whole.py"
+    script.write_text(WHOLE_GRID)
+    got = tmp_path / "events"
+    p = subprocess.run([str(MPIEXEC), "-n", "2", sys.executable, str(script), str(got),
+                        "run", "blast", "--method", "grid", "--set", "nx=24", "--set", "ny=24",
+                        "--set", "t_end=2",
+                        "--out", str(tmp_path / "run"), "--quiet"],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    for r in (0, 1):
+        ev = json.loads(Path(f"{got}{r}").read_text())
+        last = len(ev) - 1 - ev[::-1].index("step")
+        assert ev.count("step") > 3 and "whole" not in ev[:last] and "gather" not in ev[:last], ev
 
 
 # ------------------------------------------------------------------ 4 ranks (slow)

@@ -1,7 +1,8 @@
 """One rank's part of a run (Solver.domain): its block of the grid, its neighbours through the
 Cartesian communicator, and the run's collective operations: the global time step, the books
-of the open sides, the halo exchange, and the whole grid's state on rank 0 (for the outputs,
-the checkpoint, the totals and the summary, so that they are the one process's bit for bit).
+of the open sides, the halo exchange, the totals (the whole grid's sums, one per-cell array at
+a time on rank 0) and the whole grid's state on rank 0 for the summary and the case's
+analysis, so that they are the one process's bit for bit.
 
 With one process the decomposition is 1 x 1: the block is the whole grid, every side is the
 domain's, nothing is exchanged and every reduction is the value itself."""
@@ -49,7 +50,7 @@ class Domain:
 
     # ------------------------------------------------------------ the state of a block
     def local(self, state):
-        """This rank's block of a whole-grid state (painted, or a checkpoint's), ghosts
+        """This rank's block of a whole-grid state (a checkpoint's, or one given), ghosts
         included (those inside the grid are the neighbours' cells); the state itself with one
         process. The books are the run's; the kinetic-energy floor's sum, kept per rank, starts
         on rank 0."""
@@ -85,36 +86,39 @@ class Domain:
     def gather(self, state):
         """The whole grid's state on rank 0 (None on the others; the state itself with one
         process): every block's fields in place, the books with the ranks' kinetic-energy floor
-        sums added in rank order. Collective."""
+        sums added in rank order. Each rank sends its fields one by one from its own arrays
+        (no copy of its block); rank 0 receives one field of one block at a time. Collective."""
         if self.whole:
             return state
         from ..state import State
-        cells, nodes = self._cell_fields(state), [state.ux, state.uy]
-        mine = np.concatenate([np.stack(cells).ravel(), np.stack(nodes).ravel(),
-                               [state.books.ke_floor_added]])
+        fields = self._cell_fields(state) + [state.ux, state.uy]
+        ncell = len(fields) - 2
         if not self.root:
-            self.cart.Send(mine, dest=0, tag=21)
+            for a in fields:
+                self.cart.Send(np.ascontiguousarray(a), dest=0, tag=21)
+            self.cart.Send(np.array([state.books.ke_floor_added]), dest=0, tag=21)
             return None
         g = State(self.scene, paint=False)
-        gc, gn = self._cell_fields(g), [g.ux, g.uy]
+        whole = self._cell_fields(g) + [g.ux, g.uy]
         floor = 0.0
         for r in range(self.size):
             k0, i0, ny, nx = self.blocks.block(r)
-            nc, nn = (ny + 2 * G) * (nx + 2 * G), (ny + 2 * G + 1) * (nx + 2 * G + 1)
-            if r == 0:
-                buf = mine
-            else:
-                buf = np.empty(len(cells) * nc + 2 * nn + 1)
+            cells, nodes = self._pieces(r, True), self._pieces(r, False)
+            for j, a in enumerate(whole):
+                loc, glob = cells if j < ncell else nodes
+                if r == 0:
+                    a[glob] = fields[j][loc]
+                    continue
+                e = 0 if j < ncell else 1
+                buf = np.empty((ny + 2 * G + e, nx + 2 * G + e))
                 self.cart.Recv(buf, source=r, tag=21)
-            bc = buf[:len(cells) * nc].reshape(len(cells), ny + 2 * G, nx + 2 * G)
-            bn = buf[len(cells) * nc:-1].reshape(2, ny + 2 * G + 1, nx + 2 * G + 1)
-            loc, glob = self._pieces(r, True)
-            for j, a in enumerate(gc):
-                a[glob] = bc[j][loc]
-            loc, glob = self._pieces(r, False)
-            for j, a in enumerate(gn):
-                a[glob] = bn[j][loc]
-            floor += float(buf[-1])
+                a[glob] = buf[loc]
+            if r == 0:
+                floor += state.books.ke_floor_added
+            else:
+                buf = np.empty(1)
+                self.cart.Recv(buf, source=r, tag=21)
+                floor += float(buf[0])
         g.t, g.step, g.dt_prev = state.t, state.step, state.dt_prev
         g.books = copy.deepcopy(state.books)
         g.books.ke_floor_added = floor
@@ -160,6 +164,28 @@ class Domain:
         if every[j, 1] >= 0:
             solver.dt_control_last = (names[int(every[j, 1])], int(every[j, 2]), int(every[j, 3]))
         return float(every[j, 0])
+
+    def cell_sum(self, cells) -> float:
+        """float(np.sum) over the whole grid of a per-cell array of this block's interior
+        cells, as one process sums it (bit for bit): rank 0 puts the blocks' cells in place in
+        one array of the grid's cells (the only whole-grid array this holds) and sums it; the
+        value on every rank. Collective (the totals and the masses at the start)."""
+        if self.whole:
+            return float(np.sum(cells))
+        mine = np.ascontiguousarray(cells, dtype=float)
+        if not self.root:
+            self.cart.Send(mine, dest=0, tag=22)
+            return float(self.cart.bcast(None, root=0))
+        whole = np.empty((self.scene.grid.ny, self.scene.grid.nx))
+        for r in range(self.size):
+            k0, i0, ny, nx = self.blocks.block(r)
+            if r == 0:
+                whole[k0:k0 + ny, i0:i0 + nx] = mine
+            else:
+                buf = np.empty((ny, nx))
+                self.cart.Recv(buf, source=r, tag=22)
+                whole[k0:k0 + ny, i0:i0 + nx] = buf
+        return float(self.cart.bcast(float(np.sum(whole)), root=0))
 
     def all(self, ok: bool) -> bool:
         """True on every rank when it is true on every rank (a non-finite field anywhere
@@ -210,7 +236,7 @@ def assemble(scene, px, py, piece):
     adds them."""
     from ..state import State
     blocks = Blocks.of(scene.grid.nx, scene.grid.ny, px, py)
-    NY, NX = Geometry(scene.grid).shape
+    NY, NX = Geometry(scene.grid, volumes=False).shape
     out, floor = None, 0.0
     for r in range(px * py):
         a = piece(r)
