@@ -31,8 +31,8 @@ STEP_LIMIT = 1e7
 def _restore(scene, out, threads, ranks=None):
     """The run a folder's checkpoint holds (older schemas kept their books in the metadata)
     and its metadata. A parallel run's pieces: on the decomposition that wrote them each rank
-    reads its own; on another (N, or px x py) every rank reads them all into the whole grid's
-    state and keeps its block, as a start from a one-process checkpoint does."""
+    reads its own; on another (N, or px x py) every rank reads them one by one and keeps the
+    part of each that falls in its own block (one process: the whole grid)."""
     if parallel.is_root():  # half-written files of a killed run (io.atomic_path)
         for tmp in [*out.glob(".*.tmp*"), *out.glob("grid_*/.*.tmp*")]:
             tmp.unlink()
@@ -46,9 +46,13 @@ def _restore(scene, out, threads, ranks=None):
             arrays = mine["arrays"]
             return Solver.from_checkpoint(scene, arrays, threads=threads, ranks=ranks,
                                           piece=True), man
+        # another layout: each rank its own block out of the pieces, read one at a time
+        mine = parallel.Blocks.of(scene.grid.nx, scene.grid.ny, px, py).block(w.rank)
         arrays = parallel.assemble(scene, *man["layout"],
-                                   lambda r: folder.read_piece(out, man, r))
-        return Solver.from_checkpoint(scene, arrays, threads=threads, ranks=ranks), man
+                                   lambda r: folder.read_piece(out, man, r),
+                                   block=mine if w.size > 1 else None, root=w.rank == 0)
+        return Solver.from_checkpoint(scene, arrays, threads=threads, ranks=ranks,
+                                      piece=w.size > 1), man
     arrays, meta = folder.read_checkpoint(out)
     if "_schema" not in arrays:  # schema 1
         arrays = dict(arrays, _step=meta["step"], _mass_out_m=np.array(meta["mass_out_m"]),

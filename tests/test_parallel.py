@@ -308,6 +308,20 @@ def test_no_rank_holds_the_whole_grid_before_the_steps_end(tmp_path):
         ev = json.loads(Path(f"{got}{r}").read_text())
         last = len(ev) - 1 - ev[::-1].index("step")
         assert ev.count("step") > 3 and "whole" not in ev[:last] and "gather" not in ev[:last], ev
+    # a restart on another number of ranks: each rank takes its block's part of each piece
+    run = tmp_path / "stopped"
+    code, _, err = mpi_run(2, ["run", "blast", "--method", "grid", "--set", "nx=24", "--set",
+                               "ny=24", "--set", "t_end=2", "--out", str(run), "--quiet",
+                               "--max-steps", "5"])
+    assert code == 0, err
+    p = subprocess.run([str(MPIEXEC), "-n", "3", sys.executable, str(script), str(got) + "r",
+                        "run", "--restart", str(run), "--quiet"],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    for r in (0, 1, 2):
+        ev = json.loads(Path(f"{got}r{r}").read_text())
+        last = len(ev) - 1 - ev[::-1].index("step")
+        assert ev.count("step") > 3 and "whole" not in ev[:last] and "gather" not in ev[:last], ev
 
 
 # ------------------------------------------------------------------ 4 ranks (slow)
@@ -581,8 +595,8 @@ def test_a_two_rank_run_stopped_at_an_output_restarts_bit_for_bit(tmp_path):
 @pytest.mark.parametrize("first,then", [(2, 2), (2, 1), (2, 3), (1, 2)],
                          ids=["2-on-2", "2-on-1", "2-on-3", "1-on-2"])
 def test_a_run_stopped_early_restarts_on_any_number_of_ranks_bit_for_bit(tmp_path, first, then):
-    # the same decomposition reads each rank's piece; another puts the pieces together into
-    # the whole grid (docs/decisions.md); one process writes checkpoint.npz, N ranks pieces
+    # the same decomposition reads each rank's piece; on another each rank takes its block's
+    # part of every piece (one process: the whole grid; docs/decisions.md); one process writes checkpoint.npz, N ranks pieces
     # and the manifest, each removing the other kind (final() checks that one is left)
     case = ["cross", "--method", "grid", "--set", "gas_dynamics=on"]
     ref, where = tmp_path / "ref", tmp_path / "run"

@@ -228,15 +228,17 @@ def given(blocks, rank, cells: bool):
 NODE_FIELDS = ("ux", "uy")  # of State.FIELDS, the node arrays (the others are cells')
 
 
-def assemble(scene, px, py, piece):
+def assemble(scene, px, py, piece, block=None, root=True):
     """The whole grid's checkpoint arrays (State.checkpoint's schema) from the pieces of a run
     on px x py ranks, piece(r) giving rank r's arrays (read one at a time): every field as
     `given` tiles it (interior and the domain's ghost layers), the books rank 0's (every rank
     holds the run's), the ranks' kinetic-energy floor sums added in rank order, as gather
-    adds them."""
+    adds them. block = (k0, i0, ny, nx): only that block's part, ghosts included (a rank's
+    piece on another decomposition: no rank holds the whole grid), its floor sum the run's on
+    the root rank and 0 on the others, as Domain.local gives them."""
     from ..state import State
     blocks = Blocks.of(scene.grid.nx, scene.grid.ny, px, py)
-    NY, NX = Geometry(scene.grid, volumes=False).shape
+    k0, i0, ny, nx = block if block is not None else (0, 0, scene.grid.ny, scene.grid.nx)
     out, floor = None, 0.0
     for r in range(px * py):
         a = piece(r)
@@ -244,13 +246,30 @@ def assemble(scene, px, py, piece):
             out = {k: np.array(v) for k, v in a.items() if k not in State.FIELDS}
             for k in State.FIELDS:
                 e = 1 if k in NODE_FIELDS else 0
-                out[k] = np.zeros(a[k].shape[:-2] + (NY + e, NX + e), a[k].dtype)
+                out[k] = np.zeros(a[k].shape[:-2] + (ny + 2 * G + e, nx + 2 * G + e),
+                                  a[k].dtype)
         for k in State.FIELDS:
             loc, glob = given(blocks, r, k not in NODE_FIELDS)
-            out[k][(Ellipsis,) + glob] = a[k][(Ellipsis,) + loc]
+            dst, src = _overlap(glob, loc, (k0, i0), out[k].shape[-2:])
+            if dst is not None:
+                out[k][(Ellipsis,) + dst] = a[k][(Ellipsis,) + src]
         floor += float(a["_ke_floor"])
-    out["_ke_floor"] = np.float64(floor)
+    out["_ke_floor"] = np.float64(floor if root else 0.0)
     return out
+
+
+def _overlap(glob, loc, origin, shape):
+    """Where the part of a piece at `glob` (the whole grid's indices; `loc` in the piece's own)
+    falls in a window of `shape` at `origin` of the whole grid's arrays: (the window's slices,
+    the piece's), or (None, None) where it falls outside."""
+    dst, src = [], []
+    for g, l, o, n in zip(glob, loc, origin, shape):
+        lo, hi = max(g.start, o), min(g.stop, o + n)
+        if lo >= hi:
+            return None, None
+        dst.append(slice(lo - o, hi - o))
+        src.append(slice(l.start + lo - g.start, l.start + hi - g.start))
+    return tuple(dst), tuple(src)
 
 
 class WholeRun:
