@@ -174,7 +174,7 @@ def node_velocity(scene: Scene, geom: Geometry, t: float = 0.0, known=None):
     ux = np.zeros_like(X)
     uy = np.zeros_like(X)
     for j, r in enumerate(scene.regions):
-        inside = r.shape.contains(X, Y)
+        inside = True if isinstance(r.shape, Everywhere) else r.shape.contains(X, Y)
         if callable(r.velocity):
             if known is not None and j in known:
                 vx, vy = known[j]
@@ -182,16 +182,26 @@ def node_velocity(scene: Scene, geom: Geometry, t: float = 0.0, known=None):
                 vx, vy = r.velocity(X, Y, t) if unsteady(r.velocity) else r.velocity(X, Y)
             vx = np.broadcast_to(vx, X.shape)
             vy = np.broadcast_to(vy, X.shape)
-            if np.all(inside):
+            if inside is True or np.all(inside):
                 ux[...] = vx
                 uy[...] = vy
             else:
                 ux[inside] = vx[inside]
                 uy[inside] = vy[inside]
+        elif inside is True:
+            ux[...] = r.velocity[0]
+            uy[...] = r.velocity[1]
         else:
             ux[inside] = r.velocity[0]
             uy[inside] = r.velocity[1]
     return ux, uy
+
+
+def _own(a, shape):
+    """a as a writable array of its own of this shape (cell_fractions' arrays are new ones)."""
+    if a.shape == shape and a.flags.writeable and a.base is None:
+        return a
+    return np.broadcast_to(a, shape).copy()
 
 
 def paint(state, scene: Scene, velocities=None):
@@ -203,8 +213,8 @@ def paint(state, scene: Scene, velocities=None):
     vf = np.zeros((nm,) + vol.shape)
     mass = np.zeros_like(vf)
     ie = np.zeros_like(vf)
-    fr = [np.broadcast_to(cell_fractions(r.shape, g, scene.numerics.subsample),
-                          vol.shape).copy() for r in scene.regions]
+    fr = [_own(cell_fractions(r.shape, g, scene.numerics.subsample), vol.shape)
+          for r in scene.regions]
     # a cell cut by two or more regions: what each covers there is found (the later region
     # on top: exactly where only rectangles cut it, else sampled); covering each earlier one
     # pro rata would make void between two regions that touch inside the cell

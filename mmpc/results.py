@@ -75,13 +75,13 @@ def snapshot_fields(state: State, scene: Scene):
     return cells, {"velocity": vel}
 
 
-def material_totals(state: State, total=None):
+def material_totals(state: State, total=None, ke_cell=None):
     """Per material (mass, energy): internal energy plus the material's mass share of each
     cell's kinetic energy; with one material the totals of the grid. total: as State.mass's
-    (Domain.cell_sum on a rank's block)."""
+    (Domain.cell_sum on a rank's block); ke_cell: state.kinetic_energy_cells() if made."""
     g = state.geom
     I = g.interior
-    ke_cell = state.kinetic_energy_cells()
+    ke_cell = state.kinetic_energy_cells() if ke_cell is None else ke_cell
     m_cell = (state.rho * g.vol)[I]
     out = []
     for m in range(state.nmat):
@@ -199,8 +199,12 @@ def totals(solver: Solver, total=None):
     """(mass, total energy, per material (mass, energy)) of the grid; total: as State.mass's
     (Domain.cell_sum: on every rank of a run over MPI, collective)."""
     s = solver.state
-    return (s.mass(total), s.internal_energy(total) + s.kinetic_energy(total),
-            material_totals(s, total))
+    ke_cell = s.kinetic_energy_cells()  # (once: the grid's and the materials' totals)
+    mass, ie = s.mass(total), s.internal_energy(total)
+    energy = ie + (float(np.sum(ke_cell)) if total is None else total(ke_cell))
+    if s.nmat == 1:  # material_totals' one material: these sums again
+        return mass, energy, [(mass, energy)]
+    return mass, energy, material_totals(s, total, ke_cell)
 
 
 def summary(solver: Solver, scene: Scene, *, case, wall, interrupted, totals0, n_initial,
