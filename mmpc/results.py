@@ -12,7 +12,7 @@ from .solver import Solver
 from .scene import Scene
 from .stages.boundaries import SIDES
 from .analysis import cell_pressure
-from .state import State
+from .state import State, cell_total
 
 
 @dataclass
@@ -75,25 +75,19 @@ def snapshot_fields(state: State, scene: Scene):
     return cells, {"velocity": vel}
 
 
-def material_totals(state: State, total=None, ke_cell=None):
-    """Per material (mass, energy): internal energy plus the material's mass share of each
-    cell's kinetic energy; with one material the totals of the grid. total: as State.mass's
-    (Domain.cell_sum on a rank's block); ke_cell: state.kinetic_energy_cells() if made."""
+def material_totals(state: State, total, ke_cell):
+    """Per material of a state of several (mass, energy): internal energy plus the material's
+    mass share of each cell's kinetic energy ke_cell (state.kinetic_energy_cells()). total: as
+    State.mass's (Domain.cell_sum on a rank's block)."""
     g = state.geom
     I = g.interior
-    ke_cell = state.kinetic_energy_cells() if ke_cell is None else ke_cell
     m_cell = (state.rho * g.vol)[I]
     out = []
     for m in range(state.nmat):
-        if state.nmat == 1:
-            mass, ie = state.mass(total), state.internal_energy(total)
-            share = 1.0
-        else:
-            mass, ie = state.material_mass(m, total), state.material_internal_energy(m, total)
-            mm = (state.vf[m] * state.rho_m[m])[I] * g.vol[I]
-            share = np.where(m_cell > 0, mm / np.where(m_cell > 0, m_cell, 1.0), 0.0)
-        out.append((mass, ie + (float(np.sum(share * ke_cell)) if total is None
-                                else total(share * ke_cell))))
+        mm = (state.vf[m] * state.rho_m[m])[I] * g.vol[I]
+        share = np.where(m_cell > 0, mm / np.where(m_cell > 0, m_cell, 1.0), 0.0)
+        out.append((state.material_mass(m, total),
+                    state.material_internal_energy(m, total) + cell_total(total, share * ke_cell)))
     return out
 
 
@@ -200,9 +194,9 @@ def totals(solver: Solver, total=None):
     (Domain.cell_sum: on every rank of a run over MPI, collective)."""
     s = solver.state
     ke_cell = s.kinetic_energy_cells()  # (once: the grid's and the materials' totals)
-    mass, ie = s.mass(total), s.internal_energy(total)
-    energy = ie + (float(np.sum(ke_cell)) if total is None else total(ke_cell))
-    if s.nmat == 1:  # material_totals' one material: these sums again
+    mass = s.mass(total)
+    energy = s.internal_energy(total) + cell_total(total, ke_cell)
+    if s.nmat == 1:  # the material's totals are the grid's
         return mass, energy, [(mass, energy)]
     return mass, energy, material_totals(s, total, ke_cell)
 

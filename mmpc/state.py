@@ -127,12 +127,12 @@ class State:
     # on a rank's block: the whole grid's sum on every rank, bit for bit); by default np.sum
     def mass(self, total=None):
         g = self.geom
-        return _total(total, self.rho[g.interior] * g.vol[g.interior])
+        return cell_total(total, self.rho[g.interior] * g.vol[g.interior])
 
     def material_mass(self, m, total=None):
         g = self.geom
         I = (m,) + g.interior
-        return _total(total, self.vf[I] * self.rho_m[I] * g.vol[g.interior])
+        return cell_total(total, self.vf[I] * self.rho_m[I] * g.vol[g.interior])
 
     def material_masses(self, total=None):
         """Every material's mass (one material: the cells')."""
@@ -143,15 +143,15 @@ class State:
     def material_internal_energy(self, m, total=None):
         g = self.geom
         I = (m,) + g.interior
-        return _total(total, self.vf[I] * self.rho_m[I] * self.e_m[I] * g.vol[g.interior])
+        return cell_total(total, self.vf[I] * self.rho_m[I] * self.e_m[I] * g.vol[g.interior])
 
     def internal_energy(self, total=None):
         g = self.geom
-        return _total(total, self.rho[g.interior] * self.e[g.interior] * g.vol[g.interior])
+        return cell_total(total, self.rho[g.interior] * self.e[g.interior] * g.vol[g.interior])
 
     def kinetic_energy(self, total=None):
         """Each cell's mass is shared 1/4 to each corner node: KE = sum m_c/4 sum_corners u^2/2."""
-        return _total(total, self.kinetic_energy_cells())
+        return cell_total(total, self.kinetic_energy_cells())
 
     def kinetic_energy_cells(self):
         """Per interior cell: m_c / 4 * sum over its corners of u^2 / 2."""
@@ -166,7 +166,9 @@ class State:
         return m * corners / 8.0
 
 
-def _total(total, cells):
+def cell_total(total, cells):
+    """The grid's total of a per-cell array of the interior: total(cells) (Domain.cell_sum), or
+    np.sum's."""
     return float(np.sum(cells)) if total is None else total(cells)
 
 
