@@ -14,15 +14,6 @@ from postproc import study as S
 _ROWS = {}  # (problem, method label, nx, ppc as in runs.csv) -> the study's row
 
 
-class _NoMemoryTrace:
-    """Stands in for tracemalloc inside postproc.study.one while the curves are made: tracing
-    every allocation slows a particle run two to three times and does not touch the numbers
-    (the curves need the errors; the pipeline test below measures the memory for real)."""
-    start = staticmethod(lambda: None)
-    stop = staticmethod(lambda: None)
-    get_traced_memory = staticmethod(lambda: (0, 0))
-
-
 def read_rows(out):
     with open(out / "runs.csv") as f:
         rows = list(csv.DictReader(f))
@@ -38,12 +29,8 @@ def quick_curve(problem, method, ppc=""):
     out = {}
     for n in res[0]:
         key = (problem, method, n, str(ppc))
-        if key not in _ROWS:
-            real, S.tracemalloc = S.tracemalloc, _NoMemoryTrace
-            try:
-                _ROWS[key] = S.one(problem, method, n, int(ppc) if ppc else None, fixed)
-            finally:
-                S.tracemalloc = real
+        if key not in _ROWS:  # in this process: the curves need the errors, not the memory
+            _ROWS[key] = S.one(problem, method, n, int(ppc) if ppc else None, fixed)
         out[n] = _ROWS[key]["error"]
     return out
 
@@ -66,7 +53,9 @@ def check_outputs(out, rows, problems):
         want = {(m, str(q) if q and S.METHODS[m][0] != "grid" else "", n) for m in methods
                 for q in (ppcs if S.METHODS[m][0] != "grid" else [None]) for n in res[0]}
         assert {(r["method"], r["ppc"], r["nx"]) for r in rows if r["problem"] == p} == want
-    assert all(r["peak_mem_mb"] > 0 and r["wall_s"] > 0 for r in rows)
+    # each run in its own process: its memory is what it took beyond the fork (0 for a run
+    # small enough to fit in what the interpreter already holds), its time positive
+    assert all(r["peak_mem_mb"] >= 0 and r["wall_s"] > 0 for r in rows)
     assert (out / "error_vs_time.png").stat().st_size > 10_000
     table = (out / "table.md").read_text()
     assert "order" in table and "cheapest" in table
@@ -176,3 +165,48 @@ def test_whole_quick_study(tmp_path):
         check_errors_fall(curve, problem, method, ppc)
     for cfl in ("0.5", "0.25", "0.1"):
         check_rotating_disc(curve, cfl)
+
+
+def _allocate(mb):
+    import numpy as np
+    a = np.ones(mb * 2 ** 20 // 8)
+    return float(a[-1])
+
+
+def test_each_run_is_measured_in_its_own_process():
+    # the memory a run takes shows (50 MB of ones: at least 45 MB above the fork, the page
+    # rounding and what the allocator already held aside), and a run that fails names itself
+    out, peak = S.in_process(_allocate, 50)
+    assert out == 1.0 and 45 <= peak < 60
+    with pytest.raises(RuntimeError, match="_allocate"):
+        S.in_process(_allocate, -1)
+
+
+def _row(problem, method, nx, error, wall, ppc=""):
+    return {"problem": problem, "method": method, "nx": nx, "ny": nx, "ppc": ppc,
+            "error": error, "wall_s": wall, "steps": 1, "particles_max": 0, "peak_mem_mb": 0.0,
+            "error_name": S.PROBLEMS[problem][0], "other_errors": ""}
+
+
+def test_round_off_is_a_floor_not_an_order(tmp_path):
+    # a curve at round-off (MPM's translation, 1e-14 to 1e-15 as it is refined) has no order
+    # ("order 15" said nothing) and does not put its slower runs on the Pareto front; a curve
+    # that converges keeps its fitted order (errors 1/n: order 1)
+    rows = [_row("cross", "mpm-all", n, e, w, "4") for n, e, w in
+            [(35, 8e-15, 0.2), (70, 1e-15, 0.8), (140, 2e-16, 3.0)]]
+    rows += [_row("cross", "grid-2nd", n, 1.0 / n, w) for n, w in
+             [(35, 0.1), (70, 0.4), (140, 1.6)]]
+    front = S.pareto(rows)
+    assert [(r["method"], r["nx"]) for r in front] == [("grid-2nd", 35), ("mpm-all", 35)]
+    assert S.front_labels(rows) == ["grid-2nd", "mpm-all ppc=4"]
+    assert abs(S.order_of([r for r in rows if r["method"] == "grid-2nd"]) - 1.0) < 1e-9
+    reaching = [_row("cross", "pic", n, e, 1.0, "1") for n, e in [(35, 2e-3), (70, 1e-3),
+                                                                   (140, 1e-15)]]
+    assert abs(S.order_of(reaching) - 1.0) < 1e-9  # fitted above the floor alone
+    S.table(rows, tmp_path)
+    table = (tmp_path / "table.md").read_text()
+    assert "| cross (L1_density = 0.05) | mpm-all ppc=4 | round-off |" in table
+    assert "| cross (L1_density = 0.05) | grid-2nd | 1.00 |" in table
+    assert "Pareto front: grid-2nd, mpm-all ppc=4" in table
+    S.plot(rows, tmp_path)  # the floored points drawn on a log axis (no zero, no error)
+    assert (tmp_path / "error_vs_time.png").stat().st_size > 10_000
