@@ -1,8 +1,10 @@
 """What a whole `mmpc run` costs beyond its steps: the process's wall time against the run's own
 step loop (summary.json wall_s: the steps, outputs and checkpoints) and the stages' sum (the
 steps alone), the import of the command (`python -c "import mmpc.cli"`) and the painting of
-the initial state per cell. Noh cylindrical, one thread, best of --repeat each. Writes its
-table into docs/performance.md.
+the initial state per cell. Noh cylindrical, one thread, best of --repeat each (the import of
+at least 10). The processes run as after an install, with their bytecode cached (a shell with
+PYTHONDONTWRITEBYTECODE set compiles every module of mmpc at each start: 40 ms more here).
+Writes its table into docs/performance.md.
 
     ./run bench startup               # 960^2, 40 steps
     ./run bench startup 480 --steps 20
@@ -23,13 +25,17 @@ from mmpc import cases
 from mmpc.state import State
 
 
+# the environment of an installed mmpc: bytecode written once and read at every start
+USER_ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
 def whole_run(n, steps, out):
     """(process wall s, summary wall_s, the stages' sum s) of one `mmpc run noh`."""
     cmd = [sys.executable, "-m", "mmpc.cli", "run", "noh", "--set", f"nx={n}", "--set",
            f"ny={n}", "--set", "geometry=cylindrical", "--max-steps", str(steps), "--out",
            str(out), "--overwrite"]
     t0 = time.perf_counter()
-    subprocess.run(cmd, check=True, capture_output=True, env={**os.environ, "MMPC_THREADS": "1"})
+    subprocess.run(cmd, check=True, capture_output=True, env={**USER_ENV, "MMPC_THREADS": "1"})
     wall = time.perf_counter() - t0
     s = json.loads((Path(out) / "summary.json").read_text())
     return wall, s["wall_s"], sum(st["seconds"] for st in s["stages"])
@@ -37,7 +43,7 @@ def whole_run(n, steps, out):
 
 def import_s():
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-c", "import mmpc.cli"], check=True)
+    subprocess.run([sys.executable, "-c", "import mmpc.cli"], check=True, env=USER_ENV)
     return time.perf_counter() - t0
 
 
@@ -57,16 +63,18 @@ def main(argv=None):
     sizes = a.sizes or ([80] if a.quick else [960])
     table = _doc.Table("cells", "steps", "process s", "step loop s (wall_s)", "stages s",
                        "process / step loop", "import s", "painting us/cell")
+    import_s()  # the bytecode written (if it was not)
     with tempfile.TemporaryDirectory() as tmp:
         for n in sizes:
             runs = [whole_run(n, a.steps, Path(tmp) / f"noh{n}") for _ in range(a.repeat)]
             proc, loop, stages = min(runs)
-            imp = min(import_s() for _ in range(a.repeat))
+            imp = min(import_s() for _ in range(max(a.repeat, 10)))  # 0.2 s each: noisy here
             paint = min(paint_us_per_cell(n) for _ in range(a.repeat))
             table.row(f"{n}^2", a.steps, f"{proc:.2f}", f"{loop:.2f}", f"{stages:.2f}",
                       f"{proc / loop:.2f}", f"{imp:.2f}", f"{paint:.3f}")
     _doc.publish(a, "startup", f"`mmpc run noh --set geometry=cylindrical --max-steps "
-                 f"{a.steps}`, one thread, best of {a.repeat}; N = "
+                 f"{a.steps}`, one thread, best of {a.repeat} (the import of {max(a.repeat, 10)}, "
+                 f"bytecode cached); N = "
                  f"{', '.join(map(str, sizes))}", table)
 
 

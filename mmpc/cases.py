@@ -18,12 +18,15 @@ from .scene import METHODS, SceneError, with_method  # noqa: F401 (mmpc.cases.ME
 
 def _cases_dir() -> Path:
     """The built-in case scripts: the checkout's cases/ folder, shipped in the package as
-    mmpc.builtin (pyproject.toml)."""
+    mmpc.builtin (pyproject.toml). Found by its import spec, without importing it or
+    importlib.resources (a fifth of the command's own import time)."""
     try:
-        import importlib.resources
-        return Path(str(importlib.resources.files("mmpc.builtin")))
-    except (ImportError, TypeError):
-        return Path(__file__).resolve().parent.parent / "cases"
+        spec = importlib.util.find_spec("mmpc.builtin")
+    except ImportError:
+        spec = None
+    if spec is not None and spec.submodule_search_locations:
+        return Path(next(iter(spec.submodule_search_locations)))
+    return Path(__file__).resolve().parent.parent / "cases"
 
 
 CASES_DIR = _cases_dir()
