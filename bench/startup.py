@@ -1,10 +1,10 @@
 """What a whole `mmpc run` costs beyond its steps: the process's wall time against the run's own
 step loop (summary.json wall_s: the steps, outputs and checkpoints) and the stages' sum (the
 steps alone), the import of the command (`python -c "import mmpc.cli"`) and the painting of
-the initial state per cell. Noh cylindrical, one thread, best of --repeat each (the import of
-at least 10). The processes run as after an install, with their bytecode cached (a shell with
-PYTHONDONTWRITEBYTECODE set compiles every module of mmpc at each start: 40 ms more here).
-Writes its table into docs/performance.md.
+the initial state per cell. Noh cylindrical, one thread, best of --repeat each (the import and
+the painting at least 10). The processes run as after an install, with their bytecode cached
+(a shell with PYTHONDONTWRITEBYTECODE set compiles every module of mmpc at each start: 40 ms
+more here). Writes its table into docs/performance.md.
 
     ./run bench startup               # 960^2, 40 steps
     ./run bench startup 480 --steps 20
@@ -69,12 +69,12 @@ def main(argv=None):
             runs = [whole_run(n, a.steps, Path(tmp) / f"noh{n}") for _ in range(a.repeat)]
             proc, loop, stages = min(runs)
             imp = min(import_s() for _ in range(max(a.repeat, 10)))  # 0.2 s each: noisy here
-            paint = min(paint_us_per_cell(n) for _ in range(a.repeat))
+            paint = min(paint_us_per_cell(n) for _ in range(max(a.repeat, 10)))  # 0.1 s each
             table.row(f"{n}^2", a.steps, f"{proc:.2f}", f"{loop:.2f}", f"{stages:.2f}",
                       f"{proc / loop:.2f}", f"{imp:.2f}", f"{paint:.3f}")
     _doc.publish(a, "startup", f"`mmpc run noh --set geometry=cylindrical --max-steps "
-                 f"{a.steps}`, one thread, best of {a.repeat} (the import of {max(a.repeat, 10)}, "
-                 f"bytecode cached); N = "
+                 f"{a.steps}`, one thread, best of {a.repeat} (the import and the painting of "
+                 f"{max(a.repeat, 10)}, bytecode cached); N = "
                  f"{', '.join(map(str, sizes))}", table)
 
 
