@@ -290,7 +290,8 @@ def table(rows, out):
         curves = _curves(rows, p)
         if not curves:
             continue
-        lines.append(f"| {p} | Pareto front: {', '.join(front_labels([r for r in rows if r['problem'] == p]))} | | | | |")
+        front = ", ".join(front_labels([r for r in rows if r["problem"] == p]))
+        lines.append(f"| {p} | Pareto front: {front} | | | | |")
         for target in (targets if isinstance(targets, tuple) else (targets,)):
             times = {}
             for lab, rs in curves.items():
