@@ -63,18 +63,19 @@ def main(argv=None):
     sizes = a.sizes or ([80] if a.quick else [960])
     table = _doc.Table("cells", "steps", "process s", "step loop s (wall_s)", "stages s",
                        "process / step loop", "import s", "painting us/cell")
+    short = max(a.repeat, 10)  # the import (0.2 s) and the painting (0.1 s): noisy here
     import_s()  # the bytecode written (if it was not)
     with tempfile.TemporaryDirectory() as tmp:
         for n in sizes:
             runs = [whole_run(n, a.steps, Path(tmp) / f"noh{n}") for _ in range(a.repeat)]
             proc, loop, stages = min(runs)
-            imp = min(import_s() for _ in range(max(a.repeat, 10)))  # 0.2 s each: noisy here
-            paint = min(paint_us_per_cell(n) for _ in range(max(a.repeat, 10)))  # 0.1 s each
+            imp = min(import_s() for _ in range(short))
+            paint = min(paint_us_per_cell(n) for _ in range(short))
             table.row(f"{n}^2", a.steps, f"{proc:.2f}", f"{loop:.2f}", f"{stages:.2f}",
                       f"{proc / loop:.2f}", f"{imp:.2f}", f"{paint:.3f}")
     _doc.publish(a, "startup", f"`mmpc run noh --set geometry=cylindrical --max-steps "
                  f"{a.steps}`, one thread, best of {a.repeat} (the import and the painting of "
-                 f"{max(a.repeat, 10)}, bytecode cached); N = "
+                 f"{short}, bytecode cached); N = "
                  f"{', '.join(map(str, sizes))}", table)
 
 

@@ -52,6 +52,11 @@ OTHER = {"cross": ("L1_vf",), "sod": (), "shock1d": ("shock_position",),
 ROUND_OFF = 1e-9
 
 
+def shown(row):
+    """A run's error as the panels and the front take it: round-off on the floor."""
+    return max(row["error"], ROUND_OFF)
+
+
 def one(problem, label, n, ppc, fixed):
     """One run of the study: its row (error, wall time of the run, steps, particles)."""
     from mmpc import cases, run
@@ -157,8 +162,8 @@ def pareto(rows):
     """The runs no faster run beats (errors at round-off count as equal: the floor)."""
     best, front = np.inf, []
     for r in sorted(rows, key=lambda r: r["wall_s"]):
-        if max(r["error"], ROUND_OFF) < best:
-            best = max(r["error"], ROUND_OFF)
+        if shown(r) < best:
+            best = shown(r)
             front.append(r)
     return front
 
@@ -244,7 +249,7 @@ def plot(rows, out):
             ls, mk = PPC_STYLE.get(str(rs[0]["ppc"]), ("-", "o"))
             colour = COLOURS.get(rs[0]["method"], "k")
             t = [r["wall_s"] for r in rs]
-            e = [max(r["error"], ROUND_OFF) for r in rs]
+            e = [shown(r) for r in rs]
             h, = ax.loglog(t, e, ls=ls, marker=mk, color=colour, ms=4, lw=1.2, label=lab)
             handles[lab] = h
             low = [(ti, ei) for ti, ei, r in zip(t, e, rs) if r["error"] < ROUND_OFF]
@@ -256,10 +261,9 @@ def plot(rows, out):
             ax.text(0.02, ROUND_OFF * 1.6, f"round-off (< {ROUND_OFF:.0e})", fontsize=7,
                     color="0.4", transform=ax.get_yaxis_transform())
         front = pareto(prow)
-        ax.loglog([r["wall_s"] for r in front], [max(r["error"], ROUND_OFF) for r in front],
-                  "k--", lw=0.8)
+        ax.loglog([r["wall_s"] for r in front], [shown(r) for r in front], "k--", lw=0.8)
         for r in front:
-            ax.annotate(str(r["nx"]), (r["wall_s"], max(r["error"], ROUND_OFF)), fontsize=6,
+            ax.annotate(str(r["nx"]), (r["wall_s"], shown(r)), fontsize=6,
                         xytext=(3, 3), textcoords="offset points")
         ax.set_title(f"{p}: {PROBLEMS[p][0]}\nfront: " + ", ".join(front_labels(prow)),
                      fontsize=9)
@@ -283,7 +287,10 @@ def plot(rows, out):
 
 
 def table(rows, out):
+    minutes = sum(r["wall_s"] for r in rows) / 60
     lines = ["# Accuracy against time", "",
+             f"{len(rows)} runs, {minutes:.0f} minutes of runs in all (their wall times summed).",
+             "",
              "| problem | method | order | time to target [s] | best error | its wall [s] |",
              "|---|---|---|---|---|---|"]
     for p, (key, targets, *_) in PROBLEMS.items():

@@ -208,5 +208,6 @@ def test_round_off_is_a_floor_not_an_order(tmp_path):
     assert "| cross (L1_density = 0.05) | mpm-all ppc=4 | round-off |" in table
     assert "| cross (L1_density = 0.05) | grid-2nd | 1.00 |" in table
     assert "Pareto front: grid-2nd, mpm-all ppc=4" in table
+    assert "6 runs, 0 minutes of runs in all" in table  # 6.3 s of wall times
     S.plot(rows, tmp_path)  # the floored points drawn on a log axis (no zero, no error)
     assert (tmp_path / "error_vs_time.png").stat().st_size > 10_000
