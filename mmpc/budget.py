@@ -6,7 +6,7 @@ import shutil
 from pathlib import Path
 
 from .scene import SceneError
-from .state import G
+from .geometry import ghosts
 
 # Bytes per cell (with ghosts) of the state and the work arrays, per run and per material:
 # measured peak resident memory of cross/blast (2 materials) and shell (3) at 300^2 is
@@ -24,6 +24,7 @@ def estimate(scene) -> dict:
     """Bytes of memory and disk the run needs (an upper estimate)."""
     g = scene.grid
     nmat = len(scene.materials)
+    G = ghosts(scene)
     cells = (g.nx + 2 * G) * (g.ny + 2 * G)
     grid = cells * (CELL_BYTES + MATERIAL_CELL_BYTES * nmat)
     spec = scene.particles

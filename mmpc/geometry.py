@@ -1,23 +1,36 @@
 """The fixed rectilinear grid: coordinates and geometry factors, ghosts included.
 
-Layout (see _lagrange.pyx): C-ordered [k, i] arrays with G ghost layers.
+Layout (see _lagrange.pyx): C-ordered [k, i] arrays with G ghost layers: two, or four for the
+PPM remap (ghosts()).
 """
 from __future__ import annotations
 
 import numpy as np
 
-G = 2  # ghost layers
+G = 2  # ghost layers: the donor-cell and second-order remaps read two cells past a face
+G_PPM = 4  # the PPM remap's (ghosts())
+
+
+def ghosts(scene) -> int:
+    """The ghost layers a run of the scene keeps: as many as its remap reads past the block's
+    edge, so that a block's edge cells see the neighbour's cells as one process sees them.
+    PPM reads cells three past a face (the donor's parabola: two each side of the donor) and,
+    in the momentum sweep, the node masses two past the donor node of the dual face outside
+    the block's first node, which is the third ghost node: its mass needs the fourth ghost
+    cell (docs/decisions.md, "PPM over MPI: four ghost layers")."""
+    return G_PPM if scene.numerics.remap_order == 3 else G
 
 
 class Geometry:
     """Coordinates and the 1D geometry factors of the fixed rectilinear grid, ghosts included;
     block = (k0, i0, ny, nx): of the block of the grid's cells [k0, k0 + ny) x [i0, i0 + nx)
     (one rank's, mmpc/parallel), its arrays cut from the whole grid's, so that every
-    coordinate and factor is the whole grid's bit for bit."""
+    coordinate and factor is the whole grid's bit for bit. G: its ghost layers (ghosts())."""
 
-    def __init__(self, grid, block=None, *, volumes=True):
+    def __init__(self, grid, block=None, *, volumes=True, ghosts=G):
+        self.G = G = ghosts
         if block is not None and tuple(block) != (0, 0, grid.ny, grid.nx):
-            whole = Geometry(grid, volumes=False)  # (its 1D factors alone)
+            whole = Geometry(grid, volumes=False, ghosts=G)  # (its 1D factors alone)
             k0, i0, ny, nx = block
             self.nx, self.ny, self.planar = nx, ny, whole.planar
             X, Y = slice(i0, i0 + nx + 2 * G + 1), slice(k0, k0 + ny + 2 * G + 1)
@@ -59,4 +72,4 @@ class Geometry:
 
     @property
     def shape(self):
-        return (self.ny + 2 * G, self.nx + 2 * G)
+        return (self.ny + 2 * self.G, self.nx + 2 * self.G)

@@ -21,7 +21,6 @@ import numpy as np
 
 from . import _lagmesh, _lagrange
 from .scene import Scene, SceneError, pressure
-from .state import G
 
 VF_PURE = 1e-12  # a cell is pure when one material's fraction is within this of 1
 
@@ -40,7 +39,7 @@ class MovingMesh:
                              "Lagrangian mesh needs one material per cell (interfaces on cell "
                              "faces)")
         self.rz = not g.planar
-        X, Y = np.meshgrid(g.xn[G:G + nx + 1], g.yn[G:G + ny + 1])
+        X, Y = np.meshgrid(g.xn[g.G:g.G + nx + 1], g.yn[g.G:g.G + ny + 1])
         self.X, self.Y = np.ascontiguousarray(X), np.ascontiguousarray(Y)
         N = g.interior_nodes
         self.ux = np.ascontiguousarray(state.ux[N])

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .geometry import G, Geometry
+from .geometry import Geometry
 from .scene import Annulus, Circle, Everywhere, HalfPlane, Rect, Scene, unsteady
 
 def cell_fractions(shape, geom: Geometry, subsample: int) -> np.ndarray:
@@ -15,6 +15,7 @@ def cell_fractions(shape, geom: Geometry, subsample: int) -> np.ndarray:
     whole, or misses whole (its corners and nearest point say so, with a margin of 1e-9 for the
     round-off of the test), is 1 or 0 without sampling: what its samples would give, exactly.
     """
+    G = geom.G
     xl = geom.xn[G:G + geom.nx]
     xr = geom.xn[G + 1:G + geom.nx + 1]
     yb = geom.yn[G:G + geom.ny]
@@ -90,10 +91,10 @@ def visible_fractions(regions, geom: Geometry, subsample: int, cells):
     is the last region to contain (subsample^2 points per cell, weighted by radius in r-z);
     elsewhere 0."""
     k, i = np.nonzero(cells)
-    xl = geom.xn[G + i]
-    dx = geom.dxc[G + i]
-    yb = geom.yn[G + k]
-    dy = geom.dyc[G + k]
+    xl = geom.xn[geom.G + i]
+    dx = geom.dxc[geom.G + i]
+    yb = geom.yn[geom.G + k]
+    dy = geom.dyc[geom.G + k]
     out = [np.zeros((geom.ny, geom.nx)) for _ in regions]
     acc = np.zeros((len(regions), len(k)))
     wsum = np.zeros(len(k))
@@ -120,8 +121,8 @@ def rect_pieces(regions, geom: Geometry, k: int, i: int, fr):
     each wholly inside or outside every region. Returns (xs, ys, last): the breakpoints along x
     and y and, for each piece (ys row, xs column), the last region holding it (-1: none).
     None if a region that is not a rectangle cuts the cell."""
-    xs = [geom.xn[G + i], geom.xn[G + i + 1]]
-    ys = [geom.yn[G + k], geom.yn[G + k + 1]]
+    xs = [geom.xn[geom.G + i], geom.xn[geom.G + i + 1]]
+    ys = [geom.yn[geom.G + k], geom.yn[geom.G + k + 1]]
     for j, r in enumerate(regions):
         f = fr[j][k, i]
         if 0.0 < f < 1.0:

@@ -43,8 +43,7 @@ def particle_arrays(part, state: State):
     """Point arrays of the particle cloud (docs/method.md, "Particles as boxes"); cell_i,
     cell_j: the 0-based interior indices of the cell holding each particle (a split part on a
     face cannot be placed by its position)."""
-    from .state import G
-    n = part.n
+    G, n = state.geom.G, part.n
     arrays = {
         "material": part.mat[:n], "volume": part.vol[:n], "density": part.rho[:n],
         "specific_internal_energy": part.e[:n], "mass": part.rho[:n] * part.vol[:n],
@@ -313,7 +312,7 @@ def _dt_control(solver):
     c = solver.dt_control
     if c is None:
         return None
-    from .state import G
     name, k, i = c
-    off = 0 if solver.moving_mesh is not None else G  # the moving mesh's indices have no ghosts
+    # the moving mesh's indices have no ghosts
+    off = 0 if solver.moving_mesh is not None else solver.state.geom.G
     return {"control": name, "cell": [int(k) - off, int(i) - off]}  # interior [j, i]

@@ -8,7 +8,6 @@ import numpy as np
 
 from .paint import cell_fractions, rect_pieces
 from .particles import ParticleStore
-from .state import G
 
 
 def lattice(ppc: int):
@@ -103,7 +102,7 @@ def _piece_boxes(scene, state, m, k, i, fr):
     mat = np.array([scene.material_index(r.material) for r in scene.regions] + [-1])
     X, Y, WX, WY, C = [], [], [], [], []
     rest = np.zeros(len(k), bool)
-    for c, (kk, ii) in enumerate(zip(k - G, i - G)):
+    for c, (kk, ii) in enumerate(zip(k - g.G, i - g.G)):
         pieces = rect_pieces(scene.regions, g, kk, ii, fr)
         if pieces is None:
             rest[c] = True
@@ -146,7 +145,7 @@ def seed(scene, state, store: ParticleStore, materials, ppc: int, lat=None, rows
     for m in materials:
         vf = state.vf[m][g.interior]
         k, i = np.nonzero(vf > 0)
-        k, i = k + G, i + G
+        k, i = k + g.G, i + g.G
         full = state.vf[m][k, i] >= 1.0 - FULL
         if full.any():
             _add_boxes(state, store, m, k[full], i[full], _lattice_boxes(state, k[full],

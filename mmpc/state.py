@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import G, Geometry  # noqa: F401 (mmpc.state.G, the ghost layers)
+from .geometry import G, Geometry, ghosts  # noqa: F401 (mmpc.state.G, the ghost layers)
 from .paint import cell_fractions, paint
 from .scene import Everywhere, Scene, SceneError, Void, pressure, unsteady
 
@@ -45,7 +45,8 @@ class State:
 
     def __init__(self, scene: Scene, paint: bool = True, geom: Geometry | None = None):
         # geom: a block's (one rank's, mmpc/parallel: nothing painted); else the whole grid
-        self.geom = g = geom if geom is not None else Geometry(scene.grid)
+        self.geom = g = geom if geom is not None else Geometry(scene.grid,
+                                                                       ghosts=ghosts(scene))
         # node coordinates (X, Y) of a pure Lagrangian run's moved mesh (remap off), else None
         self.mesh_xy = None
         nm = len(scene.materials)
@@ -203,7 +204,7 @@ def _coverage(scene: Scene, geom: Geometry):
     """(whether each region covers a cell of geom's, the cells no region covers, the first of
     them in row order as (k, i, x, y) in the whole grid's indices, or None)."""
     g = geom
-    X, Y = np.meshgrid(g.xc[G:G + g.nx], g.yc[G:G + g.ny])
+    X, Y = np.meshgrid(g.xc[g.G:g.G + g.nx], g.yc[g.G:g.G + g.ny])
     covered = np.zeros(X.shape, bool)
     fractions = {}
 

@@ -161,8 +161,7 @@ def line(heavy=(1.0, 2.0), n=3, ppc=1, u=1.0, y=(0.0, 1.0), geometry="planar", *
 
 def parts(h):
     """The particles of h sorted by x: centre, width, cell, volume, id, lineage."""
-    from mmpc.state import G
-    P = h.part
+    G, P = h.state.geom.G, h.part
     n = P.n
     o = np.argsort(P.x[:n])
     return [dict(x=P.x[j], wx=P.wx[j], cell=P.pi[j] - G, vol=P.vol[j], id=P.pid[j],

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from helpers import booked_mass_error, cli, refused_in_one_line
-from mmpc.geometry import G
+from mmpc.geometry import G, ghosts
 from mmpc.io import read_grid, read_series
 from mmpc.parallel import Blocks, assemble, choose, split
 
@@ -57,6 +57,7 @@ def checkpoint_arrays(out: Path):
         scene = _scene_of(man)
         whole = assemble(scene, *man["layout"], lambda r: pieces[r])
         blocks = Blocks.of(scene.grid.nx, scene.grid.ny, *man["layout"])
+        G = ghosts(scene)
         for r, piece in enumerate(pieces):  # every block's interior is the whole grid's there
             k0, i0, ny, nx = blocks.block(r)
             assert man["pieces"][r]["block"] == [k0, i0, ny, nx]
@@ -166,7 +167,11 @@ def test_one_process_refuses_a_layout_of_more_ranks():
     ("sod", []),  # along x: 2 x 1 blocks of 100 x 2, walls at both ends
     ("sod", ["--set", "direction=y", "--set", "nx=2", "--set", "ny=200"]),  # 1 x 2
     ("sod", ["--set", "problem=toro123"]),  # outflow ends: the books of the open sides
-], ids=["sod-x", "sod-y", "toro123-x"])
+    # PPM: its stencil reads three cells past a face, so three ghost layers a block
+    ("sod", ["--set", "remap_order=3"]),
+    ("sod", ["--set", "remap_order=3", "--set", "direction=y", "--set", "nx=2", "--set",
+             "ny=200"]),
+], ids=["sod-x", "sod-y", "toro123-x", "sod-ppm-x", "sod-ppm-y"])
 def test_a_two_rank_tube_is_the_one_process_tube_bit_for_bit(tmp_path, case, args):
     assert_same_run(tmp_path, 2, case, *args)
 
@@ -175,7 +180,9 @@ def test_a_two_rank_tube_is_the_one_process_tube_bit_for_bit(tmp_path, case, arg
 @pytest.mark.parametrize("args", [
     ["--method", "grid"],  # pure advection of two materials across the block edge
     ["--method", "grid", "--set", "gas_dynamics=on"],  # gas dynamics, inflow sides
-], ids=["advection", "gas"])
+    # each material's PPM (ppm_material: five cells around the donor) across the edge
+    ["--method", "grid", "--set", "gas_dynamics=on", "--set", "remap_order=3"],
+], ids=["advection", "gas", "gas-ppm"])
 def test_the_two_rank_cross_is_the_one_process_cross_and_keeps_each_material(tmp_path, args):
     summ = assert_same_run(tmp_path, 2, "cross", *args)
     # each material's mass: what is there plus what left is what there was, to round-off
@@ -185,10 +192,11 @@ def test_the_two_rank_cross_is_the_one_process_cross_and_keeps_each_material(tmp
 
 
 @needs_mpi
-def test_the_two_rank_blast_in_rz_is_the_one_process_blast(tmp_path):
+@pytest.mark.parametrize("order", ["2", "3"], ids=["second-order", "ppm"])
+def test_the_two_rank_blast_in_rz_is_the_one_process_blast(tmp_path, order):
     # box side 8: the shock (r ~ 6 at t = 100) crosses the block edge at r = 4
     summ = assert_same_run(tmp_path, 2, "blast", "--method", "grid", "--set", "nx=40",
-                           "--set", "ny=40", "--set", "size=8")
+                           "--set", "ny=40", "--set", "size=8", "--set", f"remap_order={order}")
     assert booked_mass_error(summ) < 1e-12  # as the cross: round-off of 1600 cells
 
 
@@ -200,8 +208,9 @@ def test_the_two_rank_blast_in_rz_is_the_one_process_blast(tmp_path):
     (["sod", "--set", "nx=3", "--ranks-x", "2"], "ghost layers"),  # a block 1 cell wide
     (["sod", "--set", "nx=1", "--set", "ny=1"], "one process per cell"),  # 2 ranks, 1 cell
     (["cross"], "particles"),  # MPM: particles do not migrate between ranks yet
-    (["sod", "--set", "remap_order=3"], "remap_order"),  # PPM reads 3 cells past an edge
-], ids=["not-dividing", "product", "thin", "more-ranks-than-cells", "particles", "ppm"])
+    # PPM keeps four ghost layers: blocks of 3 and 4 cells (enough for two) are refused
+    (["sod", "--set", "nx=7", "--set", "remap_order=3", "--ranks-x", "2"], "4 ghost layers"),
+], ids=["not-dividing", "product", "thin", "more-ranks-than-cells", "particles", "ppm-thin"])
 def test_a_parallel_run_that_cannot_be_decomposed_is_refused_by_rank_0(tmp_path, args, word):
     out = tmp_path / "run"
     code, stdout, err = mpi_run(2, ["run", *args, "--out", str(out)], timeout=120)
@@ -334,7 +343,11 @@ def test_no_rank_holds_the_whole_grid_before_the_steps_end(tmp_path):
     ("blast", ["--method", "grid", "--set", "nx=40", "--set", "ny=40", "--set", "size=8"]),
     ("blast", ["--method", "grid", "--set", "nx=50", "--set", "ny=40", "--set", "size=8",
                "--set", "materials=1"]),
-], ids=["sod", "cross-2x2", "cross-gas-2x2", "blast-2x2", "blast-1-material"])
+    # PPM at a corner of four blocks, and with the inflow sides of Noh
+    ("cross", ["--method", "grid", "--set", "gas_dynamics=on", "--set", "remap_order=3"]),
+    ("noh", ["--set", "nx=40", "--set", "ny=40", "--set", "remap_order=3"]),
+], ids=["sod", "cross-2x2", "cross-gas-2x2", "blast-2x2", "blast-1-material", "cross-ppm-2x2",
+        "noh-ppm-2x2"])
 def test_a_four_rank_run_is_the_one_process_run_bit_for_bit(tmp_path, case, args):
     assert_same_run(tmp_path, 4, case, *args)
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..geometry import G
+from ..geometry import G, ghosts
 from ..scene import Scene, SceneError
 
 
@@ -21,13 +21,15 @@ def split(n: int, p: int):
     return out
 
 
-def thinnest(n: int, p: int) -> int:
-    """The smallest block of n cells split p ways (no neighbour, no limit: p == 1)."""
-    return n // p if p > 1 else G
+def thinnest(n: int, p: int, g: int = G) -> int:
+    """The smallest block of n cells split p ways (no neighbour, no limit: p == 1, returned
+    as g, the ghost layers)."""
+    return n // p if p > 1 else g
 
 
-def choose(nx: int, ny: int, size: int):
-    """(px, py) for `size` ranks: every block at least G cells wide where it has a neighbour;
+def choose(nx: int, ny: int, size: int, g: int = G):
+    """(px, py) for `size` ranks: every block at least g (the ghost layers) cells wide where it
+    has a neighbour;
     of those, the fewest cells in the largest block (balance), then the shortest block
     perimeter (near square: the least halo), then the fewest ranks along x. None if no layout
     fits."""
@@ -36,7 +38,7 @@ def choose(nx: int, ny: int, size: int):
         if size % px:
             continue
         py = size // px
-        if px > nx or py > ny or thinnest(nx, px) < G or thinnest(ny, py) < G:
+        if px > nx or py > ny or thinnest(nx, px, g) < g or thinnest(ny, py, g) < g:
             continue
         bx, by = -(-nx // px), -(-ny // py)
         key = (bx * by, bx + by, px)
@@ -50,6 +52,7 @@ def layout(scene: Scene, size: int, ranks=None):
     else chosen. Refused (SceneError, one line) where the run cannot be decomposed so."""
     nx, ny = scene.grid.nx, scene.grid.ny
     px, py = ranks if ranks is not None else (None, None)
+    G = ghosts(scene)
     if size > 1 and scene.particles.active:
         raise SceneError(f"parallel run: {size} processes, but the method {scene.method!r} "
                          "keeps particles, which do not move between ranks yet: run it with "
@@ -57,10 +60,6 @@ def layout(scene: Scene, size: int, ranks=None):
     if size > 1 and not scene.effects.remap:
         raise SceneError(f"parallel run: {size} processes, but a pure Lagrangian run (remap "
                          "off) moves one mesh that is not decomposed: run it with one process")
-    if size > 1 and scene.numerics.remap_order == 3:
-        raise SceneError(f"parallel run: {size} processes, but remap_order 3 (PPM) reads three "
-                         f"cells past a block's edge, more than its {G} ghost layers: allowed "
-                         "remap_order 1 or 2, or one process")
     if size > nx * ny:
         raise SceneError(f"parallel run: {size} processes for {nx} x {ny} = {nx * ny} cells, "
                          f"allowed at most one process per cell")
@@ -83,7 +82,7 @@ def layout(scene: Scene, size: int, ranks=None):
             raise SceneError(f"--ranks-x x --ranks-y: got {px} x {py} = {px * py}, the run "
                              f"has {size} processes (mpiexec -n)")
         for name, n, p in (("x", nx, px), ("y", ny, py)):
-            if p > n or thinnest(n, p) < G:
+            if p > n or thinnest(n, p, G) < G:
                 what = (f"--ranks-{name}: got {p}" if given[name] is not None else
                         f"{p} ranks along {name} (the {size} processes over the --ranks-"
                         f"{'y' if name == 'x' else 'x'} given)")
@@ -91,7 +90,7 @@ def layout(scene: Scene, size: int, ranks=None):
                                  f"{n // p} cells wide, thinner than the {G} ghost layers; "
                                  f"allowed at most {max(n // G, 1)}")
         return px, py
-    chosen = choose(nx, ny, size)
+    chosen = choose(nx, ny, size, G)
     if chosen is None:
         raise SceneError(f"parallel run: {size} processes cannot split {nx} x {ny} cells "
                          f"into blocks at least {G} cells (the ghost layers) wide; use fewer")

@@ -12,7 +12,7 @@ import copy
 
 import numpy as np
 
-from ..geometry import G, Geometry
+from ..geometry import Geometry, ghosts
 from .communicator import each, world
 from .decomposition import Blocks, layout
 from .exchange import exchange
@@ -46,7 +46,8 @@ class Domain:
 
     def geometry(self):
         """This rank's block's Geometry (the whole grid's with one process)."""
-        return Geometry(self.scene.grid, None if self.whole else self.block)
+        return Geometry(self.scene.grid, None if self.whole else self.block,
+                        ghosts=ghosts(self.scene))
 
     # ------------------------------------------------------------ the state of a block
     def local(self, state):
@@ -59,6 +60,7 @@ class Domain:
         from ..state import State
         k0, i0, ny, nx = self.block
         s = State(self.scene, paint=False, geom=self.geometry())
+        G = s.geom.G
         C = (slice(k0, k0 + ny + 2 * G), slice(i0, i0 + nx + 2 * G))
         N = (slice(k0, k0 + ny + 2 * G + 1), slice(i0, i0 + nx + 2 * G + 1))
         for f in ("rho", "e", "p", "cs", "q"):
@@ -75,7 +77,7 @@ class Domain:
         return s
 
     def _pieces(self, rank, cells: bool):
-        return given(self.blocks, rank, cells)
+        return given(self.blocks, rank, cells, ghosts(self.scene))
 
     def _cell_fields(self, s):
         out = [s.rho, s.e, s.p, s.cs, s.q]
@@ -110,7 +112,7 @@ class Domain:
                     a[glob] = fields[j][loc]
                     continue
                 e = 0 if j < ncell else 1
-                buf = np.empty((ny + 2 * G + e, nx + 2 * G + e))
+                buf = np.empty((ny + 2 * g.geom.G + e, nx + 2 * g.geom.G + e))
                 self.cart.Recv(buf, source=r, tag=21)
                 a[glob] = buf[loc]
             if r == 0:
@@ -212,11 +214,11 @@ class Domain:
         return np.ascontiguousarray(whole.reshape(-1, nm).T).sum(axis=axis)
 
 
-def given(blocks, rank, cells: bool):
+def given(blocks, rank, cells: bool, G: int):
     """(local, whole): the part of a rank's block, in its own arrays and in the whole grid's,
     that it gives the whole state: its interior and the ghost layers on the domain's sides (an
     edge node shared with a neighbour is given by the block above or to the right of it). The
-    parts of all ranks tile the whole grid's arrays, ghosts included, once."""
+    parts of all ranks tile the whole grid's arrays, ghosts included (G layers), once."""
     k0, i0, ny, nx = blocks.block(rank)
     left, right, bottom, top = blocks.physical(rank)
     e = 0 if cells else 1
@@ -238,6 +240,7 @@ def assemble(scene, px, py, piece, block=None, root=True):
     the root rank and 0 on the others, as Domain.local gives them."""
     from ..state import State
     blocks = Blocks.of(scene.grid.nx, scene.grid.ny, px, py)
+    G = ghosts(scene)
     k0, i0, ny, nx = block if block is not None else (0, 0, scene.grid.ny, scene.grid.nx)
     out, floor = None, 0.0
     for r in range(px * py):
@@ -249,7 +252,7 @@ def assemble(scene, px, py, piece, block=None, root=True):
                 out[k] = np.zeros(a[k].shape[:-2] + (ny + 2 * G + e, nx + 2 * G + e),
                                   a[k].dtype)
         for k in State.FIELDS:
-            loc, glob = given(blocks, r, k not in NODE_FIELDS)
+            loc, glob = given(blocks, r, k not in NODE_FIELDS, G)
             dst, src = _overlap(glob, loc, (k0, i0), out[k].shape[-2:])
             if dst is not None:
                 out[k][(Ellipsis,) + dst] = a[k][(Ellipsis,) + src]

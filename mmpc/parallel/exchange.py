@@ -8,17 +8,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..geometry import G
-
 # message tags: (direction, towards the high side)
 TAGS = {("x", True): 11, ("x", False): 12, ("y", True): 13, ("y", False): 14}
 
 
-def exchange(cart, neighbours, arrays, rng, axis: str, nodes: bool):
+def exchange(cart, neighbours, arrays, rng, axis: str, nodes: bool, G: int):
     """Copy into the ghost layers of every array (2D, [k, i]) along `axis` the neighbours'
     layers. rng = (k0, k1, i0, i1): the block's cells or nodes (Setup.cells, Setup.nodes);
     nodes: node arrays, whose edge nodes both blocks hold (the layers sent are the G beyond
-    it). neighbours = (left, right, bottom, top): a rank, or None for the domain's side."""
+    it). neighbours = (left, right, bottom, top): a rank, or None for the domain's side; G: the
+    ghost layers (mmpc.geometry.ghosts)."""
     if cart is None or not arrays:
         return
     from mpi4py import MPI

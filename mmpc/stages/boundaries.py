@@ -9,7 +9,7 @@ import numpy as np
 from .. import _halo
 from ..scene import Scene, pressure
 from ..parallel.exchange import exchange
-from ..state import G
+from ..geometry import ghosts
 
 SIDES = ("left", "right", "bottom", "top")
 
@@ -83,6 +83,7 @@ class Halos:
     def __init__(self, scene: Scene, domain):
         cell, node = halo_modes(scene)
         self.domain = domain
+        self.G = ghosts(scene)
         self.cell = {f: _phases(v, domain.physical, _halo.CellMode.CELL_SKIP)
                      for f, v in cell.items()}
         self.node = {c: _phases(v, domain.physical, _halo.NodeMode.NODE_SKIP)
@@ -102,23 +103,23 @@ class Halos:
                 arrays.append(getattr(state, f))
                 modes.append(self.cell[f])
         d = self.domain
-        exchange(d.cart, d.neighbours, arrays, cells, "x", False)
+        exchange(d.cart, d.neighbours, arrays, cells, "x", False, self.G)
         for a, (x, y, vals) in zip(arrays, modes):
-            _halo.halo_cells(a, x, vals, *cells, G)
-        exchange(d.cart, d.neighbours, arrays, cells, "y", False)
+            _halo.halo_cells(a, x, vals, *cells, self.G)
+        exchange(d.cart, d.neighbours, arrays, cells, "y", False, self.G)
         for a, (x, y, vals) in zip(arrays, modes):
-            _halo.halo_cells(a, y, vals, *cells, G)
+            _halo.halo_cells(a, y, vals, *cells, self.G)
 
     def fill_nodes(self, ux, uy, nodes):
         """A node velocity's two components around the node ranges (k0, k1, i0, i1)."""
         d = self.domain
         pairs = ((ux, self.node["ux"]), (uy, self.node["uy"]))
-        exchange(d.cart, d.neighbours, [ux, uy], nodes, "x", True)
+        exchange(d.cart, d.neighbours, [ux, uy], nodes, "x", True, self.G)
         for a, (x, y, vals) in pairs:
-            _halo.halo_nodes(a, x, vals, *nodes, G)
-        exchange(d.cart, d.neighbours, [ux, uy], nodes, "y", True)
+            _halo.halo_nodes(a, x, vals, *nodes, self.G)
+        exchange(d.cart, d.neighbours, [ux, uy], nodes, "y", True, self.G)
         for a, (x, y, vals) in pairs:
-            _halo.halo_nodes(a, y, vals, *nodes, G)
+            _halo.halo_nodes(a, y, vals, *nodes, self.G)
 
 
 MATERIAL_FIELDS = ("vf", "rho_m", "e_m")
@@ -141,6 +142,7 @@ def refresh_faces(solver, dt, first, field, axis):
     edge of the block along `axis` (every line, ghost lines included); the domain's own sides
     keep what the sweep made."""
     d, a = solver.domain, getattr(solver.ws, field)
-    ny, nx = solver.state.geom.ny, solver.state.geom.nx
+    g = solver.state.geom
+    ny, nx, G = g.ny, g.nx, g.G
     rng = (0, a.shape[0], G, G + nx + 1) if axis == "x" else (G, G + ny + 1, 0, a.shape[1])
-    exchange(d.cart, d.neighbours, [a], rng, axis, True)
+    exchange(d.cart, d.neighbours, [a], rng, axis, True, G)

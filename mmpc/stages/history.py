@@ -5,7 +5,7 @@ import numpy as np
 
 from .. import _particles, _plagrange
 from ..history import parse
-from ..state import G, cell_pressure
+from ..state import cell_pressure
 
 
 def kernel_codes(entries):
@@ -47,9 +47,9 @@ def update(solver, dt, first):
     """The Lagrangian update of the history variables: particles from their own state, the
     grid copy where a particle material is in grid form; the cell pressure is the one the
     step's PdV work used."""
-    s, g, P, c = solver.state, solver.state.geom, solver.part, solver.setup
+    s, P, c = solver.state, solver.part, solver.setup
     pc = s.p if c.gas else s.p0
     _plagrange.history(c.hist_codes, P.kernel_arrays(), P.n, c.eosp, pc, dt, c.burn)
     if solver.scene.particles.coverage == "band":
         _plagrange.history_grid(c.hist_codes, P.hg, s.vf, s.rho_m, s.e_m, c.eosp, pc, s.pband,
-                                c.is_pmat, dt, c.burn, G, G + g.ny, G, G + g.nx)
+                                c.is_pmat, dt, c.burn, *c.cells)

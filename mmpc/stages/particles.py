@@ -6,7 +6,6 @@ from __future__ import annotations
 import numpy as np
 
 from .. import _particles, _plagrange, _pmerge, _psweep
-from ..state import G
 
 
 def move(solver, dt, first):
@@ -46,15 +45,15 @@ def sweep_grids(state, ws, setup, part):
     common = dict(is_pmat=setup.is_pmat, hmax=setup.hist_max)
     ones_x = np.ones_like(g.xc)  # the y sweep's odiv
     void = setup.void_m
-    return {"x": _particles.SweepGrid(0, False, G, void, edges=g.xn, ocent=g.yc, owid=g.dyc,
+    return {"x": _particles.SweepGrid(0, False, g.G, void, edges=g.xn, ocent=g.yc, owid=g.dyc,
                                       odiv=g.rc, **x, **common),
-            "y": _particles.SweepGrid(1, not g.planar, G, void, edges=g.yn, ocent=g.xc,
+            "y": _particles.SweepGrid(1, not g.planar, g.G, void, edges=g.yn, ocent=g.xc,
                                       owid=g.dxc, odiv=ones_x, **y, **common)}
 
 
 def _sweep(solver, direction, first):
     g, P, c = solver.state.geom, solver.part, solver.setup
-    nfaces = (g.ny + 2 * G + 1) * (g.nx + 2 * G + 1)
+    nfaces = (g.ny + 2 * g.G + 1) * (g.nx + 2 * g.G + 1)
     # a sweep splits each particle at most once at each face of its cell, makes at most
     # FACE_ROOM slabs a face where the flux needs more and one particle a face per material
     # entering on particles (conflict b): room for that (the kernel checks)
@@ -79,7 +78,7 @@ def drop_outside(solver):
     g, P = solver.state.geom, solver.part
     n = P.n
     pk, pi = P.pk[:n], P.pi[:n]
-    out = [pi < G, pi >= G + g.nx, pk < G, pk >= G + g.ny]
+    out = [pi < g.G, pi >= g.G + g.nx, pk < g.G, pk >= g.G + g.ny]
     gone = out[0] | out[1] | out[2] | out[3]
     # in a ghost cell (booked by the face fluxes, pfx / pfy) or deleted into the grid form
     # (conflict a): their volume is 0 now

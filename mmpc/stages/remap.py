@@ -5,7 +5,6 @@ first): first is the step's first sweep. The y sweep is the x kernels on transpo
 from __future__ import annotations
 
 from .. import _multi, _plagrange, _remap
-from ..state import G
 
 
 def advect_cells_x(solver, dt, first):
@@ -46,13 +45,13 @@ def _book(solver, direction):
     k, i = g.interior
     parts = solver.scene.particles.active
     if direction == "x":
-        sides = ((0, -1.0, (slice(None), k, G)), (1, 1.0, (slice(None), k, G + g.nx)))
+        sides = ((0, -1.0, (slice(None), k, g.G)), (1, 1.0, (slice(None), k, g.G + g.nx)))
         fm = ws.fx[1] if solver.setup.per_material else ws.mfx[None]
         if parts:
             fm = fm + ws.pfx
         fe = ws.efx[None]
     else:
-        sides = ((2, -1.0, (slice(None), G, i)), (3, 1.0, (slice(None), G + g.ny, i)))
+        sides = ((2, -1.0, (slice(None), g.G, i)), (3, 1.0, (slice(None), g.G + g.ny, i)))
         fm = ws.fy[1] if solver.setup.per_material else ws.mfy[None]
         if parts:
             fm = fm + ws.pfy

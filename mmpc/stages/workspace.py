@@ -7,7 +7,6 @@ import numpy as np
 
 from .. import _lagrange, _multi, _particles, _remap
 from ..scene import PIC_VOID, IdealGas, Scene, Void
-from ..state import G
 from .history import kernel_codes
 
 
@@ -45,7 +44,7 @@ class Setup:
                                     for m in scene.materials], np.int32)
         self.open_sides = [s for s, b in enumerate(scene.boundaries.sides()) if not b.reflective]
         # index ranges [k0, k1) x [i0, i1) of the cells and nodes this process updates
-        ny, nx = geom.ny, geom.nx
+        ny, nx, G = geom.ny, geom.nx, geom.G
         self.cells = (G, G + ny, G, G + nx)
         self.nodes = (G, G + ny + 1, G, G + nx + 1)
         # the lines a sweep advects (rows for x, columns for y), one ghost line each side
