@@ -756,7 +756,17 @@ def test_a_fault_stops_every_rank_and_the_last_checkpoint_restarts_bit_for_bit(t
      "--set", "t_end=20.0", "--set", "ambient_energy=1e-12"],
     pytest.param(["shell", "--method", "grid", "--set", "nx=44", "--set", "ny=44", "--set",
                   "t_end=0.55"], marks=pytest.mark.slow),
-], ids=["noh-cylindrical", "noh-rz", "toro123", "sedov-near-zero-ambient", "shell-rebound"])
+    # the PPM hard cases (tests/stability/test_hard_cases_ppm.py) on their four ghost layers
+    ["noh", "--set", "geometry=axisymmetric", "--set", "nx=40", "--set", "ny=40", "--set",
+     "remap_order=3"],
+    ["sod", "--set", "problem=toro123", "--set", "t_end=0.15", "--set", "nx=200", "--set",
+     "remap_order=3"],
+    ["blast", "--method", "grid", "--set", "nx=40", "--set", "ny=40", "--set", "size=4.0",
+     "--set", "t_end=20.0", "--set", "ambient_energy=1e-12", "--set", "remap_order=3"],
+    pytest.param(["shell", "--method", "grid", "--set", "nx=44", "--set", "ny=44", "--set",
+                  "t_end=0.55", "--set", "remap_order=3"], marks=pytest.mark.slow),
+], ids=["noh-cylindrical", "noh-rz", "toro123", "sedov-near-zero-ambient", "shell-rebound",
+        "noh-rz-ppm", "toro123-ppm", "sedov-near-zero-ambient-ppm", "shell-rebound-ppm"])
 def test_the_grid_hard_cases_at_two_ranks_end_where_one_process_ends(tmp_path, case):
     # tests/stability checks these (the grid-only hard cases) after every step in one
     # process; at 2 ranks every field of the end (ghosts included) and every total is the
