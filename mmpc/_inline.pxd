@@ -365,8 +365,11 @@ cdef inline double grid_material(double pv, double vpost, double dv, double dm, 
         em[0] += de
         thv += dv
         thm += dm
-    remnant_bounds(bnd, prev, vf, rho_m, e_m, m, r, j)
-    settle(V0, M0, thv, thm, vpost, vm, mm, em, bnd, &rn, &en)
+    if mm[0] > 0.0:
+        remnant_bounds(bnd, prev, vf, rho_m, e_m, m, r, j)
+        settle(V0, M0, thv, thm, vpost, vm, mm, em, bnd, &rn, &en)
+    elif vm[0] < 0.0:  # no mass: what settle() does there (rn = en = 0), without the bounds
+        vm[0] = 0.0
     prev[0, m, r] = vf_old
     prev[1, m, r] = rho_old
     prev[2, m, r] = e_old
