@@ -50,6 +50,7 @@ cdef class ParticleWork:
     # scratch of the particle kernels; see ParticleWork's docstring
     cdef readonly Py_ssize_t threads, cap
     cdef int[::1] start, cursor, order, keys, dest, fstart
+    cdef long[::1] roots
     cdef double[::1] tmp, upx, upy
     cdef double[:, ::1] avail, room, pmf, M, Px, Py
     cdef int[:, ::1] cls, onp

@@ -28,6 +28,16 @@ cdef inline void _mom_start(Mom* M, double x0, double y0) noexcept nogil:
     M.V = 0.0; M.vx = 0.0; M.vy = 0.0
 
 
+cdef inline void _area_add(Mom* M, double x, double y, double wx, double wy) noexcept nogil:
+    """A box's area moments into M (what the box's widths need: _box_area)."""
+    cdef double a = wx * wy, u = x - M.x0, v = y - M.y0
+    M.A += a
+    M.sx += a * u
+    M.sy += a * v
+    M.sxx += a * (u * u + wx * wx / 12.0)
+    M.syy += a * (v * v + wy * wy / 12.0)
+
+
 cdef inline void _mom_add(Mom* M, double x, double y, double wx, double wy,
                           double vol) noexcept nogil:
     cdef double a = wx * wy, u = x - M.x0, v = y - M.y0
@@ -59,13 +69,41 @@ cdef inline Box _mom_box(Mom* M) noexcept nogil:
     return B
 
 
+cdef inline double _box_area(Mom* M) noexcept nogil:
+    """The area of the moments' box (its widths as _mom_box makes them, without its centre:
+    the merge's choices need only this)."""
+    cdef double u = M.sx / M.A, v = M.sy / M.A, vx, vy, bx, by
+    vx = M.sxx / M.A - u * u
+    vy = M.syy / M.A - v * v
+    bx = sqrt(12.0 * vx) if vx > 0.0 else 0.0
+    by = sqrt(12.0 * vy) if vy > 0.0 else 0.0
+    return bx * by
+
+
 cdef inline double _excess(Mom* M) noexcept nogil:
     """How much more area the moments' box has than the pieces, relative to theirs."""
-    cdef Box B
     if M.A <= 0.0:
         return 1e300
-    B = _mom_box(M)
-    return fabs(B.wx * B.wy - M.A) / M.A
+    return fabs(_box_area(M) - M.A) / M.A
+
+
+cdef inline bint _is_box(Mom* M) noexcept nogil:
+    """_excess(M) <= BOX_TOL, most refusals decided without the square roots: where the
+    squared area of the moments' box, 144 vx vy, is off the pieces' squared area by more than
+    4 BOX_TOL of it, the excess is at least 2 BOX_TOL (less rounding, ~1e-15): above BOX_TOL."""
+    cdef double u, v, vx, vy, a2
+    if M.A <= 0.0:
+        return False
+    u = M.sx / M.A
+    v = M.sy / M.A
+    vx = M.sxx / M.A - u * u
+    vy = M.syy / M.A - v * v
+    if not (vx > 0.0 and vy > 0.0):
+        return False  # a width 0: the box has no area, the excess is 1
+    a2 = M.A * M.A
+    if fabs((12.0 * vx) * (12.0 * vy) - a2) > 4.0 * BOX_TOL * a2:
+        return False
+    return _excess(M) <= BOX_TOL
 
 
 cdef inline void _absorb(Py_ssize_t p, Py_ssize_t q, double[::1] vol, double[::1] rho,
@@ -85,18 +123,15 @@ cdef inline void _absorb(Py_ssize_t p, Py_ssize_t q, double[::1] vol, double[::1
     vol[q] = 0.0
 
 
-cdef inline double _pair_cost(Py_ssize_t p, Py_ssize_t q, double[::1] x, double[::1] y,
-                              double[::1] wx, double[::1] wy, double[::1] vol) noexcept nogil:
-    """The area the box of p and q's moments has beyond theirs (what merging them smears)."""
-    cdef Mom M
-    cdef Box B
-    _mom_start(&M, x[p], y[p])
-    _mom_add(&M, x[p], y[p], wx[p], wy[p], vol[p])
-    _mom_add(&M, x[q], y[q], wx[q], wy[q], vol[q])
+cdef inline double _pair_cost(Mom* Mp, Py_ssize_t p, Py_ssize_t q, double[::1] x,
+                              double[::1] y, double[::1] wx, double[::1] wy) noexcept nogil:
+    """The area the box of p and q's moments has beyond theirs (what merging them smears);
+    Mp: p's area moments alone (_mom_start at p, _area_add of p), the same for every q."""
+    cdef Mom M = Mp[0]
+    _area_add(&M, x[q], y[q], wx[q], wy[q])
     if M.A <= 0.0:
         return (x[p] - x[q]) ** 2 + (y[p] - y[q]) ** 2
-    B = _mom_box(&M)
-    return B.wx * B.wy - M.A
+    return _box_area(&M) - M.A
 
 
 cdef inline void _merge_pair(Py_ssize_t p, Py_ssize_t q, double[::1] x, double[::1] y,
@@ -129,11 +164,14 @@ cdef inline Py_ssize_t _least_smear(Py_ssize_t p, Py_ssize_t b0, Py_ssize_t b1, 
     least (_pair_cost), or -1."""
     cdef Py_ssize_t b, s, q = -1
     cdef double cost, best = 1e300
+    cdef Mom Mp
+    _mom_start(&Mp, x[p], y[p])
+    _area_add(&Mp, x[p], y[p], wx[p], wy[p])
     for b in range(b0, b1):
         s = order[b]
         if s == p or vol[s] <= 0.0 or mat[s] != mat[p]:
             continue
-        cost = _pair_cost(p, s, x, y, wx, wy, vol)
+        cost = _pair_cost(&Mp, p, s, x, y, wx, wy)
         if cost < best:
             best = cost
             q = s
@@ -152,14 +190,15 @@ cdef inline long _root(Py_ssize_t p, long[::1] lin, long[::1] pid) noexcept nogi
 cdef Py_ssize_t _join_lineages(int[::1] order, Py_ssize_t b0, Py_ssize_t b1, double[::1] x,
                                double[::1] y, double[::1] wx, double[::1] wy, double[::1] vol,
                                double[::1] rho, double[::1] e, int[::1] mat, long[::1] pid,
-                               long[::1] lin, double[:, ::1] ph,
-                               int[::1] hmax) noexcept nogil:
-    """Merge, step 1: in the cell's particles order[b0:b1], the pieces of one lineage join
-    where together (or two of them) they form a box (BOX_TOL). Returns the number merged away."""
+                               long[::1] lin, double[:, ::1] ph, int[::1] hmax,
+                               long[::1] roots) noexcept nogil:
+    """Merge, step 1: in the cell's particles order[b0:b1], the pieces of one lineage (roots:
+    each particle's, _root; a join keeps it) join where together (or two of them) they form a
+    box (BOX_TOL). Returns the number merged away."""
     cdef Py_ssize_t a, b, p, q, g, surv, merged = 0
     cdef long root
     cdef int again
-    cdef Mom M
+    cdef Mom M, Mp
     cdef Box B
     # 1. pieces of one lineage
     again = 1
@@ -169,7 +208,7 @@ cdef Py_ssize_t _join_lineages(int[::1] order, Py_ssize_t b0, Py_ssize_t b1, dou
             p = order[a]
             if vol[p] <= 0.0:
                 continue
-            root = _root(p, lin, pid)
+            root = roots[p]
             _mom_start(&M, x[p], y[p])
             g = 0
             surv = p
@@ -177,7 +216,7 @@ cdef Py_ssize_t _join_lineages(int[::1] order, Py_ssize_t b0, Py_ssize_t b1, dou
                 q = order[b]
                 if vol[q] <= 0.0 or mat[q] != mat[p]:
                     continue
-                if _root(q, lin, pid) != root:
+                if roots[q] != root:
                     continue
                 _mom_add(&M, x[q], y[q], wx[q], wy[q], vol[q])
                 g += 1
@@ -185,13 +224,13 @@ cdef Py_ssize_t _join_lineages(int[::1] order, Py_ssize_t b0, Py_ssize_t b1, dou
                     surv = q
             if g < 2:
                 continue
-            if _excess(&M) <= BOX_TOL:
+            if _is_box(&M):
                 B = _mom_box(&M)
                 for b in range(b0, b1):
                     q = order[b]
                     if q == surv or vol[q] <= 0.0 or mat[q] != mat[p]:
                         continue
-                    if _root(q, lin, pid) != root:
+                    if roots[q] != root:
                         continue
                     _absorb(surv, q, vol, rho, e, ph, hmax)
                     merged += 1
@@ -201,19 +240,22 @@ cdef Py_ssize_t _join_lineages(int[::1] order, Py_ssize_t b0, Py_ssize_t b1, dou
                 wy[surv] = B.wy
                 again = 1
                 continue
+            _mom_start(&Mp, x[p], y[p])  # p's area moments, until p changes
+            _area_add(&Mp, x[p], y[p], wx[p], wy[p])
             for b in range(a + 1, b1):
                 q = order[b]
                 if vol[q] <= 0.0 or mat[q] != mat[p] or vol[p] <= 0.0:
                     continue
-                if _root(q, lin, pid) != root:
+                if roots[q] != root:
                     continue
-                _mom_start(&M, x[p], y[p])
-                _mom_add(&M, x[p], y[p], wx[p], wy[p], vol[p])
-                _mom_add(&M, x[q], y[q], wx[q], wy[q], vol[q])
-                if _excess(&M) <= BOX_TOL:
+                M = Mp
+                _area_add(&M, x[q], y[q], wx[q], wy[q])
+                if _is_box(&M):
                     _merge_pair(p, q, x, y, wx, wy, vol, rho, e, pid, lin, ph, hmax)
                     merged += 1
                     again = 1
+                    _mom_start(&Mp, x[p], y[p])
+                    _area_add(&Mp, x[p], y[p], wx[p], wy[p])
     return merged
 
 
@@ -267,12 +309,12 @@ cdef Py_ssize_t _small_and_surplus(int[::1] order, Py_ssize_t b0, Py_ssize_t b1,
                                    double[::1] wx, double[::1] wy, double[::1] vol,
                                    double[::1] rho, double[::1] e, int[::1] mat,
                                    long[::1] pid, long[::1] lin, double[:, ::1] ph,
-                                   int[::1] hmax) noexcept nogil:
+                                   int[::1] hmax, int[::1] live) noexcept nogil:
     """Merge, step 2: in the cell (volume cellvol, widths dxc, dyc; order[b0:b1]) a particle
     below vmin of the cell, then (dist > 0) any two closer than dist cell widths both ways,
-    then the smallest of a material above nmax merge with the partner that smears the least.
-    Returns the number merged away."""
-    cdef Py_ssize_t a, b, p, q, s, count, merged = 0
+    then the smallest of a material above nmax merge with the partner that smears the least
+    (live: scratch for a material's particles of the cell). Returns the number merged away."""
+    cdef Py_ssize_t a, b, p, q, s, t, count, merged = 0
     # 2. small particles, close pairs (dist > 0), then the cap per material
     for a in range(b0, b1):
         p = order[a]
@@ -304,24 +346,28 @@ cdef Py_ssize_t _small_and_surplus(int[::1] order, Py_ssize_t b0, Py_ssize_t b1,
                 break
         if count:
             continue
+        # its live particles in the cell's order (what the scans below would meet)
+        count = 0
         for b in range(a, b1):
             if vol[order[b]] > 0.0 and mat[order[b]] == mat[p]:
+                live[count] = order[b]
                 count += 1
         while count > nmax:
-            # the smallest merges with the partner that smears the least
-            s = -1
-            for b in range(b0, b1):
-                q = order[b]
-                if vol[q] > 0.0 and mat[q] == mat[p] and (s < 0 or vol[q] < vol[s]):
-                    s = q
-            q = _least_smear(s, b0, b1, order, mat, x, y, wx, wy, vol)
+            # the smallest (the first of least volume) merges with the partner that smears
+            # the least (the first of least cost)
+            t = 0
+            for b in range(1, count):
+                if vol[live[b]] < vol[live[t]]:
+                    t = b
+            s = live[t]
+            q = _least_smear(s, 0, count, live, mat, x, y, wx, wy, vol)
             if q < 0:
                 break
             _merge_pair(q, s, x, y, wx, wy, vol, rho, e, pid, lin, ph, hmax)
             merged += 1
             count -= 1
-            if vol[p] <= 0.0:  # p itself merged away: the survivor holds its place
-                p = q
+            for b in range(t, count):  # s leaves the list, the others keep their order
+                live[b] = live[b + 1]
     return merged
 
 
@@ -394,11 +440,14 @@ def merge(ParticleArrays P, Py_ssize_t n, ParticleWork W, double[::1] xn, double
     cdef long[::1] pid = P.pid, lin = P.lin
     cdef double[:, ::1] ph = P.h
     W.reserve(P.cap)
-    cdef int[::1] start = W.start, order = W.order
+    cdef int[::1] start = W.start, order = W.order, live = W.keys  # (free in the merge)
+    cdef long[::1] roots = W.roots
     if W.start.shape[0] != nk + 1:
         raise ValueError("merge: the work's cells are not the grid's")
     with nogil:
         bucket_cells(&P.pk[0], &P.pi[0], n, NX, start, order, W.cursor)
+        for c in range(n):  # (a cell's merges change identities only after its step 1)
+            roots[c] = _root(c, lin, pid)
         for c in range(nk):
             b0 = start[c]
             b1 = start[c + 1]
@@ -409,10 +458,11 @@ def merge(ParticleArrays P, Py_ssize_t n, ParticleWork W, double[::1] xn, double
             dxc = xn[i + 1] - xn[i]
             dyc = yn[k + 1] - yn[k]
             merged += _join_lineages(order, b0, b1, x, y, wx, wy, vol, rho, e, mat, pid, lin,
-                                     ph, hmax)
+                                     ph, hmax, roots)
             merged += _join_states(order, b0, b1, xn[i], xn[i + 1], yn[k], yn[k + 1], rz, x, y,
                                    wx, wy, vol, rho, e, mat, ph, hmax, joins)
             merged += _small_and_surplus(order, b0, b1, cvol[k, i], dxc, dyc, dist, vmin, nmax,
-                                         x, y, wx, wy, vol, rho, e, mat, pid, lin, ph, hmax)
+                                         x, y, wx, wy, vol, rho, e, mat, pid, lin, ph, hmax,
+                                         live)
             _fit_boxes(order, b0, b1, dxc, dyc, rz, y, wx, wy, vol)
     return merged
