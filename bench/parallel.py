@@ -47,11 +47,11 @@ from mmpc.stages import boundaries
 from mmpc.parallel import domain
 calls = {"exchange": [], "reductions": 0}
 real = boundaries.exchange
-def exchange(cart, neighbours, arrays, rng, axis, nodes):
+def exchange(cart, neighbours, arrays, rng, axis, nodes, G):
     k0, k1, i0, i1 = rng
     rows = (k1 - k0) if axis == "x" else arrays[0].shape[1]
     calls["exchange"].append([axis, len(arrays), rows])
-    return real(cart, neighbours, arrays, rng, axis, nodes)
+    return real(cart, neighbours, arrays, rng, axis, nodes, G)
 boundaries.exchange = exchange
 for name in ("global_dt", "side_sum", "all"):
     def wrap(f):
@@ -82,7 +82,7 @@ for k in range(2):
     cart.Barrier()
     t = time.perf_counter()
     for _ in range(n):
-        exchange(cart, nb, a, (2, 66, 2, 66), "x", False)
+        exchange(cart, nb, a, (2, 66, 2, 66), "x", False, 2)
     t = time.perf_counter() - t
 if w.rank == 0:
     open(sys.argv[1], "w").write(str(t / n / 2))  # 2 messages an exchange (each way)

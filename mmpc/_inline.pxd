@@ -365,11 +365,12 @@ cdef inline double grid_material(double pv, double vpost, double dv, double dm, 
         em[0] += de
         thv += dv
         thm += dm
-    if mm[0] > 0.0:
+    if mm[0] <= 0.0:  # no mass: what settle() does there (rn = en = 0), without the bounds
+        if vm[0] < 0.0:
+            vm[0] = 0.0
+    else:  # (a NaN mass too: settle() carries it on, for the run's non-finite check)
         remnant_bounds(bnd, prev, vf, rho_m, e_m, m, r, j)
         settle(V0, M0, thv, thm, vpost, vm, mm, em, bnd, &rn, &en)
-    elif vm[0] < 0.0:  # no mass: what settle() does there (rn = en = 0), without the bounds
-        vm[0] = 0.0
     prev[0, m, r] = vf_old
     prev[1, m, r] = rho_old
     prev[2, m, r] = e_old

@@ -118,7 +118,9 @@ cdef class ParticleWork:
     the particle store's capacity (per particle), so no kernel call allocates:
     start, cursor (cells + 1): the particles bucketed by cell (bucket_cells), order (capacity)
     their order; keys, dest, tmp (capacity): the face each new particle of a sweep came from and
-    reorder_new's permutation; roots (capacity): each particle's lineage in the merge; fstart (faces + 1): reorder_new's counts; avail, room, cls, onp, pmf:
+    reorder_new's permutation (keys: the merge's list of a material's particles in a cell);
+    roots (capacity): each particle's lineage in the merge; fstart (faces + 1): reorder_new's
+    counts; avail, room, cls, onp, pmf:
     one row per thread (a block of lines), rows of at least 128 bytes so that two threads never
     write one cache line; base, end, cuts: the blocks' ranges; prev (3, nmat, lines): the
     previous cell's grid-form state on each line (_inline.grid_material); upx, upy (capacity),

@@ -446,7 +446,7 @@ def merge(ParticleArrays P, Py_ssize_t n, ParticleWork W, double[::1] xn, double
         raise ValueError("merge: the work's cells are not the grid's")
     with nogil:
         bucket_cells(&P.pk[0], &P.pi[0], n, NX, start, order, W.cursor)
-        for c in range(n):  # (a cell's merges change identities only after its step 1)
+        for c in range(n):  # (step 1 keeps every root; later steps touch only their cell)
             roots[c] = _root(c, lin, pid)
         for c in range(nk):
             b0 = start[c]

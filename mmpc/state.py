@@ -98,7 +98,14 @@ class State:
         checkpoint piece holds (else the whole grid's)."""
         s = cls(scene, paint=False, geom=geom)
         for k in cls.FIELDS:
-            getattr(s, k)[...] = arrays[k]
+            a = getattr(s, k)
+            if np.shape(arrays[k]) != a.shape:
+                raise SceneError(
+                    f"--restart: the checkpoint's {k} is {'x'.join(map(str, np.shape(arrays[k])))}"
+                    f", this run's {'x'.join(map(str, a.shape))} ({s.geom.G} ghost layers): a "
+                    "PPM run's checkpoint from before PPM kept 4 ghost layers, or another "
+                    "grid's; start the run again")
+            a[...] = arrays[k]
         s.t, s.step = float(arrays["_t"]), int(arrays["_step"])
         s.dt_prev = float(arrays["_dt_prev"])
         s.books = RunBooks(np.array(arrays["_mass_out"], float), np.array(arrays["_ie_out"], float),

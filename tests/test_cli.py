@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-from helpers import ROOT
+from helpers import ROOT, refused_in_one_line
 
 MMPC = [sys.executable, "-m", "mmpc.cli"]
 
@@ -98,6 +98,22 @@ def test_restart_continues_bit_for_bit(tmp_path):
     for k in a:
         assert np.array_equal(a[k], b[k]), k
     assert len(ma["entries"]) == len(mb["entries"])
+
+
+def test_restart_refuses_a_checkpoint_of_other_ghost_layers(tmp_path):
+    # a PPM run keeps 4 ghost layers since PPM runs over MPI; a checkpoint it wrote with 2
+    # (as before) cannot continue: one line naming the field and both shapes, no traceback
+    out = tmp_path / "ppm"
+    r = mmpc("run", "sod", "--set", "remap_order=3", "--max-steps", "3", "--out", str(out),
+             "--quiet")
+    assert r.returncode == 0, r.stderr
+    from mmpc.io import load_checkpoint, save_checkpoint
+    a, meta = load_checkpoint(out / "checkpoint.npz")
+    assert a["rho"].shape == (2 + 8, 200 + 8)  # sod's 200 x 2 cells, four layers a side
+    for k in ("rho", "e", "ux", "uy", "vf", "rho_m", "e_m"):
+        a[k] = a[k][..., 2:-2, 2:-2]  # as two layers a side would hold them
+    save_checkpoint(out / "checkpoint.npz", a, meta)
+    refused_in_one_line(["run", "--restart", str(out)], "ghost layers")
 
 
 def test_restart_with_a_later_t_end(tmp_path):

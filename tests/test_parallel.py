@@ -167,7 +167,7 @@ def test_one_process_refuses_a_layout_of_more_ranks():
     ("sod", []),  # along x: 2 x 1 blocks of 100 x 2, walls at both ends
     ("sod", ["--set", "direction=y", "--set", "nx=2", "--set", "ny=200"]),  # 1 x 2
     ("sod", ["--set", "problem=toro123"]),  # outflow ends: the books of the open sides
-    # PPM: its stencil reads three cells past a face, so three ghost layers a block
+    # PPM: its stencils read three cells and four node masses past a face: four ghost layers
     ("sod", ["--set", "remap_order=3"]),
     ("sod", ["--set", "remap_order=3", "--set", "direction=y", "--set", "nx=2", "--set",
              "ny=200"]),
@@ -208,7 +208,7 @@ def test_the_two_rank_blast_in_rz_is_the_one_process_blast(tmp_path, order):
     (["sod", "--set", "nx=3", "--ranks-x", "2"], "ghost layers"),  # a block 1 cell wide
     (["sod", "--set", "nx=1", "--set", "ny=1"], "one process per cell"),  # 2 ranks, 1 cell
     (["cross"], "particles"),  # MPM: particles do not migrate between ranks yet
-    # PPM keeps four ghost layers: blocks of 3 and 4 cells (enough for two) are refused
+    # PPM keeps four ghost layers: the 7 cells in blocks of 4 and 3 (enough for two) are refused
     (["sod", "--set", "nx=7", "--set", "remap_order=3", "--ranks-x", "2"], "4 ghost layers"),
 ], ids=["not-dividing", "product", "thin", "more-ranks-than-cells", "particles", "ppm-thin"])
 def test_a_parallel_run_that_cannot_be_decomposed_is_refused_by_rank_0(tmp_path, args, word):

@@ -35,7 +35,8 @@ def exchange(cart, neighbours, arrays, rng, axis: str, nodes: bool, G: int):
         shape = (len(arrays), G, arrays[0].shape[1])
     if lo_n is None and hi_n is None:
         return
-    send_hi = slice(a1 - e - G, a1 - e)  # my layers next to my high edge: the high neighbour's low ghosts
+    # my layers next to my high edge: the high neighbour's low ghosts
+    send_hi = slice(a1 - e - G, a1 - e)
     send_lo = slice(a0 + e, a0 + e + G)
     recv_lo, recv_hi = slice(a0 - G, a0), slice(a1, a1 + G)
     null = MPI.PROC_NULL
