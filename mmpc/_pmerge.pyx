@@ -51,59 +51,59 @@ cdef inline void _mom_add(Mom* M, double x, double y, double wx, double wy,
     M.syy += a * (v * v + wy * wy / 12.0)
 
 
+cdef inline void _spreads(Mom* M, double* vx, double* vy) noexcept nogil:
+    """The area-weighted variances of the moments along x and y (about the area's centroid)."""
+    cdef double u = M.sx / M.A, v = M.sy / M.A
+    vx[0] = M.sxx / M.A - u * u
+    vy[0] = M.syy / M.A - v * v
+
+
+cdef inline double _width(double var) noexcept nogil:
+    """A box's width from its variance along that axis (w^2 / 12)."""
+    return sqrt(12.0 * var) if var > 0.0 else 0.0
+
+
 cdef inline Box _mom_box(Mom* M) noexcept nogil:
     """The box of the moments: centred at the volume-weighted centroid (Σ V x is kept, also
     where a box's area is not its volume: a width held to the cell's), with the area-weighted
     second moments about the area's centroid."""
-    cdef double u = M.sx / M.A, v = M.sy / M.A, vx, vy
+    cdef double vx = 0.0, vy = 0.0  # (set by _spreads)
     cdef Box B
-    vx = M.sxx / M.A - u * u
-    vy = M.syy / M.A - v * v
+    _spreads(M, &vx, &vy)
     if M.V > 0.0:
-        u = M.vx / M.V
-        v = M.vy / M.V
-    B.cx = M.x0 + u
-    B.cy = M.y0 + v
-    B.wx = sqrt(12.0 * vx) if vx > 0.0 else 0.0
-    B.wy = sqrt(12.0 * vy) if vy > 0.0 else 0.0
+        B.cx = M.x0 + M.vx / M.V
+        B.cy = M.y0 + M.vy / M.V
+    else:
+        B.cx = M.x0 + M.sx / M.A
+        B.cy = M.y0 + M.sy / M.A
+    B.wx = _width(vx)
+    B.wy = _width(vy)
     return B
 
 
 cdef inline double _box_area(Mom* M) noexcept nogil:
     """The area of the moments' box (its widths as _mom_box makes them, without its centre:
     the merge's choices need only this)."""
-    cdef double u = M.sx / M.A, v = M.sy / M.A, vx, vy, bx, by
-    vx = M.sxx / M.A - u * u
-    vy = M.syy / M.A - v * v
-    bx = sqrt(12.0 * vx) if vx > 0.0 else 0.0
-    by = sqrt(12.0 * vy) if vy > 0.0 else 0.0
-    return bx * by
-
-
-cdef inline double _excess(Mom* M) noexcept nogil:
-    """How much more area the moments' box has than the pieces, relative to theirs."""
-    if M.A <= 0.0:
-        return 1e300
-    return fabs(_box_area(M) - M.A) / M.A
+    cdef double vx = 0.0, vy = 0.0  # (set by _spreads)
+    _spreads(M, &vx, &vy)
+    return _width(vx) * _width(vy)
 
 
 cdef inline bint _is_box(Mom* M) noexcept nogil:
-    """_excess(M) <= BOX_TOL, most refusals decided without the square roots: where the
-    squared area of the moments' box, 144 vx vy, is off the pieces' squared area by more than
-    4 BOX_TOL of it, the excess is at least 2 BOX_TOL (less rounding, ~1e-15): above BOX_TOL."""
-    cdef double u, v, vx, vy, a2
+    """Whether the moments' box has the pieces' area to BOX_TOL (relative), most refusals
+    decided without the square roots: where its squared area, 144 vx vy, is off the pieces'
+    squared area by more than 4 BOX_TOL of it, the excess is at least 2 BOX_TOL (less rounding,
+    ~1e-15). No area, or a width 0 (the box has no area: the excess is 1): not a box."""
+    cdef double vx = 0.0, vy = 0.0, a2  # (vx, vy set by _spreads)
     if M.A <= 0.0:
         return False
-    u = M.sx / M.A
-    v = M.sy / M.A
-    vx = M.sxx / M.A - u * u
-    vy = M.syy / M.A - v * v
+    _spreads(M, &vx, &vy)
     if not (vx > 0.0 and vy > 0.0):
-        return False  # a width 0: the box has no area, the excess is 1
+        return False
     a2 = M.A * M.A
     if fabs((12.0 * vx) * (12.0 * vy) - a2) > 4.0 * BOX_TOL * a2:
         return False
-    return _excess(M) <= BOX_TOL
+    return fabs(_width(vx) * _width(vy) - M.A) / M.A <= BOX_TOL
 
 
 cdef inline void _absorb(Py_ssize_t p, Py_ssize_t q, double[::1] vol, double[::1] rho,

@@ -108,9 +108,10 @@ def test_restart_refuses_a_checkpoint_of_other_ghost_layers(tmp_path):
              "--quiet")
     assert r.returncode == 0, r.stderr
     from mmpc.io import load_checkpoint, save_checkpoint
+    from mmpc.state import State
     a, meta = load_checkpoint(out / "checkpoint.npz")
     assert a["rho"].shape == (2 + 8, 200 + 8)  # sod's 200 x 2 cells, four layers a side
-    for k in ("rho", "e", "ux", "uy", "vf", "rho_m", "e_m"):
+    for k in State.FIELDS:
         a[k] = a[k][..., 2:-2, 2:-2]  # as two layers a side would hold them
     save_checkpoint(out / "checkpoint.npz", a, meta)
     refused_in_one_line(["run", "--restart", str(out)], "ghost layers")
