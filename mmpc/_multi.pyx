@@ -30,10 +30,7 @@ cdef class Materials:
     e_m (nmat, lines, cells) and the cell totals rho, e (lines, cells) kept consistent with
     them. Materials.of(state): the state's; transposed(): the same arrays with the cells' two
     axes swapped (the y sweep's lines are the columns). `arrays` keeps what was given, by
-    name."""
-    cdef readonly dict arrays
-    cdef double[:, :, :] vf, rho_m, e_m
-    cdef double[:, :] rho, e
+    name. (Its members: _multi.pxd.)"""
 
     def __init__(self, vf, rho_m, e_m, rho, e):
         self.arrays = dict(vf=vf, rho_m=rho_m, e_m=e_m, rho=rho, e=e)
@@ -70,10 +67,8 @@ cdef class SweepFaces:
     are the transposed views): own (lines, cells+1) the step's face volume fluxes along the
     sweep, other (lines+1, cells) those across (the first sweep's pre-sweep volume,
     _inline.swept_volume); out: fv, fm, fe (nmat, lines, cells+1) each material's volume, mass
-    and energy flux, mf, ef (lines, cells+1) their sums. `arrays` keeps what was given."""
-    cdef readonly dict arrays
-    cdef double[:, :] own, other, mf, ef
-    cdef double[:, :, :] fv, fm, fe
+    and energy flux, mf, ef (lines, cells+1) their sums. `arrays` keeps what was given. (Its
+    members: _multi.pxd.)"""
 
     def __init__(self, own, other, mf, ef, fv, fm, fe):
         self.arrays = dict(own=own, other=other, mf=mf, ef=ef, fv=fv, fm=fm, fe=fe)

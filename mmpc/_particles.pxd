@@ -9,6 +9,15 @@ cpdef enum Method:
     PIC = 1
 
 
+from mmpc._multi cimport Materials, SweepFaces
+
+
+cdef inline double no_value() noexcept nogil:
+    """A max-combined history variable's "no value yet", below any value one takes
+    (_particles.NO_VALUE)."""
+    return -1e300
+
+
 cdef class ParticleArrays:
     # mmpc.particles.ParticleStore's arrays (capacity cap; particles 0..n-1 live in them)
     cdef readonly Py_ssize_t cap, nh
@@ -44,12 +53,17 @@ cdef class SweepGrid:
     # the history's grid copy
     cdef double[:, :, :, :] hg, hf, hp
     cdef int[::1] hmax
+    # the same cell and face arrays as the grid sweep takes them (_multi.advect_mm's lines, for
+    # the lines without particle material: _psweep.grid_lines)
+    cdef readonly Materials mats
+    cdef readonly SweepFaces faces
 
 
 cdef class ParticleWork:
     # scratch of the particle kernels; see ParticleWork's docstring
     cdef readonly Py_ssize_t threads, cap
     cdef int[::1] start, cursor, order, keys, dest, fstart
+    cdef readonly int[::1] glines  # (read by tests/test_particles.py)
     cdef long[::1] roots
     cdef double[::1] tmp, upx, upy
     cdef double[:, ::1] avail, room, pmf, M, Px, Py

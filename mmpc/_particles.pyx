@@ -13,8 +13,8 @@ import numpy as np
 
 
 # "no value yet" of a max-combined history variable, below any value one takes (the combine by
-# max starts from it; mmpc.solver and mmpc.particles use it too)
-NO_VALUE = -1e300
+# max starts from it; mmpc.solver and mmpc.particles use it too): _particles.pxd, no_value()
+NO_VALUE = no_value()
 
 
 cdef class ParticleArrays:
@@ -111,6 +111,9 @@ cdef class SweepGrid:
         self.pV = a["pV"]; self.pM = a["pM"]; self.pE = a["pE"]
         self.gone = a["gone"]; self.ratio = a["ratio"]
         self.hg = a["hg"]; self.hf = a["hf"]; self.hp = a["hp"]; self.hmax = a["hmax"]
+        self.mats = Materials(a["vf"], a["rho_m"], a["e_m"], a["rho"], a["e"])
+        self.faces = SweepFaces(a["own"], a["other"], a["mf"], a["ef"], a["fv"], a["fm"],
+                                a["fe"])
 
 
 cdef class ParticleWork:
@@ -123,7 +126,8 @@ cdef class ParticleWork:
     counts; avail, room, cls, onp, pmf:
     one row per thread (a block of lines), rows of at least 128 bytes so that two threads never
     write one cache line; base, end, cuts: the blocks' ranges; prev (3, nmat, lines): the
-    previous cell's grid-form state on each line (_inline.grid_material); upx, upy (capacity),
+    previous cell's grid-form state on each line (_inline.grid_material); glines (lines): the
+    particle sweep's lines that go by the grid sweep (_psweep.grid_lines); upx, upy (capacity),
     M, Px, Py (cells): _plagrange.move's velocities and momentum sums."""
 
     def __init__(self, int threads, int nmat, shape):
@@ -141,6 +145,7 @@ cdef class ParticleWork:
         self.end = np.zeros(threads, np.intp)
         self.cuts = np.zeros(threads + 1, np.intp)
         self.prev = np.zeros((3, nmat, max(NY, NX)))
+        self.glines = np.zeros(max(NY, NX), np.int32)
         self.M = np.zeros((NY, NX))
         self.Px = np.zeros((NY, NX))
         self.Py = np.zeros((NY, NX))

@@ -17,17 +17,18 @@ from cython.parallel cimport prange
 
 from mmpc._inline cimport (CellSums, add_material, cap_to, cell_walk, clamp, conc_class,
                             conc_fill, conc_fill_class, cut, grid_material, material_flux,
-                            other_face, room_left, swept_volume,
-                            sweep_cell, walk)
+                            other_face, room_left, swept_volume, sweep_cell, walk)
 from mmpc._particles cimport (MPM, PIC, ParticleArrays, ParticleWork, SweepGrid,
                                bucket_cells)
 from mmpc._parts cimport Parts, move_block, parts_view, reorder_new
+from mmpc._pgrid cimport grid_history, no_pmat
 from mmpc._transfer cimport cross_fill, from_grid, take_nearest, unfilled
+from mmpc._multi cimport _mm_lines
 
-from mmpc._particles import NO_VALUE
+from mmpc._particles cimport no_value
 
 # the history's "no value yet" (_particles.NO_VALUE)
-cdef double NONE = NO_VALUE
+cdef double NONE = no_value()
 
 # a rough weight of a particle's work in a sweep against a cell's, for dividing the lines among
 # threads (not tuned: it only balances the threads, the result does not depend on it)
@@ -43,6 +44,18 @@ cdef double PIC_GRID_MIN = 1e-6
 # under PIC a cell whose materials hold less than this share of it is void but for them (they
 # keep their volume rather than being stretched over the cell; _cells)
 cdef double PIC_EMPTY = 1e-9
+# the lines without particle material go by the grid sweep (grid_lines); switched off only to
+# show that this changes nothing (tests/test_particles.py, bench/particles.py)
+cdef bint GRID_LINES = True
+
+
+def grid_lines_on(bint on):
+    """Let the lines without particle material go by the grid sweep (the default) or not;
+    returns the previous setting. Either gives the same run, bit for bit."""
+    global GRID_LINES
+    old = GRID_LINES
+    GRID_LINES = on
+    return old
 
 
 def particle_sweep(SweepGrid grid, ParticleArrays parts, ParticleWork work, Py_ssize_t n,
@@ -114,16 +127,20 @@ def particle_sweep(SweepGrid grid, ParticleArrays parts, ParticleWork work, Py_s
     cdef Py_ssize_t* base = &work.base[0]
     cdef Py_ssize_t* end = &work.end[0]
     cdef Py_ssize_t* cuts = &work.cuts[0]
+    cdef int[::1] glines = work.glines
     with nogil:
         bucket_cells(P.pb, P.pa, n, NC, work.start, work.order, work.cursor)
-        # which cells hold particles of which material (start of the sweep)
+        grid_lines(grid, work, method, r0, r1)
+        # which cells hold particles of which material (start of the sweep); like the sums
+        # below, a scratch array read only on the lines the particle sweep walks itself
         outer = NL if along else NC
         inner = NC if along else NL
         for a in range(outer):
             for b in range(inner):
                 if along:
-                    has_p[a, b] = 0
-                else:
+                    if not glines[a]:
+                        has_p[a, b] = 0
+                elif not glines[b]:
                     has_p[b, a] = 0
         for p in range(n):
             has_p[P.pb[p], P.pa[p]] |= (1 << P.mat[p])
@@ -136,11 +153,13 @@ def particle_sweep(SweepGrid grid, ParticleArrays parts, ParticleWork work, Py_s
             base[blk + 1] = (base[blk] + 2 * (work.start[b * NC] - work.start[a * NC])
                              + (FACE_ROOM + nm) * (b - a) * (NC + 1))
         if nb == 1:
-            end[0] = _faces(P, grid, work, 0, first, order, method, r0, r1, n, next_id, along)
+            end[0] = _block_faces(P, grid, work, 0, first, order, method, r0, r1, n, next_id,
+                                  along)
         else:
             for blk in prange(nb, num_threads=nb, schedule="static"):
-                end[blk] = _faces(P, grid, work, blk, first, order, method, cuts[blk],
-                                  cuts[blk + 1], base[blk], next_id + base[blk] - n, along)
+                end[blk] = _block_faces(P, grid, work, blk, first, order, method, cuts[blk],
+                                        cuts[blk + 1], base[blk], next_id + base[blk] - n,
+                                        along)
         nn = n
         for blk in range(nb):
             move_block(P, base[blk], nn, end[blk] - base[blk])
@@ -155,6 +174,8 @@ def particle_sweep(SweepGrid grid, ParticleArrays parts, ParticleWork work, Py_s
             for a in range(outer):
                 for b in range(inner):
                     walk(along, 0, a, b, &r, &j)
+                    if glines[r]:
+                        continue
                     pV[m, r, j] = 0.0
                     pM[m, r, j] = 0.0
                     pE[m, r, j] = 0.0
@@ -177,11 +198,11 @@ def particle_sweep(SweepGrid grid, ParticleArrays parts, ParticleWork work, Py_s
         # cell update (line-parallel only along rows: across lines, the y sweep, two threads
         # took as long as one for it, measured; its faces do gain)
         if nb == 1 or not along:
-            _cells(grid, work.prev, first, method, r0, r1, along)
+            _block_cells(grid, work, first, method, r0, r1, along)
         else:
             for blk in prange(nb, num_threads=nb, schedule="static"):
-                _cells(grid, work.prev, first, method, cut(r0, r1, blk, nb),
-                       cut(r0, r1, blk + 1, nb), along)
+                _block_cells(grid, work, first, method, cut(r0, r1, blk, nb),
+                             cut(r0, r1, blk + 1, nb), along)
         # `follow`: each particle's volume (and density) follow its cell's material volume -- a
         # round-off correction under MPM; under PIC with gas dynamics the paper's relaxation of
         # the particles to their cell. Under PIC in pure advection the particles keep theirs: a
@@ -221,6 +242,76 @@ cdef void balanced_cuts(int[::1] start, Py_ssize_t NC, Py_ssize_t r0, Py_ssize_t
         cuts[blk] = cuts[blk - 1]
         blk += 1
     cuts[nb] = r1
+
+
+cdef void grid_lines(SweepGrid g, ParticleWork W, int method, Py_ssize_t r0,
+                     Py_ssize_t r1) noexcept nogil:
+    """W.glines[r] = 1 for the lines [r0, r1) that hold no particle and no particle material in
+    grid form at the start of the sweep, under MPM: there nothing of the particle sweep's own
+    happens (no particle to split, none made from grid-form inflow, no history to carry, the
+    cells' particle sums zero), and the grid sweep (_multi._mm_lines) makes the same fluxes and
+    cells bit for bit (docs/decisions.md, "Lines without particle material go by the grid
+    sweep"). Under PIC a cell without particles still has PIC's own rules (its void, the
+    massless remnant), so its lines stay here; so do the lines outside [r0, r1). W.start: the
+    particles bucketed by cell."""
+    cdef double[:, :, :] vf = g.vf
+    cdef int[::1] is_pmat = g.is_pmat, start = W.start
+    cdef Py_ssize_t nm = vf.shape[0], NC = vf.shape[2], r, j
+    cdef int ok
+    for r in range(vf.shape[1]):
+        W.glines[r] = 0
+    for r in range(r0, r1):
+        ok = GRID_LINES and method == MPM and start[(r + 1) * NC] == start[r * NC]
+        j = 0
+        while ok and j < NC:
+            ok = no_pmat(vf, is_pmat, nm, r, j)
+            j += 1
+        W.glines[r] = ok
+
+
+cdef Py_ssize_t _block_faces(Parts P, SweepGrid g, ParticleWork W, Py_ssize_t row, bint first,
+                             int order, int method, Py_ssize_t r0, Py_ssize_t r1,
+                             Py_ssize_t nn, long nid, bint along) noexcept nogil:
+    """The faces of one block of lines [r0, r1) (_faces; row: its row of W's per-thread work):
+    each run of lines that go by the grid sweep (W.glines) through _mm_lines, faces and cells
+    at once (its particle face fluxes pfm zero), the others through _faces. Returns the index
+    after the last particle made (their ids go from nid on, in that order)."""
+    cdef double[:, :, :] pfm = g.pfm
+    cdef Py_ssize_t r = r0, s, m, r2, j, NF = pfm.shape[2], made
+    cdef int kind
+    while r < r1:
+        s = r
+        kind = W.glines[r]
+        while r < r1 and W.glines[r] == kind:
+            r += 1
+        if kind:
+            # (order 3: the particle sweep's grid materials take order 2's fluxes, _faces)
+            _mm_lines(first, order if order < 3 else 2, g.mats, g.vol, g.faces,
+                      &W.avail[row, 0], &W.room[row, 0], &W.cls[row, 0], s, r, W.prev)
+            for m in range(pfm.shape[0]):
+                for r2 in range(s, r):
+                    for j in range(NF):
+                        pfm[m, r2, j] = 0.0
+        else:
+            made = _faces(P, g, W, row, first, order, method, s, r, nn, nid, along)
+            nid += made - nn
+            nn = made
+    return nn
+
+
+cdef void _block_cells(SweepGrid g, ParticleWork W, bint first, int method, Py_ssize_t r0,
+                       Py_ssize_t r1, bint along) noexcept nogil:
+    """The cell update of the lines [r0, r1) that do not go by the grid sweep (_cells; those
+    that do were updated with their faces, _block_faces)."""
+    cdef Py_ssize_t r = r0, s
+    cdef int kind
+    while r < r1:
+        s = r
+        kind = W.glines[r]
+        while r < r1 and W.glines[r] == kind:
+            r += 1
+        if not kind:
+            _cells(g, W.prev, first, method, s, r, along)
 
 
 cdef Py_ssize_t _faces(Parts P, SweepGrid g, ParticleWork W, Py_ssize_t row, bint first,
@@ -430,9 +521,9 @@ cdef void _cells(SweepGrid g, double[:, :, ::1] prev, bint first, int method, Py
                     if pV[m, r, j] > 0.0:
                         gone[m, r, j] = 1  # (0 from the sums above)
                     if is_pmat[m] and ng <= j < NC - ng and mmm > 0.0:
-                        _grid_history(hg, hf, hp, hmax, nh, m, r, j, M0, mmm,
-                                      fm[m, r, j] > 0.0, fm[m, r, j + 1] < 0.0,
-                                      pV[m, r, j] > 0.0)
+                        grid_history(hg, hf, hp, hmax, nh, m, r, j, M0, mmm,
+                                     fm[m, r, j] > 0.0, fm[m, r, j + 1] < 0.0,
+                                     pV[m, r, j] > 0.0)
                     vgrid += vmm
                 add_material(&tot, vmm, mmm, emm)
             if method == PIC and vpart > 0.0:
@@ -482,32 +573,3 @@ cdef void _cells(SweepGrid g, double[:, :, ::1] prev, bint first, int method, Py
                     rho_m[m, r, j] *= tot.v / vpost
             rho[r, j] = tot.m / vpost
             e[r, j] = tot.e / tot.m if tot.m > 0.0 else 0.0
-
-
-
-
-cdef inline void _grid_history(double[:, :, :, :] hg, double[:, :, :, :] hf,
-                               double[:, :, :, :] hp, int[::1] hmax, Py_ssize_t nh,
-                               Py_ssize_t m, Py_ssize_t r, Py_ssize_t j, double M0, double M1,
-                               bint in_left, bint in_right, bint deleted) noexcept nogil:
-    """The grid copy of material m's history in cell (r, j) after the sweep: mass-weighted
-    (the old content M0, the face fluxes, the particles deleted into it; new mass M1) or the
-    max over what the cell kept and what came in."""
-    cdef Py_ssize_t v
-    cdef double val
-    for v in range(nh):
-        if hmax[v]:
-            val = hg[v, m, r, j] if M0 > 0.0 else NONE
-            if in_left and hf[v, m, r, j] > val:
-                val = hf[v, m, r, j]
-            if in_right and hf[v, m, r, j + 1] > val:
-                val = hf[v, m, r, j + 1]
-            if deleted and hp[v, m, r, j] > val:
-                val = hp[v, m, r, j]
-            if val > NONE:
-                hg[v, m, r, j] = val
-        else:
-            val = hg[v, m, r, j] * M0 + hf[v, m, r, j] - hf[v, m, r, j + 1]
-            if deleted:
-                val += hp[v, m, r, j]
-            hg[v, m, r, j] = val / M1

@@ -93,6 +93,35 @@ def test_the_walk_does_not_change_the_result(monkeypatch, method):
         assert np.array_equal(a, b)  # bit for bit: same arithmetic in the same order
 
 
+@pytest.mark.parametrize("params", [
+    dict(nx=50, ny=50, t_end=2.0, ppc=4, cfl=0.25),   # edges inside cells, new particles
+    dict(nx=50, ny=50, t_end=2.0, remap_order=3),      # PPM: order 2 for the grid materials
+    dict(nx=50, ny=50, t_end=2.0, coverage="band"),    # the band: grid-form cross outside it
+])
+def test_lines_without_particle_material_go_by_the_grid_sweep_bit_for_bit(params):
+    """A line of the particle sweep with no particle and no particle material in grid form
+    goes by the grid sweep (_psweep.grid_lines, _multi._mm_lines): the same fluxes and cells
+    as the particle sweep's own faces and cells make there, so the run is the same bit for bit
+    (docs/decisions.md, "Lines without particle material go by the grid sweep")."""
+    params = dict(params)
+    coverage = params.pop("coverage", None)
+    lines = []
+    on = run_case("cross", method="mpm", coverage=coverage,
+                  on_step=lambda h: lines.append(int(np.asarray(h.ws.pwork.glines).sum())),
+                  **params)
+    old = _psweep.grid_lines_on(False)
+    try:
+        off = run_case("cross", method="mpm", coverage=coverage, **params)
+    finally:
+        _psweep.grid_lines_on(old)
+    # most of the cross's lines hold none of it (else this run would show nothing)
+    assert min(lines) > 0.5 * params["nx"]
+    for a, b in zip(final(on), final(off)):
+        assert a.shape == b.shape
+        assert np.array_equal(a, b)  # bit for bit: the same arithmetic in the same order
+    assert on.summary["materials"] == off.summary["materials"]  # every material's mass
+
+
 def flipped_remap(kernel):
     """A single-material remap kernel with every array of two axes, the Direction's cell volumes
     too, in the other memory order (the x sweep then walks across its lines, the y sweep line by
