@@ -1,19 +1,7 @@
-# The particle sweep's grid side (cimported by _psweep.pyx): whether a cell holds particle
-# material in grid form (for the lines that go by the grid sweep, docs/decisions.md, "Lines
-# without particle material go by the grid sweep"), and the history's grid copy in a cell where
-# a particle material is in grid form.
+# The particle sweep's history in grid form (cimported by _psweep.pyx): the grid copy of a
+# particle material's history variables in a cell where the material is in grid form.
 
 from mmpc._particles cimport no_value
-
-
-cdef inline bint no_pmat(double[:, :, :] vf, int[::1] is_pmat, Py_ssize_t nm, Py_ssize_t r,
-                        Py_ssize_t c) noexcept nogil:
-    """Cell c of line r holds no particle material in grid form (fraction 0)."""
-    cdef Py_ssize_t m
-    for m in range(nm):
-        if is_pmat[m] and vf[m, r, c] != 0.0:
-            return False
-    return True
 
 
 cdef inline void grid_history(double[:, :, :, :] hg, double[:, :, :, :] hf,

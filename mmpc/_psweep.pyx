@@ -21,7 +21,7 @@ from mmpc._inline cimport (CellSums, add_material, cap_to, cell_walk, clamp, con
 from mmpc._particles cimport (MPM, PIC, ParticleArrays, ParticleWork, SweepGrid,
                                bucket_cells)
 from mmpc._parts cimport Parts, move_block, parts_view, reorder_new
-from mmpc._pgrid cimport grid_history, no_pmat
+from mmpc._pgrid cimport grid_history
 from mmpc._transfer cimport cross_fill, from_grid, take_nearest, unfilled
 from mmpc._multi cimport _mm_lines
 
@@ -130,7 +130,7 @@ def particle_sweep(SweepGrid grid, ParticleArrays parts, ParticleWork work, Py_s
     cdef int[::1] glines = work.glines
     with nogil:
         bucket_cells(P.pb, P.pa, n, NC, work.start, work.order, work.cursor)
-        grid_lines(grid, work, method, r0, r1)
+        grid_lines(grid, work, method, r0, r1, along)
         # which cells hold particles of which material (start of the sweep); like the sums
         # below, a scratch array read only on the lines the particle sweep walks itself
         outer = NL if along else NC
@@ -167,21 +167,18 @@ def particle_sweep(SweepGrid grid, ParticleArrays parts, ParticleWork work, Py_s
         if nn > n and (nb > 1 or not along):
             reorder_new(P, n, nn, next_id, NL * (NC + 1), work)
         nid = next_id + (nn - n)
-        # particle sums per cell after the sweep
+        # particle sums per cell after the sweep: pV, pM, pE and gone are zero wherever no
+        # particle is (the sweep clears them at its particles' cells when it is done, below;
+        # they are made zero); the history's start from "no value" on the lines walked here
         outer = NL if along else NC
         inner = NC if along else NL
-        for m in range(nm):
-            for a in range(outer):
-                for b in range(inner):
-                    walk(along, 0, a, b, &r, &j)
-                    if glines[r]:
-                        continue
-                    pV[m, r, j] = 0.0
-                    pM[m, r, j] = 0.0
-                    pE[m, r, j] = 0.0
-                    gone[m, r, j] = 0
-                    for v in range(nh):
-                        hp[v, m, r, j] = NONE if hmax[v] else 0.0
+        for v in range(nh):
+            for m in range(nm):
+                for a in range(outer):
+                    for b in range(inner):
+                        walk(along, 0, a, b, &r, &j)
+                        if not glines[r]:
+                            hp[v, m, r, j] = NONE if hmax[v] else 0.0
         for p in range(nn):
             if P.vol[p] <= 0.0:
                 continue
@@ -214,6 +211,11 @@ def particle_sweep(SweepGrid grid, ParticleArrays parts, ParticleWork work, Py_s
                 P.vol[p] *= scale
                 if scale > 0.0:
                     P.rho[p] /= scale
+        for p in range(nn):  # zero again where they are not
+            pV[P.mat[p], P.pb[p], P.pa[p]] = 0.0
+            pM[P.mat[p], P.pb[p], P.pa[p]] = 0.0
+            pE[P.mat[p], P.pb[p], P.pa[p]] = 0.0
+            gone[P.mat[p], P.pb[p], P.pa[p]] = 0
     return nn, nid
 
 
@@ -244,8 +246,8 @@ cdef void balanced_cuts(int[::1] start, Py_ssize_t NC, Py_ssize_t r0, Py_ssize_t
     cuts[nb] = r1
 
 
-cdef void grid_lines(SweepGrid g, ParticleWork W, int method, Py_ssize_t r0,
-                     Py_ssize_t r1) noexcept nogil:
+cdef void grid_lines(SweepGrid g, ParticleWork W, int method, Py_ssize_t r0, Py_ssize_t r1,
+                     bint along) noexcept nogil:
     """W.glines[r] = 1 for the lines [r0, r1) that hold no particle and no particle material in
     grid form at the start of the sweep, under MPM: there nothing of the particle sweep's own
     happens (no particle to split, none made from grid-form inflow, no history to carry, the
@@ -253,20 +255,31 @@ cdef void grid_lines(SweepGrid g, ParticleWork W, int method, Py_ssize_t r0,
     cells bit for bit (docs/decisions.md, "Lines without particle material go by the grid
     sweep"). Under PIC a cell without particles still has PIC's own rules (its void, the
     massless remnant), so its lines stay here; so do the lines outside [r0, r1). W.start: the
-    particles bucketed by cell."""
+    particles bucketed by cell; the fractions are read in memory order (along: line by line)."""
     cdef double[:, :, :] vf = g.vf
-    cdef int[::1] is_pmat = g.is_pmat, start = W.start
-    cdef Py_ssize_t nm = vf.shape[0], NC = vf.shape[2], r, j
-    cdef int ok
+    cdef int[::1] is_pmat = g.is_pmat, start = W.start, gl = W.glines
+    cdef Py_ssize_t nm = vf.shape[0], NC = vf.shape[2], r, j, m
     for r in range(vf.shape[1]):
-        W.glines[r] = 0
+        gl[r] = 0
+    if not GRID_LINES or method != MPM:
+        return
     for r in range(r0, r1):
-        ok = GRID_LINES and method == MPM and start[(r + 1) * NC] == start[r * NC]
-        j = 0
-        while ok and j < NC:
-            ok = no_pmat(vf, is_pmat, nm, r, j)
-            j += 1
-        W.glines[r] = ok
+        gl[r] = start[(r + 1) * NC] == start[r * NC]
+    for m in range(nm):
+        if not is_pmat[m]:
+            continue
+        if along:
+            for r in range(r0, r1):
+                j = 0
+                while gl[r] and j < NC:
+                    if vf[m, r, j] != 0.0:
+                        gl[r] = 0
+                    j += 1
+        else:
+            for j in range(NC):
+                for r in range(r0, r1):
+                    if vf[m, r, j] != 0.0:
+                        gl[r] = 0
 
 
 cdef Py_ssize_t _block_faces(Parts P, SweepGrid g, ParticleWork W, Py_ssize_t row, bint first,
@@ -288,10 +301,15 @@ cdef Py_ssize_t _block_faces(Parts P, SweepGrid g, ParticleWork W, Py_ssize_t ro
             # (order 3: the particle sweep's grid materials take order 2's fluxes, _faces)
             _mm_lines(first, order if order < 3 else 2, g.mats, g.vol, g.faces,
                       &W.avail[row, 0], &W.room[row, 0], &W.cls[row, 0], s, r, W.prev)
-            for m in range(pfm.shape[0]):
-                for r2 in range(s, r):
+            for m in range(pfm.shape[0]):  # (in memory order)
+                if along:
+                    for r2 in range(s, r):
+                        for j in range(NF):
+                            pfm[m, r2, j] = 0.0
+                else:
                     for j in range(NF):
-                        pfm[m, r2, j] = 0.0
+                        for r2 in range(s, r):
+                            pfm[m, r2, j] = 0.0
         else:
             made = _faces(P, g, W, row, first, order, method, s, r, nn, nid, along)
             nid += made - nn

@@ -43,25 +43,25 @@ def _book(solver, direction):
     """Mass (per material) and internal energy through the open sides in this sweep."""
     s, g, ws, b = solver.state, solver.state.geom, solver.ws, solver.state.books
     k, i = g.interior
+    # the particles' mass flux beside the grid materials' (added on the side's faces only)
     parts = solver.scene.particles.active
     if direction == "x":
         sides = ((0, -1.0, (slice(None), k, g.G)), (1, 1.0, (slice(None), k, g.G + g.nx)))
         fm = ws.fx[1] if solver.setup.per_material else ws.mfx[None]
-        if parts:
-            fm = fm + ws.pfx
+        pf = ws.pfx if parts else None
         fe = ws.efx[None]
     else:
         sides = ((2, -1.0, (slice(None), g.G, i)), (3, 1.0, (slice(None), g.G + g.ny, i)))
         fm = ws.fy[1] if solver.setup.per_material else ws.mfy[None]
-        if parts:
-            fm = fm + ws.pfy
+        pf = ws.pfy if parts else None
         fe = ws.efy[None]
     d, nm = solver.domain, fm.shape[0]
     for side, sign, idx in sides:
         if side not in solver.setup.open_sides:
             continue
         # the whole side's rows, in the grid's order, on every rank (mmpc/parallel)
-        per_mat = sign * d.side_sum(side, fm[idx], 1, nm)
+        side_fm = fm[idx] + pf[idx] if parts else fm[idx]
+        per_mat = sign * d.side_sum(side, side_fm, 1, nm)
         b.mass_out_m[:, side] += per_mat
         b.mass_out[side] += per_mat.sum()
         b.ie_out[side] += sign * d.side_sum(side, fe[idx], None, 1)
