@@ -65,6 +65,7 @@ cdef class ParticleWork:
     cdef int[::1] start, cursor, order, keys, dest, fstart
     cdef readonly int[::1] glines  # (read by tests/test_particles.py)
     cdef long[::1] roots
+    cdef int[::1] gnext, gfirst
     cdef double[::1] tmp, upx, upy
     cdef double[:, ::1] avail, room, pmf, M, Px, Py
     cdef int[:, ::1] cls, onp

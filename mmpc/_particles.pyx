@@ -122,7 +122,8 @@ cdef class ParticleWork:
     start, cursor (cells + 1): the particles bucketed by cell (bucket_cells), order (capacity)
     their order; keys, dest, tmp (capacity): the face each new particle of a sweep came from and
     reorder_new's permutation (keys: the merge's list of a material's particles in a cell);
-    roots (capacity): each particle's lineage in the merge; fstart (faces + 1): reorder_new's
+    roots (capacity): each particle's lineage in the merge, gnext, gfirst (capacity): the next
+    and the first piece of its lineage in its cell (_pmerge._link_lineages); fstart (faces + 1): reorder_new's
     counts; avail, room, cls, onp, pmf:
     one row per thread (a block of lines), rows of at least 128 bytes so that two threads never
     write one cache line; base, end, cuts: the blocks' ranges; prev (3, nmat, lines): the
@@ -159,6 +160,8 @@ cdef class ParticleWork:
         self.order = np.empty(cap, np.int32)
         self.keys = np.empty(cap, np.int32)
         self.roots = np.empty(cap, np.int64)
+        self.gnext = np.empty(cap, np.int32)
+        self.gfirst = np.empty(cap, np.int32)
         self.dest = np.empty(cap, np.int32)
         self.tmp = np.empty(cap)
         self.upx = np.empty(cap)

@@ -187,22 +187,47 @@ cdef inline long _root(Py_ssize_t p, long[::1] lin, long[::1] pid) noexcept nogi
     return lin[p] if lin[p] >= 0 else pid[p]
 
 
+cdef void _link_lineages(int[::1] order, Py_ssize_t b0, Py_ssize_t b1, int[::1] mat,
+                         double[::1] vol, long[::1] roots, int[::1] gnext,
+                         int[::1] gfirst) noexcept nogil:
+    """The live particles of the cell (order[b0:b1]) linked by lineage and material in the
+    cell's order: gfirst[p] the first of p's, gnext[p] the next after p (-1: none)."""
+    cdef Py_ssize_t a, b, p, q
+    for a in range(b0, b1):
+        p = order[a]
+        if vol[p] <= 0.0:
+            continue
+        gnext[p] = -1
+        gfirst[p] = <int>p
+        for b in range(a - 1, b0 - 1, -1):  # the last piece before p
+            q = order[b]
+            if vol[q] > 0.0 and roots[q] == roots[p] and mat[q] == mat[p]:
+                gnext[q] = <int>p
+                gfirst[p] = gfirst[q]
+                break
+
+
 cdef Py_ssize_t _join_lineages(int[::1] order, Py_ssize_t b0, Py_ssize_t b1, double[::1] x,
                                double[::1] y, double[::1] wx, double[::1] wy, double[::1] vol,
                                double[::1] rho, double[::1] e, int[::1] mat, long[::1] pid,
                                long[::1] lin, double[:, ::1] ph, int[::1] hmax,
-                               long[::1] roots) noexcept nogil:
+                               long[::1] roots, int[::1] gnext, int[::1] gfirst) noexcept nogil:
     """Merge, step 1: in the cell's particles order[b0:b1], the pieces of one lineage (roots:
     each particle's, _root; a join keeps it) join where together (or two of them) they form a
-    box (BOX_TOL). Returns the number merged away."""
-    cdef Py_ssize_t a, b, p, q, g, surv, merged = 0
+    box (BOX_TOL). Each lineage's pieces are walked in the cell's order through their links
+    (_link_lineages; a piece merged away is passed over), so a particle meets its lineage's
+    pieces alone, not the whole cell. Returns the number merged away."""
+    cdef Py_ssize_t a, p, q, g, surv, merged = 0
     cdef long root
     cdef int again
     cdef Mom M, Mp
     cdef Box B
+    if b1 - b0 <= 1:
+        return 0
+    _link_lineages(order, b0, b1, mat, vol, roots, gnext, gfirst)
     # 1. pieces of one lineage
     again = 1
-    while again and b1 - b0 > 1:
+    while again:
         again = 0
         for a in range(b0, b1):
             p = order[a]
@@ -212,28 +237,24 @@ cdef Py_ssize_t _join_lineages(int[::1] order, Py_ssize_t b0, Py_ssize_t b1, dou
             _mom_start(&M, x[p], y[p])
             g = 0
             surv = p
-            for b in range(b0, b1):
-                q = order[b]
-                if vol[q] <= 0.0 or mat[q] != mat[p]:
-                    continue
-                if roots[q] != root:
-                    continue
-                _mom_add(&M, x[q], y[q], wx[q], wy[q], vol[q])
-                g += 1
-                if pid[q] == root:
-                    surv = q
+            q = gfirst[p]
+            while q >= 0:
+                if vol[q] > 0.0:
+                    _mom_add(&M, x[q], y[q], wx[q], wy[q], vol[q])
+                    g += 1
+                    if pid[q] == root:
+                        surv = q
+                q = gnext[q]
             if g < 2:
                 continue
             if _is_box(&M):
                 B = _mom_box(&M)
-                for b in range(b0, b1):
-                    q = order[b]
-                    if q == surv or vol[q] <= 0.0 or mat[q] != mat[p]:
-                        continue
-                    if roots[q] != root:
-                        continue
-                    _absorb(surv, q, vol, rho, e, ph, hmax)
-                    merged += 1
+                q = gfirst[p]
+                while q >= 0:
+                    if q != surv and vol[q] > 0.0:
+                        _absorb(surv, q, vol, rho, e, ph, hmax)
+                        merged += 1
+                    q = gnext[q]
                 x[surv] = B.cx
                 y[surv] = B.cy
                 wx[surv] = B.wx
@@ -242,20 +263,18 @@ cdef Py_ssize_t _join_lineages(int[::1] order, Py_ssize_t b0, Py_ssize_t b1, dou
                 continue
             _mom_start(&Mp, x[p], y[p])  # p's area moments, until p changes
             _area_add(&Mp, x[p], y[p], wx[p], wy[p])
-            for b in range(a + 1, b1):
-                q = order[b]
-                if vol[q] <= 0.0 or mat[q] != mat[p] or vol[p] <= 0.0:
-                    continue
-                if roots[q] != root:
-                    continue
-                M = Mp
-                _area_add(&M, x[q], y[q], wx[q], wy[q])
-                if _is_box(&M):
-                    _merge_pair(p, q, x, y, wx, wy, vol, rho, e, pid, lin, ph, hmax)
-                    merged += 1
-                    again = 1
-                    _mom_start(&Mp, x[p], y[p])
-                    _area_add(&Mp, x[p], y[p], wx[p], wy[p])
+            q = gnext[p]
+            while q >= 0:
+                if vol[q] > 0.0 and vol[p] > 0.0:
+                    M = Mp
+                    _area_add(&M, x[q], y[q], wx[q], wy[q])
+                    if _is_box(&M):
+                        _merge_pair(p, q, x, y, wx, wy, vol, rho, e, pid, lin, ph, hmax)
+                        merged += 1
+                        again = 1
+                        _mom_start(&Mp, x[p], y[p])
+                        _area_add(&Mp, x[p], y[p], wx[p], wy[p])
+                q = gnext[q]
     return merged
 
 
@@ -458,7 +477,7 @@ def merge(ParticleArrays P, Py_ssize_t n, ParticleWork W, double[::1] xn, double
             dxc = xn[i + 1] - xn[i]
             dyc = yn[k + 1] - yn[k]
             merged += _join_lineages(order, b0, b1, x, y, wx, wy, vol, rho, e, mat, pid, lin,
-                                     ph, hmax, roots)
+                                     ph, hmax, roots, W.gnext, W.gfirst)
             merged += _join_states(order, b0, b1, xn[i], xn[i + 1], yn[k], yn[k + 1], rz, x, y,
                                    wx, wy, vol, rho, e, mat, ph, hmax, joins)
             merged += _small_and_surplus(order, b0, b1, cvol[k, i], dxc, dyc, dist, vmin, nmax,
