@@ -63,7 +63,7 @@ cdef class ParticleWork:
     # scratch of the particle kernels; see ParticleWork's docstring
     cdef readonly Py_ssize_t threads, cap
     cdef int[::1] start, cursor, order, keys, dest, fstart
-    cdef readonly int[::1] glines  # (read by tests/test_particles.py)
+    cdef readonly int[::1] glines  # (read by tests/test_walk.py)
     cdef long[::1] roots
     cdef int[::1] gnext, gfirst
     cdef double[::1] tmp, upx, upy

@@ -42,6 +42,37 @@ cdef class ParticleArrays:
         self.nh = self.h.shape[0]
 
 
+def keep_where(ParticleArrays A, Py_ssize_t n, const unsigned char[::1] mask):
+    """Keep the particles p < n where mask[p] (ParticleStore.keep): each kept one moves down
+    over those not kept, every field and its history, in order. Returns how many are kept."""
+    cdef Py_ssize_t p, k = 0, v
+    if mask.shape[0] < n:
+        raise ValueError(f"keep_where: a mask of {mask.shape[0]} for {n} particles")
+    with nogil:
+        for p in range(n):
+            if not mask[p]:
+                continue
+            if k != p:
+                A.x[k] = A.x[p]
+                A.y[k] = A.y[p]
+                A.wx[k] = A.wx[p]
+                A.wy[k] = A.wy[p]
+                A.sx[k] = A.sx[p]
+                A.sy[k] = A.sy[p]
+                A.vol[k] = A.vol[p]
+                A.rho[k] = A.rho[p]
+                A.e[k] = A.e[p]
+                A.pk[k] = A.pk[p]
+                A.pi[k] = A.pi[p]
+                A.mat[k] = A.mat[p]
+                A.pid[k] = A.pid[p]
+                A.lin[k] = A.lin[p]
+                for v in range(A.nh):
+                    A.h[v, k] = A.h[v, p]
+            k += 1
+    return k
+
+
 SWEEP_ARRAYS = {
     # name: role (every cell array is indexed [line, cell along the sweep], materials first;
     # face arrays have one more cell along; the y sweep passes the transposed views)
@@ -69,10 +100,13 @@ SWEEP_ARRAYS = {
              "the start of the sweep",
     "pband": "bit m set where material m lives on particles this step (everywhere under "
              "coverage all, the interface band under band)",
-    "pV": "out (nmat, lines, NC): the particles' volume per material and cell after the sweep",
-    "pM": "out: their mass",
-    "pE": "out: their internal energy",
-    "gone": "out: 1 where the particles there are deleted into the grid form (conflict a)",
+    "pV": "work (nmat, lines, NC): the particles' volume per material and cell after the "
+          "sweep; zero where no particle is when the sweep starts and when it returns (it "
+          "clears its particles' cells)",
+    "pM": "work: their mass (as pV)",
+    "pE": "work: their internal energy (as pV)",
+    "gone": "work: 1 where the particles there are deleted into the grid form (conflict a; "
+            "as pV)",
     "ratio": "out: the particles' volume factor of the cell update (their material's final "
              "volume over pV; 0 where gone)",
     "hg": "the history's grid copy (nh, nmat, lines, NC), updated",

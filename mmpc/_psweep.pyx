@@ -3,7 +3,8 @@
 # scheme's volume flux) and classical PIC. particle_sweep runs the faces (_faces: what each
 # face takes, by the primitives of _transfer.pxd) and then the cells (_cells: the particles'
 # sums, the grid materials by the concentration method, the history's grid copy) on blocks of
-# lines, one a thread (balanced_cuts).
+# lines, one a thread (balanced_cuts). Under MPM the lines that hold no particle material go by
+# the grid sweep instead (grid_lines, _multi._mm_lines): the same faces and cells, bit for bit.
 #
 # The sweep works on "lines" (rows for the x sweep; the y sweep's SweepGrid holds every grid
 # array transposed, and the sweep takes the particle arrays with the roles of x/y, wx/wy, sx/sy
@@ -45,7 +46,7 @@ cdef double PIC_GRID_MIN = 1e-6
 # keep their volume rather than being stretched over the cell; _cells)
 cdef double PIC_EMPTY = 1e-9
 # the lines without particle material go by the grid sweep (grid_lines); switched off only to
-# show that this changes nothing (tests/test_particles.py, bench/particles.py)
+# show that this changes nothing (tests/test_walk.py)
 cdef bint GRID_LINES = True
 
 
@@ -458,7 +459,7 @@ cdef Py_ssize_t _faces(Parts P, SweepGrid g, ParticleWork W, Py_ssize_t row, bin
                               &fm[m, r, j], &fe[m, r, j])
                 taken = other_face(fm, m, r, j, sgn)
                 if taken > 0.0:
-                    cap_to(&fm[m, r, j], &fe[m, r, j], rho_m[m, r, D] * vf[m, r, D] * pvD - taken)
+                    cap_to(&fm[m, r, j], &fe[m, r, j], rho_m[m, r, D] * avail[m] - taken)
                 mf[r, j] += fm[m, r, j]
                 ef[r, j] += fe[m, r, j]
                 if is_pmat[m] and fm[m, r, j] != 0.0:

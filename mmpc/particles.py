@@ -96,14 +96,10 @@ class ParticleStore:
         self._kernel = None
 
     def keep(self, mask):
-        """Keep the particles where mask (length n) is true, in order."""
-        k = int(mask.sum())
-        for name in (*FIELDS, *SCRATCH):
-            a = getattr(self, name)
-            a[:k] = a[:self.n][mask]
-        if self.nh:
-            self.h[:, :k] = self.h[:, :self.n][:, mask]
-        self.n = k
+        """Keep the particles where mask (length n) is true, in order (_particles.keep_where:
+        every field of the record and the history)."""
+        mask = np.ascontiguousarray(mask, dtype=bool).view(np.uint8)
+        self.n = _particles.keep_where(self.kernel_arrays(), self.n, mask)
 
     def add(self, h=None, **cols):
         """Append particles (columns of FIELDS but pid, lin); h: their history (nh x count)."""

@@ -88,7 +88,8 @@ def test_the_sweeps_view_is_the_record_along_and_across():
 
 def test_what_copies_moves_or_reorders_particles_writes_every_field():
     # a daughter (spawn), a particle made from grid-form inflow (from_grid), a block moved
-    # down (move_block), the new particles put in line order (reorder_new)
+    # down (move_block), the new particles put in line order (reorder_new), the compaction
+    # (keep_where)
     members = set(view_members(0)) | {"h", "key"}
     for path, head in (("_transfer.pxd", "cdef inline Py_ssize_t spawn"),
                        ("_transfer.pxd", "cdef inline Py_ssize_t from_grid"),
@@ -99,3 +100,7 @@ def test_what_copies_moves_or_reorders_particles_writes_every_field():
         written |= set(re.findall(r"_permute\(P\.(\w+) ", body))
         assert written >= members - ({"key"} if "reorder" in head else set()), \
             (head, members - written)
+    # the store's compaction (ParticleStore.keep) on the kernels' arrays, by the record's names
+    body = block("_particles.pyx", "def keep_where")
+    written = set(re.findall(r"A\.(\w+)\[[^\]]*\] = ", body))
+    assert written == set(RECORD) | {"h"}, set(RECORD) ^ written

@@ -93,33 +93,58 @@ def test_the_walk_does_not_change_the_result(monkeypatch, method):
         assert np.array_equal(a, b)  # bit for bit: same arithmetic in the same order
 
 
-@pytest.mark.parametrize("params", [
-    dict(nx=50, ny=50, t_end=2.0, ppc=4, cfl=0.25),   # edges inside cells, new particles
-    dict(nx=50, ny=50, t_end=2.0, remap_order=3),      # PPM: order 2 for the grid materials
-    dict(nx=50, ny=50, t_end=2.0, coverage="band"),    # the band: grid-form cross outside it
+def blast_hot_on_particles(**params):
+    """The blast in r-z with gas dynamics and a history variable, particles in the hot gas
+    only: the expanding ambient gas (donors drained through both faces) on the grid sweep."""
+    import dataclasses
+    from helpers import prepare
+    case = prepare("blast", "mpm", None, **params)
+    parts = dataclasses.replace(case.scene.particles, materials=("hot",))
+    return dataclasses.replace(case, scene=dataclasses.replace(case.scene, particles=parts))
+
+
+@pytest.mark.parametrize("name, params, threads", [
+    # the cross: pure advection, edges inside cells, new particles (ppc 4, cfl 0.25); PPM
+    # (order 2 for the grid materials); the band (grid-form cross outside it)
+    ("cross", dict(nx=50, ny=50, t_end=2.0, ppc=4, cfl=0.25), "1"),
+    ("cross", dict(nx=50, ny=50, t_end=2.0, remap_order=3), "1"),
+    ("cross", dict(nx=50, ny=50, t_end=2.0, coverage="band"), "3"),
+    ("blast", dict(nx=40, ny=40, t_end=10.0, history="peak_pressure"), "3"),
 ])
-def test_lines_without_particle_material_go_by_the_grid_sweep_bit_for_bit(params):
+def test_lines_without_particle_material_go_by_the_grid_sweep_bit_for_bit(monkeypatch, name,
+                                                                            params, threads):
     """A line of the particle sweep with no particle and no particle material in grid form
     goes by the grid sweep (_psweep.grid_lines, _multi._mm_lines): the same fluxes and cells
     as the particle sweep's own faces and cells make there, so the run is the same bit for bit
-    (docs/decisions.md, "Lines without particle material go by the grid sweep")."""
+    (docs/decisions.md, "Lines without particle material go by the grid sweep"): fields,
+    particles, their history and its grid copy, and the books (what left through the open
+    sides: the particles' face fluxes)."""
+    from helpers import _run
+    monkeypatch.setenv("MMPC_THREADS", threads)  # 3: blocks of lines on threads
     params = dict(params)
     coverage = params.pop("coverage", None)
+
+    def go():
+        if name == "blast":
+            return _run(blast_hot_on_particles(**params), on_step=count)
+        return run_case(name, method="mpm", coverage=coverage, on_step=count, **params)
     lines = []
-    on = run_case("cross", method="mpm", coverage=coverage,
-                  on_step=lambda h: lines.append(int(np.asarray(h.ws.pwork.glines).sum())),
-                  **params)
+    count = lambda h: lines.append(int(np.asarray(h.ws.pwork.glines).sum()))
+    on = go()
     old = _psweep.grid_lines_on(False)
     try:
-        off = run_case("cross", method="mpm", coverage=coverage, **params)
+        off = go()
     finally:
         _psweep.grid_lines_on(old)
-    # most of the cross's lines hold none of it (else this run would show nothing)
-    assert min(lines) > 0.5 * params["nx"]
-    for a, b in zip(final(on), final(off)):
+    # most lines hold no particle material (else this run would show nothing); none without
+    assert min(lines[:len(lines) // 2]) > 0.5 * params["nx"] and max(lines[len(lines) // 2:]) == 0
+    P, Q = on.solver.part, off.solver.part
+    for a, b in zip(final(on) + [P.h[:, :P.n], P.hg], final(off) + [Q.h[:, :Q.n], Q.hg]):
         assert a.shape == b.shape
         assert np.array_equal(a, b)  # bit for bit: the same arithmetic in the same order
-    assert on.summary["materials"] == off.summary["materials"]  # every material's mass
+    for k in ("mass_out", "ie_out", "mass_out_m"):
+        assert np.array_equal(getattr(on.state.books, k), getattr(off.state.books, k)), k
+    assert on.state.books.ke_floor_added == off.state.books.ke_floor_added
 
 
 def flipped_remap(kernel):
