@@ -156,11 +156,11 @@ cdef class ParticleWork:
     start, cursor (cells + 1): the particles bucketed by cell (bucket_cells), order (capacity)
     their order; keys, dest, tmp (capacity): the face each new particle of a sweep came from and
     reorder_new's permutation (keys: the merge's list of a material's particles in a cell);
-    roots (capacity): each particle's lineage in the merge, gnext, gfirst (capacity): the next
-    and the first piece of its lineage in its cell (_pmerge._link_lineages); fstart (faces + 1): reorder_new's
-    counts; avail, room, cls, onp, pmf:
-    one row per thread (a block of lines), rows of at least 128 bytes so that two threads never
-    write one cache line; base, end, cuts: the blocks' ranges; prev (3, nmat, lines): the
+    roots (capacity): each particle's lineage in the merge; gnext, gfirst (capacity): the next
+    and the first piece of its lineage in its cell (_pmerge._link_lineages); fstart (faces +
+    1): reorder_new's counts; avail, room, cls, onp, pmf: one row per thread (a block of
+    lines), rows of at least 128 bytes so that two threads never write one cache line; base,
+    end, cuts: the blocks' ranges; prev (3, nmat, lines): the
     previous cell's grid-form state on each line (_inline.grid_material); glines (lines): the
     particle sweep's lines that go by the grid sweep (_psweep.grid_lines); upx, upy (capacity),
     M, Px, Py (cells): _plagrange.move's velocities and momentum sums."""

@@ -283,6 +283,15 @@ cdef void grid_lines(SweepGrid g, ParticleWork W, int method, Py_ssize_t r0, Py_
                         gl[r] = 0
 
 
+cdef inline Py_ssize_t run_end(int[::1] glines, Py_ssize_t s, Py_ssize_t r1) noexcept nogil:
+    """The end of the run of lines from s (before r1) that all go by the grid sweep, or all do
+    not (glines: grid_lines)."""
+    cdef Py_ssize_t r = s + 1
+    while r < r1 and glines[r] == glines[s]:
+        r += 1
+    return r
+
+
 cdef Py_ssize_t _block_faces(Parts P, SweepGrid g, ParticleWork W, Py_ssize_t row, bint first,
                              int order, int method, Py_ssize_t r0, Py_ssize_t r1,
                              Py_ssize_t nn, long nid, bint along) noexcept nogil:
@@ -292,13 +301,10 @@ cdef Py_ssize_t _block_faces(Parts P, SweepGrid g, ParticleWork W, Py_ssize_t ro
     after the last particle made (their ids go from nid on, in that order)."""
     cdef double[:, :, :] pfm = g.pfm
     cdef Py_ssize_t r = r0, s, m, r2, j, NF = pfm.shape[2], made
-    cdef int kind
     while r < r1:
         s = r
-        kind = W.glines[r]
-        while r < r1 and W.glines[r] == kind:
-            r += 1
-        if kind:
+        r = run_end(W.glines, s, r1)
+        if W.glines[s]:
             # (order 3: the particle sweep's grid materials take order 2's fluxes, _faces)
             _mm_lines(first, order if order < 3 else 2, g.mats, g.vol, g.faces,
                       &W.avail[row, 0], &W.room[row, 0], &W.cls[row, 0], s, r, W.prev)
@@ -323,13 +329,10 @@ cdef void _block_cells(SweepGrid g, ParticleWork W, bint first, int method, Py_s
     """The cell update of the lines [r0, r1) that do not go by the grid sweep (_cells; those
     that do were updated with their faces, _block_faces)."""
     cdef Py_ssize_t r = r0, s
-    cdef int kind
     while r < r1:
         s = r
-        kind = W.glines[r]
-        while r < r1 and W.glines[r] == kind:
-            r += 1
-        if not kind:
+        r = run_end(W.glines, s, r1)
+        if not W.glines[s]:
             _cells(g, W.prev, first, method, s, r, along)
 
 
