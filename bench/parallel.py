@@ -97,10 +97,13 @@ def message_cost(tmp):
     return float(Path(out).read_text())
 
 
-def blast(n, nx, ny, steps, out, wrapper=None):
-    """The run's summary: blast (one material, grid) at nx x ny on n processes."""
+def blast(n, nx, ny, steps, out, wrapper=None, mpm=False):
+    """The run's summary: blast (one material, grid; mpm: two materials on particles, ppc 4) at
+    nx x ny on n processes."""
     cmd = ([sys.executable, wrapper, out + ".count"] if wrapper else [str(BIN / "mmpc")])
-    cmd += ["run", "blast", "--method", "grid", "--set", "materials=1", "--set", f"nx={nx}",
+    kind = (["--method", "mpm", "--set", "ppc=4"] if mpm else
+            ["--method", "grid", "--set", "materials=1"])
+    cmd += ["run", "blast", *kind, "--set", f"nx={nx}",
             "--set", f"ny={ny}", "--max-steps", str(steps), "--out", out, "--quiet",
             "--overwrite"]
     if n > 1:
@@ -145,17 +148,21 @@ def main(argv=None):
     a = ap.parse_args(argv)
     strong = 120 if a.quick else 960
     weak = 60 if a.quick else 480
+    mpm = 60 if a.quick else 480
     runs = [("strong", 1, strong, strong), ("strong", 2, strong, strong),
-            ("weak", 1, weak, weak), ("weak", 2, 2 * weak, weak)]
-    best, comm = {}, {}
+            ("weak", 1, weak, weak), ("weak", 2, 2 * weak, weak),
+            ("mpm", 1, mpm, mpm), ("mpm", 2, mpm, mpm)]
+    best, comm, parts = {}, {}, {}
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(a.repeat):
             for kind, n, nx, ny in runs:
-                s = blast(n, nx, ny, a.steps, f"{tmp}/run")
+                s = blast(n, nx, ny, a.steps, f"{tmp}/run", mpm=kind == "mpm")
                 t = step_time(s)
                 if t < best.get((kind, n), math.inf):
                     best[(kind, n)] = t
                     comm[(kind, n)] = step_time(s, communicates)
+                    parts[(kind, n)] = (s["particles"]["max"],
+                                        step_time(s, lambda nm: nm.startswith("halo_particles")))
             t = max(together(weak, weak, a.steps, tmp))
             best["together"] = min(best.get("together", math.inf), t)
         wrapper = f"{tmp}/count.py"
@@ -171,6 +178,9 @@ def main(argv=None):
     w1, w2 = best[("weak", 1)], best[("weak", 2)]
     table.row(f"weak: {weak}^2 per process", f"{w1:.4f}", f"{w2:.4f}", "", f"{w1 / w2:.0%}",
               f"{comm[('weak', 2)]:.4f}")
+    p1, p2 = best[("mpm", 1)], best[("mpm", 2)]
+    table.row(f"strong, MPM ppc 4 (2 materials): {mpm}^2", f"{p1:.4f}", f"{p2:.4f}",
+              f"{p1 / p2:.2f}", f"{p1 / p2 / 2:.0%}", f"{comm[('mpm', 2)]:.4f}")
     wt = best["together"]
     table.row(f"ceiling: two one-process {weak}^2 runs at once", f"{w1:.4f}", f"{wt:.4f}",
               f"{2 * w1 / wt:.2f}", f"{w1 / wt:.0%}", "")
@@ -205,9 +215,23 @@ def main(argv=None):
             f"process, {strong}^2). The cluster: latency {LATENCY * 1e6:.1f} us, bandwidth "
             f"{BANDWIDTH / 1e9:.1f} GB/s (assumed), blocks square, every block with 4 "
             f"neighbours; a reduction costs a message plus a latency per doubling of the ranks.")
+    # the particles' traffic: before each sweep a block sends the particles of its edge cells
+    # along the sweep to both neighbours (parallel.particles.ghost_copies), every field of the
+    # record and the strain, 8 bytes each
+    from mmpc.particles import FIELDS, SCRATCH
+    nmax, t_parts = parts[("mpm", 2)]
+    per_cell = nmax / mpm ** 2
+    record = 8 * (len(FIELDS) + len(SCRATCH))
+    traffic = ", ".join(f"{P} ranks {4 * per_cell * math.sqrt(CLUSTER_CELLS / P) * record / 1e6:.2f}"
+                        for P in CLUSTER_RANKS)
+    table.note(f"Particles (the MPM blast, 2 ranks): {per_cell:.1f} a cell at most, a particle "
+               f"{record} bytes; the particle halo stages {t_parts * 1e3:.2f} ms a step "
+               f"({t_parts / p2:.1%} of it). On the cluster's square blocks (10^8 cells, as "
+               f"many particles a cell) a step's particle copies are 4 edges x a cell's "
+               f"particles x the block's side: MB a step a rank: {traffic}.")
     _doc.publish(a, "parallel", f"best of {a.repeat}, {a.steps} steps each, 1 and 2 processes "
-                 f"alternated, one thread each; strong {strong}^2, weak {weak}^2 per process",
-                 table)
+                 f"alternated, one thread each; strong {strong}^2, weak {weak}^2 per process, "
+                 f"the MPM blast {mpm}^2", table)
 
 
 if __name__ == "__main__":

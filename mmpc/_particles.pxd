@@ -23,7 +23,7 @@ cdef class ParticleArrays:
     cdef readonly Py_ssize_t cap, nh
     cdef double[::1] x, y, wx, wy, sx, sy, vol, rho, e
     cdef int[::1] pk, pi, mat
-    cdef long[::1] pid, lin
+    cdef long[::1] pid, lin, seq
     cdef double[:, ::1] h           # history (nh, cap)
 
 

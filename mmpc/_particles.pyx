@@ -7,7 +7,8 @@
 # Particles are a struct of arrays: x, y (centre), wx, wy (the widths of the box the particle
 # stands for), sx, sy (the boxes' strain in this step's Lagrangian stage), pk, pi (cell row and
 # column, ghost-layer indices as the grid), mat, vol, rho, e, pid (id), lin (lineage: the
-# original mother's id, or -1 for a particle that is nobody's daughter).
+# original mother's id, or -1 for a particle that is nobody's daughter), seq (its place in the
+# store's order: the id it was made with).
 
 import numpy as np
 
@@ -37,6 +38,7 @@ cdef class ParticleArrays:
         self.mat = store.mat
         self.pid = store.pid
         self.lin = store.lin
+        self.seq = store.seq
         self.h = store.h
         self.cap = self.vol.shape[0]
         self.nh = self.h.shape[0]
@@ -67,6 +69,7 @@ def keep_where(ParticleArrays A, Py_ssize_t n, const unsigned char[::1] mask):
                 A.mat[k] = A.mat[p]
                 A.pid[k] = A.pid[p]
                 A.lin[k] = A.lin[p]
+                A.seq[k] = A.seq[p]
                 for v in range(A.nh):
                     A.h[v, k] = A.h[v, p]
             k += 1

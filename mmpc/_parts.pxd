@@ -21,6 +21,7 @@ cdef struct Parts:
     double* e
     long* pid
     long* lin
+    long* seq
     double* h      # history variables: h[v * hs + p]
     Py_ssize_t nh
     Py_ssize_t hs
@@ -42,6 +43,7 @@ cdef inline Parts parts_view(ParticleArrays A, int axis, bint radial, bint first
         P.pa = &A.pk[0]; P.pb = &A.pi[0]
     P.mat = &A.mat[0]
     P.vol = &A.vol[0]; P.rho = &A.rho[0]; P.e = &A.e[0]; P.pid = &A.pid[0]; P.lin = &A.lin[0]
+    P.seq = &A.seq[0]
     P.nh = A.nh
     P.hs = A.h.shape[1]
     P.h = &A.h[0, 0] if A.nh > 0 else NULL
@@ -86,6 +88,7 @@ cdef inline void move_block(Parts P, Py_ssize_t src, Py_ssize_t dst,
         P.e[dst + q] = P.e[src + q]
         P.pid[dst + q] = P.pid[src + q]
         P.lin[dst + q] = P.lin[src + q]
+        P.seq[dst + q] = P.seq[src + q]
         P.key[dst + q] = P.key[src + q]
         for v in range(P.nh):
             P.h[v * P.hs + dst + q] = P.h[v * P.hs + src + q]
@@ -125,3 +128,4 @@ cdef inline void reorder_new(Parts P, Py_ssize_t n, Py_ssize_t nn, long next_id,
     _permute(P.lin + n, cnt, dest, <long*> tmp)
     for q in range(cnt):
         P.pid[n + q] = next_id + q
+        P.seq[n + q] = next_id + q

@@ -80,6 +80,7 @@ cdef inline Py_ssize_t spawn(Parts P, Py_ssize_t src, Py_ssize_t n, double vol, 
     P.rho[n] = P.rho[src]
     P.e[n] = P.e[src]
     P.pid[n] = next_id[0]
+    P.seq[n] = next_id[0]
     next_id[0] += 1
     P.lin[n] = P.lin[src] if P.lin[src] >= 0 else P.pid[src]
     P.key[n] = P.fkey
@@ -258,6 +259,7 @@ cdef inline Py_ssize_t from_grid(Parts P, Py_ssize_t n, int A, int line, int m, 
     P.rho[n] = fm / fv
     P.e[n] = fe / fm
     P.pid[n] = next_id[0]
+    P.seq[n] = next_id[0]
     next_id[0] += 1
     P.lin[n] = -1
     P.key[n] = P.fkey

@@ -41,6 +41,9 @@ RECORD = {
     "pid": Field(np.int64, True, "pid", "pid", "id"),
     "lin": Field(np.int64, True, "lin", "lin", "lineage: the original mother's id, -1 for a "
                                                "particle that is nobody's daughter"),
+    "seq": Field(np.int64, True, "seq", "seq", "its place in the run's order of particles (the "
+                                               "store's order): the id it was made with, kept "
+                                               "when a merge gives it another's id"),
 }
 # the run state of a particle, as checkpoints hold it
 FIELDS = {name: f.dtype for name, f in RECORD.items() if f.state}
@@ -102,11 +105,12 @@ class ParticleStore:
         self.n = _particles.keep_where(self.kernel_arrays(), self.n, mask)
 
     def add(self, h=None, **cols):
-        """Append particles (columns of FIELDS but pid, lin); h: their history (nh x count)."""
+        """Append particles (columns of FIELDS but pid, lin, seq); h: their history (nh x
+        count)."""
         m = len(cols["x"])
         self.ensure(m)
         for name in FIELDS:
-            if name in ("pid", "lin"):
+            if name in ("pid", "lin", "seq"):
                 continue
             getattr(self, name)[self.n:self.n + m] = cols.get(name, 1.0)
         for name in SCRATCH:
@@ -114,6 +118,7 @@ class ParticleStore:
         if self.nh:
             self.h[:, self.n:self.n + m] = 0.0 if h is None else h
         self.pid[self.n:self.n + m] = np.arange(self.next_id, self.next_id + m)
+        self.seq[self.n:self.n + m] = self.pid[self.n:self.n + m]
         self.lin[self.n:self.n + m] = -1
         self.next_id += m
         self.n += m
@@ -130,6 +135,9 @@ class ParticleStore:
         self.n = 0
         self.ensure(n)
         for name in FIELDS:
+            if name == "seq" and "p_seq" not in arrays:  # a checkpoint written before it
+                self.seq[:n] = np.arange(n)
+                continue
             getattr(self, name)[:n] = arrays[f"p_{name}"]
         if self.nh:
             self.h[:, :n] = arrays["p_h"]

@@ -39,16 +39,18 @@ class Result:
         return to_pyvista(self.solver)
 
 
-def particle_arrays(part, state: State):
+def particle_arrays(part, state: State, origin=None):
     """Point arrays of the particle cloud (docs/method.md, "Particles as boxes"); cell_i,
     cell_j: the 0-based interior indices of the cell holding each particle (a split part on a
-    face cannot be placed by its position)."""
-    G, n = state.geom.G, part.n
+    face cannot be placed by its position), in the whole grid (origin: the first cell of the
+    block whose indices the store's are, (0, 0) for the whole grid's; default the state's)."""
+    g, n = state.geom, part.n
+    G, (k0, i0) = g.G, (g.origin if origin is None else origin)
     arrays = {
         "material": part.mat[:n], "volume": part.vol[:n], "density": part.rho[:n],
         "specific_internal_energy": part.e[:n], "mass": part.rho[:n] * part.vol[:n],
         "id": part.pid[:n], "lineage": part.lin[:n],
-        "cell_i": part.pi[:n] - G, "cell_j": part.pk[:n] - G,
+        "cell_i": part.pi[:n] - G + i0, "cell_j": part.pk[:n] - G + k0,
         "box_width_x": part.wx[:n], "box_width_y": part.wy[:n]}
     for v, hname in enumerate(part.history):  # Lagrangian history (mmpc.history)
         arrays[hname] = part.h[v, :n]
@@ -101,11 +103,12 @@ class Output:
         self.entries = list(entries or [])
         self.domain = domain if domain is not None and not domain.whole else None
 
-    def write(self, state, scene, part=None, mesh=None):
+    def write(self, state, scene, part=None, mesh=None, particles=False):
         """The snapshot of `state`: the whole grid's with one process, this rank's block
-        under N > 1 ranks (collective there)."""
+        under N > 1 ranks (collective there; part: the run's particles on rank 0, gathered,
+        None on the others; particles: the run has them)."""
         if self.domain is not None:
-            return self._write_pieces(state, scene)
+            return self._write_pieces(state, scene, part, particles)
         g = state.geom
         j = len(self.entries)
         name = f"grid_{j:04d}.vts" if mesh is not None else f"grid_{j:04d}.vtr"
@@ -125,15 +128,18 @@ class Output:
         self.entries.append((state.t, name, pname))
         io.write_pvd(self.out / "run.pvd", self.entries)
 
-    def _write_pieces(self, state, scene):
+    def _write_pieces(self, state, scene, part=None, particles=False):
         """Every rank its block's piece (interior cells, and the nodes on its edges, which a
         neighbouring piece shares: VTK's extents overlap by one point), then, once all are
-        written, rank 0 the index and run.pvd (a run killed between the two lists only whole
-        snapshots)."""
+        written, rank 0 the index, the run's particles (part: gathered, in the run's order;
+        one .vtp, the one process's: pyvista reads no .pvtp) and run.pvd (a run killed between
+        the two lists only whole snapshots)."""
         d, g = self.domain, state.geom
         j = len(self.entries)
         name, folder = f"grid_{j:04d}.pvtr", f"grid_{j:04d}"
+        pname = f"particles_{j:04d}.vtp" if particles else ""
         cells, points = snapshot_fields(state, scene)
+        names = [m.name for m in scene.materials]
         k0, i0 = d.block[:2]
         piece = f"{folder}/piece_{d.rank}.vtr"
 
@@ -141,9 +147,13 @@ class Output:
             (self.out / folder).mkdir(exist_ok=True)
             io.write_grid(self.out / piece, g.xn[g.interior_nodes[1]],
                           g.yn[g.interior_nodes[0]], cells, points, time=state.t,
-                          names=[m.name for m in scene.materials], origin=(i0, k0))
+                          names=names, origin=(i0, k0))
+            if part is not None:  # (rank 0)
+                io.write_points(self.out / pname, part.x[:part.n], part.y[:part.n],
+                                particle_arrays(part, state, origin=(0, 0)), time=state.t,
+                                names=names)
         d.each(mine)
-        self.entries.append((state.t, name, ""))
+        self.entries.append((state.t, name, pname))
 
         def index():
             pieces = []

@@ -17,6 +17,7 @@ import numpy as np
 from . import io, parallel
 from .solver import Solver
 from .io import folder
+from .parallel.particles import gathered as pgathered, total as ptotal
 from .results import Output, Result, Snapshot, summary, totals
 from .scene import Scene, SceneError, with_method
 
@@ -202,7 +203,7 @@ class Run:
             self.write()
         self.output()
         self.totals0 = totals(solver, solver.domain.cell_sum)  # (collective)
-        self.n_initial = solver.part.n if solver.part is not None else 0
+        self.n_initial = ptotal(solver) if solver.part is not None else 0  # (collective)
 
     def check_start(self):
         """Refuse (SceneError, one line) a start the steps cannot go on from: a pressure or
@@ -265,7 +266,7 @@ class Run:
         solver, scene = self.solver, self.scene
         s, part = solver.state, solver.part
         mass0, energy0, mat0 = self.totals0
-        pcount = {"initial": self.n_initial, "final": part.n if part else 0,
+        pcount = {"initial": self.n_initial, "final": ptotal(solver) if part else 0,
                   "max": s.books.n_max if part else 0}
         meta = {"step": s.step, "n_out": self.n_out, "mass0": mass0, "energy0": energy0,
                 "materials0": mat0, "particles": pcount, "wall_s": wall,
@@ -297,7 +298,8 @@ class Run:
             own = {"rank": d.rank, "step": s.step, "ranks": d.size, "layout": [d.px, d.py],
                    "block": list(d.block)}
             every = d.each(lambda: dict(rank=d.rank, file=name, block=list(d.block),
-                                        **io.save_piece(self.out / name, s.checkpoint(), own)))
+                                        **io.save_piece(self.out / name,
+                                                        self.solver.piece(), own)))
             self.pieces = {"step": s.step, "ranks": d.size, "layout": [d.px, d.py],
                            "pieces": every}
         man = dict(meta, t=s.t, **self.pieces)
@@ -371,10 +373,11 @@ class Run:
 
     def write(self):
         """The snapshot: one process's of the whole grid; under N > 1 ranks each rank's piece
-        of its block, and rank 0's index (collective)."""
+        of its block, and rank 0's index and the run's particles (collective)."""
         solver = self.solver
         if not solver.domain.whole:
-            self.writer.write(solver.state, self.scene)
+            part = pgathered(solver) if solver.part is not None else None
+            self.writer.write(solver.state, self.scene, part, particles=part is not None)
             return
         self.writer.write(solver.state, self.scene, solver.part, solver.moving_mesh)
 

@@ -38,27 +38,30 @@ def _volumes(state, y, w, area, cell):
 
 
 def _lattice_boxes(state, k, i, lat):
-    """The lattice boxes of cells (k, i): centres, widths, cell numbers (index into k)."""
+    """The lattice boxes of cells (k, i): centres, widths, cell numbers (index into k), each
+    box's place on the lattice."""
     g = state.geom
     nsx, nsy = lat
-    X, Y, WX, WY, C = [], [], [], [], []
+    X, Y, WX, WY, C, S = [], [], [], [], [], []
     for a in range(nsx):
         for b in range(nsy):
+            S.append(np.full(len(k), a * nsy + b))
             X.append(g.xn[i] + (a + 0.5) / nsx * g.dxc[i])
             Y.append(g.yn[k] + (b + 0.5) / nsy * g.dyc[k])
             WX.append(g.dxc[i] / nsx)
             WY.append(g.dyc[k] / nsy)
             C.append(np.arange(len(k)))
-    return [np.concatenate(v) for v in (X, Y, WX, WY, C)]
+    return [np.concatenate(v) for v in (X, Y, WX, WY, C, S)]
 
 
 def _staircase_boxes(scene, state, m, k, i, rows, q=SAMPLES):
     """Boxes of material m in partly filled cells (k, i): each cell cut into `rows` bands, each
     band sampled at q points along x; a run of points where m is painted last is a box (the
     band's height, the run's length). A cell where no point holds m gets one box at its
-    centre with the cell's shape scaled to the fraction."""
+    centre with the cell's shape scaled to the fraction. The boxes come band by band (their
+    band in S; the lone boxes last, S = rows)."""
     g = state.geom
-    X, Y, WX, WY, C = [], [], [], [], []
+    X, Y, WX, WY, C, S = [], [], [], [], [], []
     dx, dy = g.dxc[i], g.dyc[k]
     for b in range(rows):
         yb = g.yn[k] + (b + 0.5) / rows * dy
@@ -72,8 +75,8 @@ def _staircase_boxes(scene, state, m, k, i, rows, q=SAMPLES):
         x0 = g.xn[i[c0]] + s0 / q * dx[c0]
         x1 = g.xn[i[c1]] + s1 / q * dx[c1]
         X.append(0.5 * (x0 + x1)); WX.append(x1 - x0)
-        Y.append(yb[c0]); WY.append(dy[c0] / rows); C.append(c0)
-    X, Y, WX, WY, C = [np.concatenate(v) for v in (X, Y, WX, WY, C)]
+        Y.append(yb[c0]); WY.append(dy[c0] / rows); C.append(c0); S.append(np.full(len(c0), b))
+    X, Y, WX, WY, C, S = [np.concatenate(v) for v in (X, Y, WX, WY, C, S)]
     lone = np.ones(len(k), bool)
     lone[C] = False
     if lone.any():
@@ -82,7 +85,8 @@ def _staircase_boxes(scene, state, m, k, i, rows, q=SAMPLES):
         X = np.concatenate([X, g.xc[i[c]]]); Y = np.concatenate([Y, g.yc[k[c]]])
         WX = np.concatenate([WX, f * dx[c]]); WY = np.concatenate([WY, f * dy[c]])
         C = np.concatenate([C, c])
-    return X, Y, WX, WY, C
+        S = np.concatenate([S, np.full(len(c), rows)])
+    return X, Y, WX, WY, C, S
 
 
 def _runs(mask):
@@ -118,12 +122,13 @@ def _piece_boxes(scene, state, m, k, i, fr):
                 Y.append(0.5 * (ys[r0] + ys[r])); WY.append(ys[r] - ys[r0])
                 C.append(c)
             r0 = r
-    return [np.array(v, dtype=int if v is C else float) for v in (X, Y, WX, WY, C)], rest
+    S = np.zeros(len(C), int)
+    return [np.array(v, dtype=int if v is C else float) for v in (X, Y, WX, WY, C)] + [S], rest
 
 
 def _add_boxes(state, store, m, k, i, boxes, h=None):
     g = state.geom
-    X, Y, WX, WY, C = boxes
+    X, Y, WX, WY, C = boxes[:5]
     vm = state.vf[m][k, i] * g.vol[k, i]
     vol = _volumes(state, Y, vm[C], WX * WY, C)
     store.add(h=h if h is None else h[:, C], x=X, y=Y, wx=WX, wy=WY,
@@ -136,10 +141,24 @@ def seed(scene, state, store: ParticleStore, materials, ppc: int, lat=None, rows
     gets ppc boxes on a regular sub-lattice (lat, default lattice(ppc)); a cell it fills in part
     gets the exact boxes of its pieces where only rectangles cut it (_piece_boxes), else the
     staircase of its painted shape (_staircase_boxes, `rows` bands, default 4 ppc).
-    The boxes share the material's volume in the cell by their areas (times radius in r-z)."""
+    The boxes share the material's volume in the cell by their areas (times radius in r-z).
+    Returns each particle's key in the seeding's order: its material, its cell's kind (full,
+    pieces, staircase), its place among its cell's boxes of that kind (on the lattice; the
+    band), then its cell in the whole grid's row-major order (g.origin: the block's first
+    cell). The particles are made in the order of their keys (equal keys are one cell's, in the
+    order made), by one process and by each block alike, so that a run over MPI numbers them
+    as one process does (mmpc/parallel/particles.py)."""
     g = state.geom
     lat = lat or lattice(ppc)
     rows = rows or 4 * ppc
+    NX, cells, sub = scene.grid.nx, scene.grid.nx * scene.grid.ny, max(lat[0] * lat[1], rows + 1)
+    keys = [np.zeros(0, np.int64)]
+
+    def add(m, kind, k, i, boxes):
+        _add_boxes(state, store, m, k, i, boxes)
+        C, S = boxes[4], boxes[5]
+        cell = (k[C] - g.G + g.origin[0]) * NX + (i[C] - g.G + g.origin[1])
+        keys.append((((m * 3 + kind) * sub + S) * cells + cell).astype(np.int64))
     fr = [np.broadcast_to(cell_fractions(r.shape, g, scene.numerics.subsample),
                           (g.ny, g.nx)) for r in scene.regions]
     for m in materials:
@@ -148,15 +167,15 @@ def seed(scene, state, store: ParticleStore, materials, ppc: int, lat=None, rows
         k, i = k + g.G, i + g.G
         full = state.vf[m][k, i] >= 1.0 - FULL
         if full.any():
-            _add_boxes(state, store, m, k[full], i[full], _lattice_boxes(state, k[full],
-                                                                         i[full], lat))
+            add(m, 0, k[full], i[full], _lattice_boxes(state, k[full], i[full], lat))
         k, i = k[~full], i[~full]
         if len(k):
             boxes, rest = _piece_boxes(scene, state, m, k, i, fr)
-            _add_boxes(state, store, m, k, i, boxes)
+            add(m, 1, k, i, boxes)
             if rest.any():
-                _add_boxes(state, store, m, k[rest], i[rest],
-                           _staircase_boxes(scene, state, m, k[rest], i[rest], rows))
+                add(m, 2, k[rest], i[rest],
+                    _staircase_boxes(scene, state, m, k[rest], i[rest], rows))
+    return np.concatenate(keys)
 
 
 def _side_boxes(state, m, k, i):

@@ -15,6 +15,7 @@ from .stages import history, lagrange, particles
 from .stages.boundaries import MATERIAL_FIELDS, SIDES, Halos, inflow_material
 from .stages.workspace import Setup, Workspace
 from .parallel import Domain
+from .parallel import particles as pparticles
 from .state import State
 
 MAX_THREADS = 256
@@ -108,6 +109,8 @@ class Solver:
         else:
             self.domain = Domain(scene, ranks)
             self.state = self.domain.local(state)
+            if store is not None:
+                store = pparticles.local(self.domain, store)
         s = self.state
         self.timer = StageTimer()
         self.halos = Halos(scene, self.domain)
@@ -124,13 +127,15 @@ class Solver:
             self.part = store if store is not None else ParticleStore(
                 history=spec.history, grid_shape=(len(scene.materials),) + s.rho.shape)
             if fresh:
-                seed(scene, s, self.part, self.setup.pmats, spec.ppc, spec.lattice, spec.nmax)
-                s.pband[s.geom.interior] = int(sum(1 << m for m in self.setup.pmats))
+                keys = seed(scene, s, self.part, self.setup.pmats, spec.ppc, spec.lattice,
+                            spec.nmax)
+                pparticles.number_seeded(self, keys)
+                s.pband[self.domain.owned_cells()] = int(sum(1 << m for m in self.setup.pmats))
                 if spec.history:
                     history.init(self)
                 if spec.coverage == "band":
                     stages.band.update(self)
-                s.books.n_max = self.part.n
+                s.books.n_max = pparticles.total(self)
             self.sweep_grids = particles.sweep_grids(s, self.ws, self.setup, self.part)
         else:
             self.part = None
@@ -168,6 +173,14 @@ class Solver:
             out.update(self.part.arrays(), _next_id=np.int64(self.part.next_id))
         if self.moving_mesh is not None:
             out.update(self.moving_mesh.arrays())
+        return out
+
+    def piece(self):
+        """This rank's part of a parallel run's checkpoint: its block's state (ghosts
+        included) and its particles (their cells in the block's indices)."""
+        out = self.state.checkpoint()
+        if self.part is not None:
+            out.update(self.part.arrays(), _next_id=np.int64(self.part.next_id))
         return out
 
     @classmethod

@@ -55,8 +55,8 @@ def test_seed_cases_have_different_stage_sets_pinned():
     sets = {c: explain(c)[1] for c in ("cross", "shock1d", "blast", "shell")}
     cells = "halo_cells: rho, e, vf, rho_m, e_m"
     assert sets["cross"] == ["advection_dt", "face_fluxes", "particles_move",
-                             "particle_sweep_x", "book_x", cells,
-                             "particle_sweep_y", "book_y", cells,
+                             "halo_particles_x: particles", "particle_sweep_x", "book_x", cells,
+                             "halo_particles_y: particles", "particle_sweep_y", "book_y", cells,
                              "particles_merge", "particles_count"]
     for c in ("shock1d", "blast", "shell"):
         s = sets[c]

@@ -194,9 +194,9 @@ def test_the_two_rank_cross_is_the_one_process_cross_and_keeps_each_material(tmp
 @needs_mpi
 @pytest.mark.parametrize("order", ["2", "3"], ids=["second-order", "ppm"])
 def test_the_two_rank_blast_in_rz_is_the_one_process_blast(tmp_path, order):
-    # box side 8: the shock (r ~ 6 at t = 100) crosses the block edge at r = 4
+    # box side 4: the shock (r ~ 2.5 at t = 100) crosses the block edge at r = 2
     summ = assert_same_run(tmp_path, 2, "blast", "--method", "grid", "--set", "nx=40",
-                           "--set", "ny=40", "--set", "size=8", "--set", f"remap_order={order}")
+                           "--set", "ny=40", "--set", "size=4", "--set", f"remap_order={order}")
     assert booked_mass_error(summ) < 1e-12  # as the cross: round-off of 1600 cells
 
 
@@ -207,10 +207,10 @@ def test_the_two_rank_blast_in_rz_is_the_one_process_blast(tmp_path, order):
     (["sod", "--ranks-x", "1", "--ranks-y", "1"], "--ranks-x x --ranks-y"),  # 1 x 1 != 2
     (["sod", "--set", "nx=3", "--ranks-x", "2"], "ghost layers"),  # a block 1 cell wide
     (["sod", "--set", "nx=1", "--set", "ny=1"], "one process per cell"),  # 2 ranks, 1 cell
-    (["cross"], "particles"),  # MPM: particles do not migrate between ranks yet
+    (["cross", "--particles", "band"], "band"),  # the band is not made across ranks yet
     # PPM keeps four ghost layers: the 7 cells in blocks of 4 and 3 (enough for two) are refused
     (["sod", "--set", "nx=7", "--set", "remap_order=3", "--ranks-x", "2"], "4 ghost layers"),
-], ids=["not-dividing", "product", "thin", "more-ranks-than-cells", "particles", "ppm-thin"])
+], ids=["not-dividing", "product", "thin", "more-ranks-than-cells", "band", "ppm-thin"])
 def test_a_parallel_run_that_cannot_be_decomposed_is_refused_by_rank_0(tmp_path, args, word):
     out = tmp_path / "run"
     code, stdout, err = mpi_run(2, ["run", *args, "--out", str(out)], timeout=120)
@@ -364,6 +364,97 @@ def test_four_ranks_in_a_row_across_the_cross_are_the_one_process_run(tmp_path):
 def test_three_ranks_of_unequal_blocks_are_the_one_process_run(tmp_path):
     assert_same_run(tmp_path, 3, "blast", "--method", "grid", "--set", "nx=41", "--set",
                     "ny=40", "--set", "size=8", ranks=("--ranks-x", "3"))
+
+
+# ------------------------------------------------------------------ particles over ranks
+def _migrated(one: Path, axis: int, edge: int) -> float:
+    """The particles' mass that went over the block edge at cell index `edge` (axis 0: cell_i,
+    1: cell_j) in the one-process run, net, from its first particle snapshot to its last, over
+    their whole mass (particles carry every material here, so what crossed went on them)."""
+    from mmpc.io import read_points
+    parts = read_series(one, part=1)
+    a, b = read_points(parts[0][1]), read_points(parts[-1][1])
+    key = "cell_i" if axis == 0 else "cell_j"
+    beyond = lambda p: p["mass"][p[key] >= edge].sum()
+    return abs(beyond(b) - beyond(a)) / a["mass"].sum()
+
+
+def assert_same_particle_series(one: Path, many: Path):
+    """Each particle snapshot of the parallel run (rank 0 writes the run's particles, in the
+    run's order) is the one process's: the same arrays in the same order."""
+    from mmpc.io import read_points
+    s1, sn = read_series(one, part=1), read_series(many, part=1)
+    assert [t for t, _ in sn] == [t for t, _ in s1] and len(s1) > 1
+    for (_, f1), (_, fn) in zip(s1, sn):
+        assert fn.suffix == ".vtp"
+        a, b = read_points(f1), read_points(fn)
+        assert a.keys() == b.keys() and len(a["x"]) > 0
+        for k in a:
+            assert np.array_equal(a[k], b[k]), (fn, k)
+
+
+@needs_mpi
+@pytest.mark.parametrize("n,case,args,axis", [
+    # pure advection: boxes split at the block edge, whole ones carried over it, pieces joined
+    # (2 ranks: 1 x 2 blocks, their edge across y; 4 ranks: 2 x 2)
+    (2, "cross", ["--method", "mpm"], 1),
+    (2, "cross", ["--method", "mpm", "--set", "gas_dynamics=on"], 1),
+    # r-z, particles in both gases, a history variable (its grid copy, its initial pressure)
+    # (box side 4: the shock, r ~ 2.5 at t = 100, crosses the block edge at r = 2)
+    (2, "blast", ["--method", "mpm", "--set", "nx=40", "--set", "ny=40", "--set", "size=4",
+                  "--set", "history=peak_pressure,origin_x"], 1),
+    (2, "blast", ["--method", "mpm", "--set", "nx=40", "--set", "ny=40", "--set", "size=4",
+                  "--set", "ppc=4"], 1),
+    # the corner of four blocks: a box split along x in one sweep, along y in the next
+    (4, "cross", ["--method", "mpm"], 0),
+    (2, "cross", ["--method", "pic"], 1),
+], ids=["cross-mpm", "cross-mpm-gas", "blast-mpm-history", "blast-mpm-ppc4", "cross-mpm-2x2",
+        "cross-pic"])
+def test_particles_over_ranks_are_the_one_process_particles_bit_for_bit(tmp_path, n, case,
+                                                                        args, axis):
+    # every field (ghosts included), every particle's record in the run's order (its id, its
+    # lineage, its place in the store), the history, the books and the snapshots: the one
+    # process's (docs/decisions.md, "Particles over MPI")
+    summ = assert_same_run(tmp_path, n, case, *args)
+    assert_same_particle_series(tmp_path / "one", tmp_path / "many")
+    assert summ["particles"]["final"] > 0 and summ["particles"]["max"] >= summ["particles"]["final"]
+    # the case moves particles between the blocks (else the test would show nothing)
+    one = json.loads((tmp_path / "one" / "summary.json").read_text())
+    edge = (one["nx"] if axis == 0 else one["ny"]) // 2
+    assert _migrated(tmp_path / "one", axis, edge) > 1e-3
+    assert booked_mass_error(summ) < 1e-12  # each material's mass to round-off (above)
+
+
+@needs_mpi
+@pytest.mark.slow
+def test_the_shell_with_particles_at_two_ranks_is_the_one_process_shell(tmp_path):
+    summ = assert_same_run(tmp_path, 2, "shell", "--method", "mpm", "--set", "nx=44",
+                           "--set", "ny=44", "--set", "t_end=0.2")
+    assert_same_particle_series(tmp_path / "one", tmp_path / "many")
+    assert summ["complete"]
+
+
+@needs_mpi
+@pytest.mark.parametrize("first,then", [(2, 2), (2, 1), (2, 3), (1, 2)],
+                         ids=["2-on-2", "2-on-1", "2-on-3", "1-on-2"])
+def test_a_particle_run_restarts_on_any_number_of_ranks_bit_for_bit(tmp_path, first, then):
+    # the pieces hold each rank's particles (their cells in its block's indices); on another
+    # decomposition each rank takes those in its cells out of every piece, in the run's order
+    case = ["blast", "--method", "mpm", "--set", "nx=40", "--set", "ny=40", "--set", "size=4",
+            "--set", "history=peak_pressure"]
+    ref, where = tmp_path / "ref", tmp_path / "run"
+    assert cli("run", *case, "--out", str(ref), "--quiet")[0] == 0
+    a1, m1, s1 = final(ref)
+    code, _, err = mpi_run(first, ["run", *case, "--out", str(where), "--quiet",
+                                   "--max-steps", "30"])
+    assert code == 0, err
+    code, _, err = mpi_run(then, ["run", "--restart", str(where), "--quiet"])
+    assert code == 0, err
+    an, mn, sn = final(where)
+    assert mn["step"] == m1["step"] > 30 and "p_seq" in an
+    assert_same_arrays(a1, an)
+    assert {k: v for k, v in sn.items() if k != FLOOR[1]} == \
+        {k: v for k, v in s1.items() if k != FLOOR[1]}
 
 
 # ------------------------------------------------------------------ files of a parallel run

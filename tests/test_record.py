@@ -104,3 +104,38 @@ def test_what_copies_moves_or_reorders_particles_writes_every_field():
     body = block("_particles.pyx", "def keep_where")
     written = set(re.findall(r"A\.(\w+)\[[^\]]*\] = ", body))
     assert written == set(RECORD) | {"h"}, set(RECORD) ^ written
+
+
+def test_the_store_keeps_the_run_s_order_and_the_seeding_makes_its_keys_in_order():
+    # a run over MPI puts each rank's particles in the one process's store order (seq) and
+    # numbers the seeded particles by the seeding's keys (docs/decisions.md, "Particles over
+    # MPI"): both rest on one process keeping its store in seq order (compaction keeps the
+    # order, a sweep appends what it makes with ids from next_id on, a merge keeps seq while
+    # it may hand over the id) and on the seeding making its particles in key order
+    from helpers import prepare
+    from mmpc.seeding import seed
+    from mmpc.solver import Solver
+    handed = {}
+    for name, params in (("cross", dict(nx=50, ny=50, t_end=1.0)),
+                         ("blast", dict(nx=30, ny=30, ppc=4, t_end=10.0,
+                                        history="peak_pressure")),
+                         ("vortex", dict(nx=30, ny=30, t_end=0.2))):
+        case = prepare(name, "mpm", **params)
+        swapped = []
+
+        def check(solver):
+            P = solver.part
+            seq, pid = P.seq[:P.n], P.pid[:P.n]
+            assert np.all(seq[1:] > seq[:-1]) and seq[-1] < P.next_id, (name, solver.state.step)
+            swapped.append(np.count_nonzero(seq != pid))
+        from mmpc import run
+        run(case.scene, method=case.method, on_step=check)
+        handed[name] = max(swapped)
+        S = Solver(case.scene)
+        store = ParticleStore(grid_shape=(len(case.scene.materials),) + S.state.rho.shape)
+        spec = case.scene.particles
+        keys = seed(case.scene, S.state, store, S.setup.pmats, spec.ppc, spec.lattice,
+                    spec.nmax)
+        assert len(keys) == store.n > 0 and np.all(np.diff(keys) >= 0), name
+        assert np.array_equal(store.pid[:store.n], np.arange(store.n))
+    assert handed["vortex"] > 0 and handed["blast"] > 0, handed  # merges hand ids over

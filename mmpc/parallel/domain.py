@@ -49,6 +49,16 @@ class Domain:
         return Geometry(self.scene.grid, None if self.whole else self.block,
                         ghosts=ghosts(self.scene))
 
+    def owned_cells(self):
+        """The cells of the whole grid's interior in this block's arrays: its own and, on the
+        sides with a neighbour, the ghost layers that are the neighbour's cells (one process:
+        the interior)."""
+        G = ghosts(self.scene)
+        k0, i0, ny, nx = self.block
+        left, right, bottom, top = self.physical
+        return (slice(G if bottom else 0, G + ny if top else ny + 2 * G),
+                slice(G if left else 0, G + nx if right else nx + 2 * G))
+
     # ------------------------------------------------------------ the state of a block
     def local(self, state):
         """This rank's block of a whole-grid state (a checkpoint's, or one given), ghosts
@@ -70,6 +80,10 @@ class Domain:
         if state.nmat > 1:
             for f in ("vf", "rho_m", "e_m"):
                 getattr(s, f)[...] = getattr(state, f)[(slice(None),) + C]
+        if hasattr(state, "pband"):
+            s.pband[...] = state.pband[C]
+        if hasattr(state, "p0"):
+            s.p0 = state.p0[C].copy()
         s.t, s.step, s.dt_prev = state.t, state.step, state.dt_prev
         s.books = copy.deepcopy(state.books)
         if not self.root:
@@ -140,7 +154,11 @@ class Domain:
         if self.whole:
             return solver
         g = self.gather(solver.state)
-        return WholeRun(solver, g) if g is not None else None
+        part = None
+        if solver.part is not None:
+            from .particles import gathered
+            part = gathered(solver)
+        return WholeRun(solver, g, part) if g is not None else None
 
     def each(self, fn):
         """fn() on every rank, the values of every rank in rank order on every rank; a failure
@@ -230,35 +248,68 @@ def given(blocks, rank, cells: bool, G: int):
 NODE_FIELDS = ("ux", "uy")  # of State.FIELDS, the node arrays (the others are cells')
 
 
+# beside State.FIELDS, the checkpoint's per-cell arrays a piece holds for its block
+CELL_EXTRAS = ("_pband", "_p0", "p_hg")
+
+
 def assemble(scene, px, py, piece, block=None, root=True):
-    """The whole grid's checkpoint arrays (State.checkpoint's schema) from the pieces of a run
-    on px x py ranks, piece(r) giving rank r's arrays (read one at a time): every field as
-    `given` tiles it (interior and the domain's ghost layers), the books rank 0's (every rank
-    holds the run's), the ranks' kinetic-energy floor sums added in rank order, as gather
-    adds them. block = (k0, i0, ny, nx): only that block's part, ghosts included (a rank's
-    piece on another decomposition: no rank holds the whole grid), its floor sum the run's on
-    the root rank and 0 on the others, as Domain.local gives them."""
+    """The whole grid's checkpoint arrays (State.checkpoint's schema, and the particle store's)
+    from the pieces of a run on px x py ranks, piece(r) giving rank r's arrays (read one at a
+    time): every field as `given` tiles it (interior and the domain's ghost layers), the books
+    rank 0's (every rank holds the run's), the ranks' kinetic-energy floor sums added in rank
+    order, as gather adds them; the particles every piece's, in the run's order (seq), their
+    cells in the whole grid's indices. block = (k0, i0, ny, nx): only that block's part, ghosts
+    included (a rank's piece on another decomposition: no rank holds the whole grid), its
+    particles those in its cells, its floor sum the run's on the root rank and 0 on the others,
+    as Domain.local gives them."""
     from ..state import State
     blocks = Blocks.of(scene.grid.nx, scene.grid.ny, px, py)
     G = ghosts(scene)
     k0, i0, ny, nx = block if block is not None else (0, 0, scene.grid.ny, scene.grid.nx)
-    out, floor = None, 0.0
+    out, floor, parts = None, 0.0, []
+    tiled = None
     for r in range(px * py):
         a = piece(r)
         if out is None:
-            out = {k: np.array(v) for k, v in a.items() if k not in State.FIELDS}
-            for k in State.FIELDS:
+            tiled = State.FIELDS + tuple(k for k in CELL_EXTRAS if k in a)
+            out = {k: np.array(v) for k, v in a.items()
+                   if k not in tiled and not k.startswith("p_")}
+            for k in tiled:
                 e = 1 if k in NODE_FIELDS else 0
                 out[k] = np.zeros(a[k].shape[:-2] + (ny + 2 * G + e, nx + 2 * G + e),
                                   a[k].dtype)
-        for k in State.FIELDS:
+        for k in tiled:
             loc, glob = given(blocks, r, k not in NODE_FIELDS, G)
             dst, src = _overlap(glob, loc, (k0, i0), out[k].shape[-2:])
             if dst is not None:
                 out[k][(Ellipsis,) + dst] = a[k][(Ellipsis,) + src]
+        if "p_x" in a:
+            rk0, ri0 = blocks.block(r)[:2]
+            parts.append(moved_particles(a, rk0 - k0, ri0 - i0, (G, G + ny, G, G + nx)))
         floor += float(a["_ke_floor"])
+    if parts:
+        out.update(in_seq_order(parts))
     out["_ke_floor"] = np.float64(floor if root else 0.0)
     return out
+
+
+def moved_particles(a, dk, di, window):
+    """A piece's particle arrays (p_*, but p_hg) with their cells moved by (dk, di) rows and
+    columns, only those whose cell falls in window = (k0, k1, i0, i1) of the new indices."""
+    pk, pi = a["p_pk"] + dk, a["p_pi"] + di
+    keep = (pk >= window[0]) & (pk < window[1]) & (pi >= window[2]) & (pi < window[3])
+    out = {k: np.asarray(v)[..., keep] for k, v in a.items()
+           if k.startswith("p_") and k != "p_hg"}
+    out["p_pk"], out["p_pi"] = pk[keep].astype(a["p_pk"].dtype), pi[keep].astype(a["p_pi"].dtype)
+    return out
+
+
+def in_seq_order(parts):
+    """Particle arrays (p_*) of several pieces as one, in the run's order (p_seq)."""
+    keys = parts[0].keys()
+    whole = {k: np.concatenate([p[k] for p in parts], axis=-1) for k in keys}
+    perm = np.argsort(whole["p_seq"], kind="stable")
+    return {k: v[..., perm] for k, v in whole.items()}
 
 
 def _overlap(glob, loc, origin, shape):
@@ -279,9 +330,10 @@ class WholeRun:
     """The whole run on rank 0 for the outputs and the summary: the solver's every attribute,
     with the gathered state (and the books it holds)."""
 
-    def __init__(self, solver, state):
+    def __init__(self, solver, state, part=None):
         self._solver = solver
         self.state = state
+        self.part = part  # the run's particles (parallel.particles.gathered)
 
     def __getattr__(self, name):
         return getattr(self._solver, name)

@@ -56,6 +56,14 @@ def halo_mass_flux(d):
                  ("face_fluxes",), (f,))
 
 
+def halo_particles(d):
+    """A halo stage of the particles before the sweep along d: copies of the neighbours'
+    particles in their cells next to the block's edges along d, whose boxes the edge faces
+    split (parallel.particles; one process: nothing to do)."""
+    return Stage(f"halo_particles_{d}", partial(particles.ghost_copies, axis=d), (),
+                 ("particles",))
+
+
 @dataclass(frozen=True)
 class Plan:
     """dt: the stages that make the stable dt at time n (the first returns it; with gas
@@ -159,7 +167,7 @@ def plan(scene: Scene, gas: bool) -> Plan:
             adv = Stage(f"advect_materials_{d}", body["materials"], ("material_sweep",))
         else:
             adv = Stage(f"advect_cells_{d}", body["cells"], ("face_fluxes",))
-        st = [adv]
+        st = [halo_particles(d), adv] if parts else [adv]
         if gas:
             st.append(halo_mass_flux(d))
         if open_sides:

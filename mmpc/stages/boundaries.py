@@ -139,10 +139,16 @@ def refresh_nodes(solver, dt, first, fields, new):
 
 def refresh_faces(solver, dt, first, field, axis):
     """The body of a face-flux halo stage: the neighbours' values on the G faces beyond each
-    edge of the block along `axis` (every line, ghost lines included); the domain's own sides
-    keep what the sweep made."""
+    edge of the block along `axis` (every line, ghost lines included), and on the ghost lines
+    beyond the edges across it (the sweep makes them from what a block holds there, which
+    lacks the neighbours' particles; x first, then y over the whole width, so a corner is the
+    diagonal block's); the domain's own sides keep what the sweep made."""
     d, a = solver.domain, getattr(solver.ws, field)
     g = solver.state.geom
     ny, nx, G = g.ny, g.nx, g.G
-    rng = (0, a.shape[0], G, G + nx + 1) if axis == "x" else (G, G + ny + 1, 0, a.shape[1])
-    exchange(d.cart, d.neighbours, [a], rng, axis, True, G)
+    if axis == "x":
+        exchange(d.cart, d.neighbours, [a], (0, a.shape[0], G, G + nx + 1), "x", True, G)
+        exchange(d.cart, d.neighbours, [a], (G, G + ny, 0, a.shape[1]), "y", False, G)
+    else:
+        exchange(d.cart, d.neighbours, [a], (G, G + ny + 1, G, G + nx), "x", False, G)
+        exchange(d.cart, d.neighbours, [a], (G, G + ny + 1, 0, a.shape[1]), "y", True, G)

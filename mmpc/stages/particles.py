@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import _particles, _plagrange, _pmerge, _psweep
+from ..parallel import particles as pparticles
 
 
 def move(solver, dt, first):
@@ -58,11 +59,16 @@ def _sweep(solver, direction, first):
     # FACE_ROOM slabs a face where the flux needs more and one particle a face per material
     # entering on particles (conflict b): room for that (the kernel checks)
     P.ensure(2 * P.n + (_psweep.SWEEP_FACE_ROOM + c.nmat) * nfaces)
+    next_id = P.next_id
     P.n, P.next_id = _psweep.particle_sweep(
         solver.sweep_grids[direction], P.kernel_arrays(), solver.ws.pwork, P.n, P.next_id,
         first, c.order, c.method_code, *c.lines[direction],
         c.method_code == _particles.Method.MPM or c.gas)
+    if not solver.domain.whole:  # over MPI: the ids one process gives (parallel.particles)
+        P.next_id = pparticles.number_made(solver, direction, next_id)
     drop_outside(solver)
+    if not solver.domain.whole:
+        pparticles.in_order(P)  # the neighbours' particles that came over the edges
 
 
 def sweep_x(solver, dt, first):
@@ -100,5 +106,13 @@ def merge(solver, dt, first):
 
 
 def count(solver, dt, first):
-    """The largest particle count so far (after the step's last particle stage)."""
-    solver.state.books.n_max = max(solver.state.books.n_max, solver.part.n)
+    """The largest particle count so far (after the step's last particle stage; over MPI the
+    run's, every rank's summed)."""
+    solver.state.books.n_max = max(solver.state.books.n_max, pparticles.total(solver))
+
+
+def ghost_copies(solver, dt, first, axis):
+    """The body of a particle halo stage (stages.halo_particles): copies of the neighbours'
+    particles next to the block's edges along the sweep (parallel.particles; one process:
+    nothing)."""
+    pparticles.ghost_copies(solver, axis)
