@@ -126,6 +126,15 @@ def _piece_boxes(scene, state, m, k, i, fr):
     return [np.array(v, dtype=int if v is C else float) for v in (X, Y, WX, WY, C)] + [S], rest
 
 
+def order_keys(grid, g, m, kind, sub, k, i, boxes):
+    """The keys of boxes (made for the cells (k, i) of geometry g, a block of the whole
+    `grid`) in the order the seeding makes them: material m, the cells' kind, the box's place
+    in its cell (boxes[5], below sub), the cell's index in the whole grid's row-major order."""
+    C, S = boxes[4], boxes[5]
+    cell = (k[C] - g.G + g.origin[0]) * grid.nx + (i[C] - g.G + g.origin[1])
+    return ((((m * 3 + kind) * sub + S) * (grid.nx * grid.ny)) + cell).astype(np.int64)
+
+
 def _add_boxes(state, store, m, k, i, boxes, h=None):
     g = state.geom
     X, Y, WX, WY, C = boxes[:5]
@@ -151,14 +160,12 @@ def seed(scene, state, store: ParticleStore, materials, ppc: int, lat=None, rows
     g = state.geom
     lat = lat or lattice(ppc)
     rows = rows or 4 * ppc
-    NX, cells, sub = scene.grid.nx, scene.grid.nx * scene.grid.ny, max(lat[0] * lat[1], rows + 1)
+    sub = max(lat[0] * lat[1], rows + 1)
     keys = [np.zeros(0, np.int64)]
 
     def add(m, kind, k, i, boxes):
         _add_boxes(state, store, m, k, i, boxes)
-        C, S = boxes[4], boxes[5]
-        cell = (k[C] - g.G + g.origin[0]) * NX + (i[C] - g.G + g.origin[1])
-        keys.append((((m * 3 + kind) * sub + S) * cells + cell).astype(np.int64))
+        keys.append(order_keys(scene.grid, g, m, kind, sub, k, i, boxes))
     fr = [np.broadcast_to(cell_fractions(r.shape, g, scene.numerics.subsample),
                           (g.ny, g.nx)) for r in scene.regions]
     for m in materials:
@@ -201,21 +208,29 @@ def _side_boxes(state, m, k, i):
         y1 = np.where(gy < 0, np.sqrt(a2 + f * (b2 - a2)), yt)
     X0, X1 = np.where(along_x, x0, xl), np.where(along_x, x1, xr)
     Y0, Y1 = np.where(along_x, yb, y0), np.where(along_x, yt, y1)
-    return (0.5 * (X0 + X1), 0.5 * (Y0 + Y1), X1 - X0, Y1 - Y0, np.arange(len(k)))
+    return (0.5 * (X0 + X1), 0.5 * (Y0 + Y1), X1 - X0, Y1 - Y0, np.arange(len(k)),
+            np.zeros(len(k), int))
 
 
-def seed_cells(state, store: ParticleStore, m: int, cells, lat):
-    """Particles of material m in the given cells ((k, i) index arrays, ghost-layer indices),
-    with the cell's state (creation when a cell enters the band, §6): a full cell gets the
-    lattice boxes of lat = (nx_sub, ny_sub); a part-filled one, whose grid form does not say
-    where in it the material is, one box against the side where its neighbours hold more of it
-    (_side_boxes: exact for an interface along a grid line)."""
+def seed_cells(state, store: ParticleStore, m: int, cells, lat, grid):
+    """Particles of material m in the given cells ((k, i) index arrays, ghost-layer indices,
+    in row-major order), with the cell's state (creation when a cell enters the band, §6): a
+    full cell gets the lattice boxes of lat = (nx_sub, ny_sub); a part-filled one, whose grid
+    form does not say where in it the material is, one box against the side where its
+    neighbours hold more of it (_side_boxes: exact for an interface along a grid line).
+    Returns their keys in the order made (order_keys; grid: the whole grid)."""
     k, i = (np.asarray(a) for a in cells)
+    keys = [np.zeros(0, np.int64)]
     if len(k) == 0:
-        return
+        return keys[0]
     full = state.vf[m][k, i] >= 1.0 - FULL
-    for sel, make in ((full, lambda kk, ii: _lattice_boxes(state, kk, ii, lat)),
-                      (~full, lambda kk, ii: _side_boxes(state, m, kk, ii))):
+    for kind, (sel, make) in enumerate(
+            ((full, lambda kk, ii: _lattice_boxes(state, kk, ii, lat)),
+             (~full, lambda kk, ii: _side_boxes(state, m, kk, ii)))):
         if sel.any():
             h = store.hg[:, m, k[sel], i[sel]] if store.nh else None
-            _add_boxes(state, store, m, k[sel], i[sel], make(k[sel], i[sel]), h)
+            boxes = make(k[sel], i[sel])
+            _add_boxes(state, store, m, k[sel], i[sel], boxes, h)
+            keys.append(order_keys(grid, state.geom, m, kind, lat[0] * lat[1], k[sel], i[sel],
+                                   boxes))
+    return np.concatenate(keys)

@@ -207,10 +207,9 @@ def test_the_two_rank_blast_in_rz_is_the_one_process_blast(tmp_path, order):
     (["sod", "--ranks-x", "1", "--ranks-y", "1"], "--ranks-x x --ranks-y"),  # 1 x 1 != 2
     (["sod", "--set", "nx=3", "--ranks-x", "2"], "ghost layers"),  # a block 1 cell wide
     (["sod", "--set", "nx=1", "--set", "ny=1"], "one process per cell"),  # 2 ranks, 1 cell
-    (["cross", "--particles", "band"], "band"),  # the band is not made across ranks yet
     # PPM keeps four ghost layers: the 7 cells in blocks of 4 and 3 (enough for two) are refused
     (["sod", "--set", "nx=7", "--set", "remap_order=3", "--ranks-x", "2"], "4 ghost layers"),
-], ids=["not-dividing", "product", "thin", "more-ranks-than-cells", "band", "ppm-thin"])
+], ids=["not-dividing", "product", "thin", "more-ranks-than-cells", "ppm-thin"])
 def test_a_parallel_run_that_cannot_be_decomposed_is_refused_by_rank_0(tmp_path, args, word):
     out = tmp_path / "run"
     code, stdout, err = mpi_run(2, ["run", *args, "--out", str(out)], timeout=120)
@@ -408,8 +407,15 @@ def assert_same_particle_series(one: Path, many: Path):
     # the corner of four blocks: a box split along x in one sweep, along y in the next
     (4, "cross", ["--method", "mpm"], 0),
     (2, "cross", ["--method", "pic"], 1),
+    # the band: cells enter and leave it by their neighbours' fractions across the edge, the
+    # particles made there numbered as one process numbers them, history given back to the grid
+    (2, "cross", ["--method", "mpm", "--particles", "band"], 1),
+    # (box side 2: the hot gas's edge, and its band, reach the block edge at r = 1 by t ~ 80)
+    (2, "blast", ["--method", "mpm", "--particles", "band", "--set", "nx=40", "--set", "ny=40",
+                  "--set", "size=2", "--set", "history=peak_pressure"], 1),
+    (4, "cross", ["--method", "mpm", "--particles", "band", "--set", "gas_dynamics=on"], 1),
 ], ids=["cross-mpm", "cross-mpm-gas", "blast-mpm-history", "blast-mpm-ppc4", "cross-mpm-2x2",
-        "cross-pic"])
+        "cross-pic", "cross-band", "blast-band-history", "cross-band-gas-2x2"])
 def test_particles_over_ranks_are_the_one_process_particles_bit_for_bit(tmp_path, n, case,
                                                                         args, axis):
     # every field (ghosts included), every particle's record in the run's order (its id, its

@@ -53,10 +53,6 @@ def layout(scene: Scene, size: int, ranks=None):
     nx, ny = scene.grid.nx, scene.grid.ny
     px, py = ranks if ranks is not None else (None, None)
     G = ghosts(scene)
-    if size > 1 and scene.particles.active and scene.particles.coverage == "band":
-        raise SceneError(f"parallel run: {size} processes, but the particles live in the band "
-                         "around the interfaces, which is not made across ranks yet: run it "
-                         "with one process (or --particles all)")
     if size > 1 and not scene.effects.remap:
         raise SceneError(f"parallel run: {size} processes, but a pure Lagrangian run (remap "
                          "off) moves one mesh that is not decomposed: run it with one process")

@@ -156,10 +156,12 @@ def in_order(P):
         P.h[:, :n] = P.h[:, :n][:, perm]
 
 
-def number_seeded(solver, keys):
-    """The seeded particles' ids as one process gives them: each one's place in the order of
-    the seeding's keys over the whole grid (mmpc.seeding.seed; equal keys are one cell's, in
-    the order made). Gathers one key a particle on every rank (at the start only)."""
+def number_seeded(solver, keys, n0=0, first_id=0):
+    """The ids of the particles [n0, n) a seeding made (the start's, or the band's new cells':
+    mmpc.seeding), as one process gives them: from first_id (the run's next id before it) on,
+    each one's place in the order of the seeding's keys over the whole grid (equal keys are
+    one cell's, in the order made); the run's next id after them. Gathers one key a particle
+    on every rank. One process: the ids given stand."""
     d, P = solver.domain, solver.part
     if d.cart is None:
         return
@@ -171,10 +173,10 @@ def number_seeded(solver, keys):
     lo = np.searchsorted(every, keys, "left")
     # among equal keys (one cell's, all on this rank, contiguous): their order made
     first = np.searchsorted(keys, keys, "left")
-    ids = lo + (np.arange(len(keys)) - first)
-    P.pid[:len(keys)] = ids
-    P.seq[:len(keys)] = ids
-    P.next_id = int(sizes.sum())
+    ids = first_id + lo + (np.arange(len(keys)) - first)
+    P.pid[n0:n0 + len(keys)] = ids
+    P.seq[n0:n0 + len(keys)] = ids
+    P.next_id = first_id + int(sizes.sum())
 
 
 def total(solver) -> int:

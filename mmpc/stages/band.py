@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from .. import _particles
+from ..parallel import particles as pparticles
+from ..parallel.exchange import exchange
 from ..particles import ParticleStore
 from ..seeding import FULL, lattice, seed_cells
 
@@ -12,7 +14,9 @@ from ..seeding import FULL, lattice, seed_cells
 def update(solver, dt=None, first=False):
     """The band recomputed after the sweeps. Particles of cells that left the band are removed
     (their cell already holds their state, §8); cells that entered it get particles from the
-    cell state. State.pband: bit m set where material m lives on particles."""
+    cell state. State.pband: bit m set where material m lives on particles (over MPI its
+    ghost layers are the neighbours' cells', exchanged; the particles made numbered as one
+    process numbers them, parallel.particles.number_seeded)."""
     s, P, spec = solver.state, solver.part, solver.scene.particles
     bits = np.zeros(s.rho.shape, np.int32)
     masks = {}
@@ -27,14 +31,19 @@ def update(solver, dt=None, first=False):
             store_back(P, ~keep, solver.setup.hist_max)
         P.keep(keep)
     lat = spec.lattice or lattice(spec.ppc)
+    n0, first_id, keys = P.n, P.next_id, []
     for m in solver.setup.pmats:
         n = P.n
         has = np.zeros(s.rho.shape, bool)
         sel = P.mat[:n] == m
         has[P.pk[:n][sel], P.pi[:n][sel]] = True
         need = masks[m] & (s.vf[m] > 0) & ~has
-        seed_cells(s, P, m, np.nonzero(need), lat)
+        keys.append(seed_cells(s, P, m, np.nonzero(need), lat, solver.scene.grid))
+    pparticles.number_seeded(solver, np.concatenate(keys), n0, first_id)
     s.pband[...] = bits
+    d = solver.domain
+    for axis in ("x", "y"):  # (one process: nothing)
+        exchange(d.cart, d.neighbours, [s.pband], solver.setup.cells, axis, False, s.geom.G)
 
 
 def store_back(store: ParticleStore, removed, hmax):
