@@ -222,11 +222,11 @@ def main(argv=None):
     nmax, t_parts = parts[("mpm", 2)]
     per_cell = nmax / mpm ** 2
     record = 8 * (len(FIELDS) + len(SCRATCH))
-    traffic = ", ".join(f"{P} ranks {4 * per_cell * math.sqrt(CLUSTER_CELLS / P) * record / 1e6:.2f}"
-                        for P in CLUSTER_RANKS)
+    mb = lambda P: 4 * per_cell * math.sqrt(CLUSTER_CELLS / P) * record / 1e6
+    traffic = ", ".join(f"{P} ranks {mb(P):.2f}" for P in CLUSTER_RANKS)
     table.note(f"Particles (the MPM blast, 2 ranks): {per_cell:.1f} a cell at most, a particle "
-               f"{record} bytes; the particle halo stages {t_parts * 1e3:.2f} ms a step "
-               f"({t_parts / p2:.1%} of it). On the cluster's square blocks (10^8 cells, as "
+               f"{record} bytes (8 more a history variable); the particle halo stages "
+               f"{t_parts * 1e3:.2f} ms a step ({t_parts / p2:.1%} of it). On the cluster's square blocks (10^8 cells, as "
                f"many particles a cell) a step's particle copies are 4 edges x a cell's "
                f"particles x the block's side: MB a step a rank: {traffic}.")
     _doc.publish(a, "parallel", f"best of {a.repeat}, {a.steps} steps each, 1 and 2 processes "

@@ -509,6 +509,8 @@ def _progress_bar(progress, scene, solver):
     def update(solver, dt, t_before):
         s = solver.state
         bar.update(s.t - t_before)
-        npart = f" particles={solver.part.n}" if solver.part is not None else ""
+        # (the run's count, every rank's, from the step's particles_count stage)
+        npart = (f" particles={getattr(solver, 'n_particles', solver.part.n)}"
+                 if solver.part is not None else "")
         bar.set_postfix_str(f"step={s.step} dt={dt:.3g}{npart}", refresh=False)
     return bar, update

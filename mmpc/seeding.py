@@ -126,13 +126,14 @@ def _piece_boxes(scene, state, m, k, i, fr):
     return [np.array(v, dtype=int if v is C else float) for v in (X, Y, WX, WY, C)] + [S], rest
 
 
-def order_keys(grid, g, m, kind, sub, k, i, boxes):
+def order_keys(grid, g, place, kind, sub, k, i, boxes):
     """The keys of boxes (made for the cells (k, i) of geometry g, a block of the whole
-    `grid`) in the order the seeding makes them: material m, the cells' kind, the box's place
-    in its cell (boxes[5], below sub), the cell's index in the whole grid's row-major order."""
+    `grid`) in the order the seeding makes them: their material's place among the particle
+    materials (the order they are seeded in), the cells' kind, the box's place in its cell
+    (boxes[5], below sub), the cell's index in the whole grid's row-major order."""
     C, S = boxes[4], boxes[5]
     cell = (k[C] - g.G + g.origin[0]) * grid.nx + (i[C] - g.G + g.origin[1])
-    return ((((m * 3 + kind) * sub + S) * (grid.nx * grid.ny)) + cell).astype(np.int64)
+    return ((((place * 3 + kind) * sub + S) * (grid.nx * grid.ny)) + cell).astype(np.int64)
 
 
 def _add_boxes(state, store, m, k, i, boxes, h=None):
@@ -151,12 +152,12 @@ def seed(scene, state, store: ParticleStore, materials, ppc: int, lat=None, rows
     gets the exact boxes of its pieces where only rectangles cut it (_piece_boxes), else the
     staircase of its painted shape (_staircase_boxes, `rows` bands, default 4 ppc).
     The boxes share the material's volume in the cell by their areas (times radius in r-z).
-    Returns each particle's key in the seeding's order: its material, its cell's kind (full,
-    pieces, staircase), its place among its cell's boxes of that kind (on the lattice; the
-    band), then its cell in the whole grid's row-major order (g.origin: the block's first
-    cell). The particles are made in the order of their keys (equal keys are one cell's, in the
-    order made), by one process and by each block alike, so that a run over MPI numbers them
-    as one process does (mmpc/parallel/particles.py)."""
+    Returns each particle's key in the seeding's order: its material's place in `materials`, its
+    cell's kind (full, pieces, staircase), its place among its cell's boxes of that kind (on the
+    lattice; the band), then its cell in the whole grid's row-major order (g.origin: the block's
+    first cell). The particles are made in the order of their keys (equal keys are one cell's,
+    in the order made), by one process and by each block alike, so that a run over MPI numbers
+    them as one process does (mmpc/parallel/particles.py)."""
     g = state.geom
     lat = lat or lattice(ppc)
     rows = rows or 4 * ppc
@@ -165,10 +166,10 @@ def seed(scene, state, store: ParticleStore, materials, ppc: int, lat=None, rows
 
     def add(m, kind, k, i, boxes):
         _add_boxes(state, store, m, k, i, boxes)
-        keys.append(order_keys(scene.grid, g, m, kind, sub, k, i, boxes))
+        keys.append(order_keys(scene.grid, g, place, kind, sub, k, i, boxes))
     fr = [np.broadcast_to(cell_fractions(r.shape, g, scene.numerics.subsample),
                           (g.ny, g.nx)) for r in scene.regions]
-    for m in materials:
+    for place, m in enumerate(materials):
         vf = state.vf[m][g.interior]
         k, i = np.nonzero(vf > 0)
         k, i = k + g.G, i + g.G
@@ -212,13 +213,14 @@ def _side_boxes(state, m, k, i):
             np.zeros(len(k), int))
 
 
-def seed_cells(state, store: ParticleStore, m: int, cells, lat, grid):
+def seed_cells(state, store: ParticleStore, m: int, cells, lat, grid, place=0):
     """Particles of material m in the given cells ((k, i) index arrays, ghost-layer indices,
     in row-major order), with the cell's state (creation when a cell enters the band, §6): a
     full cell gets the lattice boxes of lat = (nx_sub, ny_sub); a part-filled one, whose grid
     form does not say where in it the material is, one box against the side where its
     neighbours hold more of it (_side_boxes: exact for an interface along a grid line).
-    Returns their keys in the order made (order_keys; grid: the whole grid)."""
+    Returns their keys in the order made (order_keys; grid: the whole grid, place: the
+    material's place among those seeded in turn)."""
     k, i = (np.asarray(a) for a in cells)
     keys = [np.zeros(0, np.int64)]
     if len(k) == 0:
@@ -231,6 +233,6 @@ def seed_cells(state, store: ParticleStore, m: int, cells, lat, grid):
             h = store.hg[:, m, k[sel], i[sel]] if store.nh else None
             boxes = make(k[sel], i[sel])
             _add_boxes(state, store, m, k[sel], i[sel], boxes, h)
-            keys.append(order_keys(grid, state.geom, m, kind, lat[0] * lat[1], k[sel], i[sel],
-                                   boxes))
+            keys.append(order_keys(grid, state.geom, place, kind, lat[0] * lat[1], k[sel],
+                                   i[sel], boxes))
     return np.concatenate(keys)

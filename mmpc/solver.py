@@ -166,11 +166,12 @@ class Solver:
         """Every array the next step reads: state | particle store | moved mesh; the whole
         grid's, on rank 0 (None on the other ranks: collective)."""
         whole = self.domain.gather(self.state)
+        part = pparticles.gathered(self) if self.part is not None else None  # (collective)
         if whole is None:
             return None
         out = whole.checkpoint()
-        if self.part is not None:
-            out.update(self.part.arrays(), _next_id=np.int64(self.part.next_id))
+        if part is not None:
+            out.update(part.arrays(), _next_id=np.int64(part.next_id))
         if self.moving_mesh is not None:
             out.update(self.moving_mesh.arrays())
         return out

@@ -64,6 +64,12 @@ def checkpoint_arrays(out: Path):
             for k in ("rho", "e", "vf", "rho_m", "e_m"):
                 assert np.array_equal(piece[k][..., G:G + ny, G:G + nx],
                                       whole[k][..., k0 + G:k0 + G + ny, i0 + G:i0 + G + nx])
+            if "p_x" in piece:  # a rank's particles: in its own cells, in the run's order
+                pk, pi, seq = piece["p_pk"], piece["p_pi"], piece["p_seq"]
+                assert np.all((pk >= G) & (pk < G + ny) & (pi >= G) & (pi < G + nx))
+                assert np.all(seq[1:] > seq[:-1])
+        if "p_x" in whole:  # and every particle is one rank's
+            assert sum(len(p["p_x"]) for p in pieces) == len(whole["p_x"])
         meta = {k: v for k, v in man.items() if k not in ("t", "ranks", "layout", "pieces")}
         assert man["t"] == float(whole["_t"]) and man["step"] == int(whole["_step"])
     else:
@@ -392,41 +398,86 @@ def assert_same_particle_series(one: Path, many: Path):
             assert np.array_equal(a[k], b[k]), (fn, k)
 
 
-@needs_mpi
-@pytest.mark.parametrize("n,case,args,axis", [
+TWO_ON_PARTICLES = """
+import mmpc
+PARAMS = {}
+METHOD = "mpm"
+
+def scene(p):
+    U = (1.0, 0.6)
+    inflow = mmpc.Boundary("inflow", material="light", rho=1.0, e=0.0, velocity=U)
+    return mmpc.Scene(
+        name="two", grid=mmpc.Grid(0.0, 4.0, 0.0, 4.0, 24, 24),
+        materials=[mmpc.Material("light", mmpc.IdealGas(1.4)),
+                   mmpc.Material("dye", mmpc.IdealGas(1.4))],
+        regions=[mmpc.Region(mmpc.Everywhere(), "light", 1.0, 0.0, velocity=U),
+                 mmpc.Region(mmpc.Circle(1.3, 1.7, 0.7), "dye", 5.0, 0.0, velocity=U)],
+        boundaries=mmpc.Boundaries(left=inflow, bottom=inflow, right="outflow", top="outflow"),
+        # both materials on particles, named in the other order than the scene's
+        particles=mmpc.Particles(method=METHOD, materials=("dye", "light"), ppc=4),
+        control=mmpc.Control(t_end=1.5, outputs=2))
+"""
+
+
+PARTICLE_RUNS = [  # (ranks, case, args, --ranks-x, the axis across the edge checked)
     # pure advection: boxes split at the block edge, whole ones carried over it, pieces joined
-    # (2 ranks: 1 x 2 blocks, their edge across y; 4 ranks: 2 x 2)
-    (2, "cross", ["--method", "mpm"], 1),
-    (2, "cross", ["--method", "mpm", "--set", "gas_dynamics=on"], 1),
+    # (2 ranks: 1 x 2 blocks, their edge across y, unless --ranks-x; 4 ranks: 2 x 2)
+    (2, "cross", ["--method", "mpm"], (), 1),
+    (2, "cross", ["--method", "mpm", "--set", "gas_dynamics=on"], (), 1),
+    (2, "cross", ["--method", "mpm", "--set", "gas_dynamics=on"], ("--ranks-x", "2"), 0),
     # r-z, particles in both gases, a history variable (its grid copy, its initial pressure)
-    # (box side 4: the shock, r ~ 2.5 at t = 100, crosses the block edge at r = 2)
+    # (box side 4: the shock, r ~ 2.5 at t = 100, crosses the block edge at r = 2, or z = 2)
     (2, "blast", ["--method", "mpm", "--set", "nx=40", "--set", "ny=40", "--set", "size=4",
-                  "--set", "history=peak_pressure,origin_x"], 1),
+                  "--set", "history=peak_pressure,origin_x"], (), 1),
     (2, "blast", ["--method", "mpm", "--set", "nx=40", "--set", "ny=40", "--set", "size=4",
-                  "--set", "ppc=4"], 1),
+                  "--set", "history=peak_pressure,origin_x"], ("--ranks-x", "2"), 0),
+    (2, "blast", ["--method", "mpm", "--set", "nx=40", "--set", "ny=40", "--set", "size=4",
+                  "--set", "ppc=4", "--threads", "2"], (), 1),  # and two threads a rank
     # the corner of four blocks: a box split along x in one sweep, along y in the next
-    (4, "cross", ["--method", "mpm"], 0),
-    (2, "cross", ["--method", "pic"], 1),
+    (4, "cross", ["--method", "mpm"], (), 0),
+    (4, "blast", ["--method", "mpm", "--set", "nx=40", "--set", "ny=40", "--set", "size=4",
+                  "--set", "history=peak_pressure,origin_x"], (), 0),
+    # four blocks in a row: at the start only the first holds the cross's particles
+    (4, "cross", ["--method", "mpm"], ("--ranks-x", "4"), 0),
+    (2, "cross", ["--method", "pic"], (), 1),
     # the band: cells enter and leave it by their neighbours' fractions across the edge, the
     # particles made there numbered as one process numbers them, history given back to the grid
-    (2, "cross", ["--method", "mpm", "--particles", "band"], 1),
+    (2, "cross", ["--method", "mpm", "--particles", "band"], (), 1),
     # (box side 2: the hot gas's edge, and its band, reach the block edge at r = 1 by t ~ 80)
     (2, "blast", ["--method", "mpm", "--particles", "band", "--set", "nx=40", "--set", "ny=40",
-                  "--set", "size=2", "--set", "history=peak_pressure"], 1),
-    (4, "cross", ["--method", "mpm", "--particles", "band", "--set", "gas_dynamics=on"], 1),
-], ids=["cross-mpm", "cross-mpm-gas", "blast-mpm-history", "blast-mpm-ppc4", "cross-mpm-2x2",
-        "cross-pic", "cross-band", "blast-band-history", "cross-band-gas-2x2"])
+                  "--set", "size=2", "--set", "history=peak_pressure"], (), 1),
+    (4, "cross", ["--method", "mpm", "--particles", "band", "--set", "gas_dynamics=on"], (), 1),
+    # two materials on particles, named out of the scene's order (the seeding's keys follow
+    # the order they are seeded in), with inflow made into particles
+    (2, "two", [], ("--ranks-x", "2"), 0),
+    ]
+PARTICLE_IDS = ["cross-mpm", "cross-mpm-gas", "cross-mpm-gas-x", "blast-mpm-history",
+                "blast-mpm-history-x", "blast-mpm-ppc4-threads", "cross-mpm-2x2",
+                "blast-history-2x2", "cross-mpm-4x1", "cross-pic", "cross-band",
+                "blast-band-history", "cross-band-gas-2x2", "two-reversed"]
+# (CI's time: these repeat what the others show in another direction or method)
+PARTICLE_SLOW = {"cross-mpm-gas", "blast-mpm-ppc4-threads", "cross-mpm-4x1", "cross-pic",
+                 "blast-band-history", "cross-band-gas-2x2"}
+
+
+@needs_mpi
+@pytest.mark.parametrize("n,case,args,ranks,axis", [
+    pytest.param(*r, id=i, marks=pytest.mark.slow if i in PARTICLE_SLOW else ())
+    for r, i in zip(PARTICLE_RUNS, PARTICLE_IDS)])
 def test_particles_over_ranks_are_the_one_process_particles_bit_for_bit(tmp_path, n, case,
-                                                                        args, axis):
+                                                                        args, ranks, axis):
     # every field (ghosts included), every particle's record in the run's order (its id, its
     # lineage, its place in the store), the history, the books and the snapshots: the one
     # process's (docs/decisions.md, "Particles over MPI")
-    summ = assert_same_run(tmp_path, n, case, *args)
+    if case == "two":
+        case = str(tmp_path / "two.py")
+        Path(case).write_text(TWO_ON_PARTICLES)
+    summ = assert_same_run(tmp_path, n, case, *args, ranks=ranks)
     assert_same_particle_series(tmp_path / "one", tmp_path / "many")
     assert summ["particles"]["final"] > 0 and summ["particles"]["max"] >= summ["particles"]["final"]
     # the case moves particles between the blocks (else the test would show nothing)
     one = json.loads((tmp_path / "one" / "summary.json").read_text())
-    edge = (one["nx"] if axis == 0 else one["ny"]) // 2
+    edge = (one["nx"] if axis == 0 else one["ny"]) // (int(ranks[1]) if ranks else 2)
     assert _migrated(tmp_path / "one", axis, edge) > 1e-3
     assert booked_mass_error(summ) < 1e-12  # each material's mass to round-off (above)
 
@@ -441,8 +492,9 @@ def test_the_shell_with_particles_at_two_ranks_is_the_one_process_shell(tmp_path
 
 
 @needs_mpi
-@pytest.mark.parametrize("first,then", [(2, 2), (2, 1), (2, 3), (1, 2)],
-                         ids=["2-on-2", "2-on-1", "2-on-3", "1-on-2"])
+@pytest.mark.parametrize("first,then", [
+    (2, 2), pytest.param(2, 1, marks=pytest.mark.slow), pytest.param(2, 3, marks=pytest.mark.slow),
+    (1, 2)], ids=["2-on-2", "2-on-1", "2-on-3", "1-on-2"])
 def test_a_particle_run_restarts_on_any_number_of_ranks_bit_for_bit(tmp_path, first, then):
     # the pieces hold each rank's particles (their cells in its block's indices); on another
     # decomposition each rank takes those in its cells out of every piece, in the run's order

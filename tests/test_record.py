@@ -3,6 +3,7 @@ spells them out -- the store, the checkpoint, the kernels' ParticleArrays, the s
 the operations that copy, move and reorder whole particles -- must name them all, with their
 types. A field added to RECORD and forgotten in one place (a daughter that does not inherit it,
 a reorder that leaves it behind) fails here, not in a run."""
+import dataclasses
 import re
 from pathlib import Path
 
@@ -131,11 +132,16 @@ def test_the_store_keeps_the_run_s_order_and_the_seeding_makes_its_keys_in_order
         from mmpc import run
         run(case.scene, method=case.method, on_step=check)
         handed[name] = max(swapped)
-        S = Solver(case.scene)
-        store = ParticleStore(grid_shape=(len(case.scene.materials),) + S.state.rho.shape)
+        # the seeding, and the same with the particle materials named in the other order (the
+        # keys follow the order they are seeded in, not the scene's material indices)
         spec = case.scene.particles
-        keys = seed(case.scene, S.state, store, S.setup.pmats, spec.ppc, spec.lattice,
-                    spec.nmax)
-        assert len(keys) == store.n > 0 and np.all(np.diff(keys) >= 0), name
-        assert np.array_equal(store.pid[:store.n], np.arange(store.n))
+        for mats in (spec.materials, spec.materials[::-1]):
+            scene = dataclasses.replace(case.scene,
+                                        particles=dataclasses.replace(spec, materials=mats))
+            S = Solver(scene)
+            store = ParticleStore(grid_shape=(len(scene.materials),) + S.state.rho.shape)
+            keys = seed(scene, S.state, store, S.setup.pmats, spec.ppc, spec.lattice,
+                        spec.nmax)
+            assert len(keys) == store.n > 0 and np.all(np.diff(keys) >= 0), (name, mats)
+            assert np.array_equal(store.pid[:store.n], np.arange(store.n))
     assert handed["vortex"] > 0 and handed["blast"] > 0, handed  # merges hand ids over

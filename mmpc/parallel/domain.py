@@ -101,13 +101,18 @@ class Domain:
 
     def gather(self, state):
         """The whole grid's state on rank 0 (None on the others; the state itself with one
-        process): every block's fields in place, the books with the ranks' kinetic-energy floor
-        sums added in rank order. Each rank sends its fields one by one from its own arrays
-        (no copy of its block); rank 0 receives one field of one block at a time. Collective."""
+        process): every block's fields (and band marks, initial pressure) in place, the books
+        with the ranks' kinetic-energy floor sums added in rank order. Each rank sends its
+        fields one by one from its own arrays (no copy of its block); rank 0 receives one field
+        of one block at a time. Collective."""
         if self.whole:
             return state
         from ..state import State
-        fields = self._cell_fields(state) + [state.ux, state.uy]
+        # beside the fields, a particle run's band marks (sent as doubles: small integers,
+        # exact) and a history's initial pressure
+        extra = ([state.pband.astype(float)] if hasattr(state, "pband") else []) + \
+            ([state.p0] if hasattr(state, "p0") else [])
+        fields = self._cell_fields(state) + extra + [state.ux, state.uy]
         ncell = len(fields) - 2
         if not self.root:
             for a in fields:
@@ -115,7 +120,11 @@ class Domain:
             self.cart.Send(np.array([state.books.ke_floor_added]), dest=0, tag=21)
             return None
         g = State(self.scene, paint=False)
-        whole = self._cell_fields(g) + [g.ux, g.uy]
+        if hasattr(state, "p0"):
+            g.p0 = np.zeros_like(g.rho)
+        whole_extra = ([g.pband] if hasattr(state, "pband") else []) + \
+            ([g.p0] if hasattr(state, "p0") else [])
+        whole = self._cell_fields(g) + whole_extra + [g.ux, g.uy]
         floor = 0.0
         for r in range(self.size):
             k0, i0, ny, nx = self.blocks.block(r)

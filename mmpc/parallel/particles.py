@@ -58,10 +58,13 @@ def ghost_copies(solver, axis: str):
     from .exchange import exchange
     P, g = solver.part, solver.state.geom
     G, n = g.G, P.n
-    if P.nh:
+    if P.nh:  # (along x every row, the ghost rows too: a sweep walks one ghost line each side;
+        # along y the rows next to the edges, over the whole width)
+        k0, k1, i0, i1 = solver.setup.cells
         exchange(d.cart, d.neighbours, [P.hg[v, m] for v in range(P.nh)
                                         for m in range(P.hg.shape[1])],
-                 solver.setup.cells, axis, False, G)
+                 (0, P.hg.shape[2], i0, i1) if axis == "x" else (k0, k1, i0, i1), axis,
+                 False, G)
     if axis == "x":
         lo_n, hi_n, along, N = d.neighbours[0], d.neighbours[1], P.pi, g.nx
     else:
@@ -92,9 +95,9 @@ def ghost_copies(solver, axis: str):
     in_order(P)
 
 
-def number_made(solver, axis: str, next_id: int):
+def number_made(solver, axis: str, n_old: int, next_id: int):
     """After the sweep along `axis`, before the particles outside this block go: the particles
-    this rank made (the kernel's ids from next_id on, in its lines' order) numbered as one
+    this rank made (the kernel's [n_old, n), in its lines' order) numbered as one
     process numbers them: line by line over the whole grid, along a line in face order, so
     after those the blocks before this one along the line made. Counted are those made in the
     block's lines, in its cells or in the ghost cells of the domain's sides (one process
@@ -102,7 +105,7 @@ def number_made(solver, axis: str, next_id: int):
     Returns the run's next free id. Collective; one process: the kernel's numbers stand."""
     d, P, g = solver.domain, solver.part, solver.state.geom
     n, G = P.n, g.G
-    new = np.nonzero(P.pid[:n] >= next_id)[0]
+    new = np.arange(n_old, n)
     if d.cart is None:
         return next_id + len(new)
     left, right, bottom, top = d.physical
@@ -203,9 +206,9 @@ def gathered(solver):
     sizes = d.cart.gather(buf.shape[1], root=0)
     hg = np.ascontiguousarray(P.hg)
     if not d.root:
-        d.cart.Send(buf, dest=0, tag=41)
+        d.cart.Send(buf, dest=0, tag=51)
         if P.nh:
-            d.cart.Send(hg, dest=0, tag=42)
+            d.cart.Send(hg, dest=0, tag=52)
         return None
     from ..geometry import ghosts
     from ..particles import ParticleStore
@@ -215,7 +218,7 @@ def gathered(solver):
     bufs, whole_hg = [buf], np.zeros(P.hg.shape[:2] + (NY, NX))
     for r in range(1, d.size):
         b = np.empty((buf.shape[0], sizes[r]))
-        d.cart.Recv(b, source=r, tag=41)
+        d.cart.Recv(b, source=r, tag=51)
         bufs.append(b)
     for r in range(d.size):
         if not P.nh:
@@ -226,7 +229,7 @@ def gathered(solver):
         else:
             k0r, i0r, nyr, nxr = d.blocks.block(r)
             h = np.empty(P.hg.shape[:2] + (nyr + 2 * G, nxr + 2 * G))
-            d.cart.Recv(h, source=r, tag=42)
+            d.cart.Recv(h, source=r, tag=52)
         whole_hg[(Ellipsis,) + glob] = h[(Ellipsis,) + loc]
     allb = np.concatenate(bufs, axis=1)
     allb = allb[:, np.argsort(allb[COLUMNS.index("seq")], kind="stable")]

@@ -32,13 +32,13 @@ def update(solver, dt=None, first=False):
         P.keep(keep)
     lat = spec.lattice or lattice(spec.ppc)
     n0, first_id, keys = P.n, P.next_id, []
-    for m in solver.setup.pmats:
+    for place, m in enumerate(solver.setup.pmats):
         n = P.n
         has = np.zeros(s.rho.shape, bool)
         sel = P.mat[:n] == m
         has[P.pk[:n][sel], P.pi[:n][sel]] = True
         need = masks[m] & (s.vf[m] > 0) & ~has
-        keys.append(seed_cells(s, P, m, np.nonzero(need), lat, solver.scene.grid))
+        keys.append(seed_cells(s, P, m, np.nonzero(need), lat, solver.scene.grid, place))
     pparticles.number_seeded(solver, np.concatenate(keys), n0, first_id)
     s.pband[...] = bits
     d = solver.domain

@@ -59,13 +59,13 @@ def _sweep(solver, direction, first):
     # FACE_ROOM slabs a face where the flux needs more and one particle a face per material
     # entering on particles (conflict b): room for that (the kernel checks)
     P.ensure(2 * P.n + (_psweep.SWEEP_FACE_ROOM + c.nmat) * nfaces)
-    next_id = P.next_id
+    n_old, next_id = P.n, P.next_id
     P.n, P.next_id = _psweep.particle_sweep(
         solver.sweep_grids[direction], P.kernel_arrays(), solver.ws.pwork, P.n, P.next_id,
         first, c.order, c.method_code, *c.lines[direction],
         c.method_code == _particles.Method.MPM or c.gas)
     if not solver.domain.whole:  # over MPI: the ids one process gives (parallel.particles)
-        P.next_id = pparticles.number_made(solver, direction, next_id)
+        P.next_id = pparticles.number_made(solver, direction, n_old, next_id)
     drop_outside(solver)
     if not solver.domain.whole:
         pparticles.in_order(P)  # the neighbours' particles that came over the edges
@@ -106,9 +106,10 @@ def merge(solver, dt, first):
 
 
 def count(solver, dt, first):
-    """The largest particle count so far (after the step's last particle stage; over MPI the
-    run's, every rank's summed)."""
-    solver.state.books.n_max = max(solver.state.books.n_max, pparticles.total(solver))
+    """The run's particle count (over MPI every rank's summed: solver.n_particles, for the
+    progress bar) and the largest so far (after the step's last particle stage)."""
+    solver.n_particles = pparticles.total(solver)
+    solver.state.books.n_max = max(solver.state.books.n_max, solver.n_particles)
 
 
 def ghost_copies(solver, dt, first, axis):
