@@ -923,3 +923,27 @@ def test_the_grid_hard_cases_at_two_ranks_end_where_one_process_ends(tmp_path, c
     # its peak compression into the rebound, with void outside)
     summ = assert_same_run(tmp_path, 2, *case)
     assert summ["complete"]
+
+
+SEDOV = ["blast", "--set", "nx=40", "--set", "ny=40", "--set", "size=4.0", "--set", "t_end=20.0",
+         "--set", "ambient_energy=1e-12"]
+
+
+@needs_mpi
+@pytest.mark.parametrize("case", [
+    SEDOV + ["--method", "mpm"],
+    SEDOV + ["--method", "mpm", "--particles", "band"],
+    ["square", "--method", "mpm", "--set", "ratio=1e4", "--set", "nx=40", "--set", "ny=40"],
+    pytest.param(["square", "--method", "pic", "--set", "ratio=1e4", "--set", "nx=40", "--set",
+                  "ny=40"], marks=pytest.mark.slow),
+    pytest.param(["shell", "--method", "mpm", "--particles", "band", "--set", "nx=44", "--set",
+                  "ny=44", "--set", "t_end=0.55"], marks=pytest.mark.slow),
+], ids=["sedov-near-zero-ambient-mpm", "sedov-near-zero-ambient-band", "square-1e4-mpm",
+        "square-1e4-pic", "shell-rebound-band"])
+def test_the_particle_hard_cases_at_two_ranks_end_where_one_process_ends(tmp_path, case):
+    # tests/stability's particle hard cases (a near-vacuum ambient, a density ratio of 1e4, the
+    # shell's rebound in the band), smaller: at 2 ranks every field, every particle and every
+    # total is the one process's bit for bit, so what those checks hold holds here
+    summ = assert_same_run(tmp_path, 2, *case)
+    assert_same_particle_series(tmp_path / "one", tmp_path / "many")
+    assert summ["complete"]
