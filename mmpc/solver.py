@@ -16,6 +16,7 @@ from .stages.boundaries import MATERIAL_FIELDS, SIDES, Halos, inflow_material
 from .stages.workspace import Setup, Workspace
 from .parallel import Domain
 from .parallel import particles as pparticles
+from .parallel.exchange import exchange
 from .state import State
 
 MAX_THREADS = 256
@@ -134,6 +135,12 @@ class Solver:
                 if spec.history:
                     history.init(self)
                 if spec.coverage == "band":
+                    # (over MPI the band reads the neighbours' painted fractions beyond the
+                    # block's edges, as one process reads them; the domain's own ghost layers
+                    # are filled only below, for one process and N alike)
+                    for axis in ("x", "y"):
+                        exchange(self.domain.cart, self.domain.neighbours, list(s.vf),
+                                 self.setup.cells, axis, False, s.geom.G)
                     stages.band.update(self)
                 s.books.n_max = pparticles.total(self)
             self.sweep_grids = particles.sweep_grids(s, self.ws, self.setup, self.part)

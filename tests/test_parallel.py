@@ -936,10 +936,14 @@ SEDOV = ["blast", "--set", "nx=40", "--set", "ny=40", "--set", "size=4.0", "--se
     ["square", "--method", "mpm", "--set", "ratio=1e4", "--set", "nx=40", "--set", "ny=40"],
     pytest.param(["square", "--method", "pic", "--set", "ratio=1e4", "--set", "nx=40", "--set",
                   "ny=40"], marks=pytest.mark.slow),
+    # the shell's band crosses the block edge from the start (made from the painted fractions
+    # beyond the edge, as one process makes it)
+    ["shell", "--method", "mpm", "--particles", "band", "--set", "nx=44", "--set", "ny=44",
+     "--set", "t_end=0.1"],
     pytest.param(["shell", "--method", "mpm", "--particles", "band", "--set", "nx=44", "--set",
                   "ny=44", "--set", "t_end=0.55"], marks=pytest.mark.slow),
 ], ids=["sedov-near-zero-ambient-mpm", "sedov-near-zero-ambient-band", "square-1e4-mpm",
-        "square-1e4-pic", "shell-rebound-band"])
+        "square-1e4-pic", "shell-band-start", "shell-rebound-band"])
 def test_the_particle_hard_cases_at_two_ranks_end_where_one_process_ends(tmp_path, case):
     # tests/stability's particle hard cases (a near-vacuum ambient, a density ratio of 1e4, the
     # shell's rebound in the band), smaller: at 2 ranks every field, every particle and every
