@@ -456,8 +456,9 @@ PARTICLE_IDS = ["cross-mpm", "cross-mpm-gas", "cross-mpm-gas-x", "blast-mpm-hist
                 "blast-history-2x2", "cross-mpm-4x1", "cross-pic", "cross-band",
                 "blast-band-history", "cross-band-gas-2x2", "two-reversed"]
 # (CI's time: these repeat what the others show in another direction or method)
-PARTICLE_SLOW = {"cross-mpm-gas", "blast-mpm-ppc4-threads", "cross-mpm-4x1", "cross-pic",
-                 "blast-band-history", "cross-band-gas-2x2"}
+PARTICLE_SLOW = {"cross-mpm-gas", "blast-mpm-history", "blast-history-2x2",
+                 "blast-mpm-ppc4-threads", "cross-mpm-4x1", "cross-pic", "blast-band-history",
+                 "cross-band-gas-2x2"}
 
 
 @needs_mpi
@@ -494,7 +495,7 @@ def test_the_shell_with_particles_at_two_ranks_is_the_one_process_shell(tmp_path
 @needs_mpi
 @pytest.mark.parametrize("first,then", [
     (2, 2), pytest.param(2, 1, marks=pytest.mark.slow), pytest.param(2, 3, marks=pytest.mark.slow),
-    (1, 2)], ids=["2-on-2", "2-on-1", "2-on-3", "1-on-2"])
+    pytest.param(1, 2, marks=pytest.mark.slow)], ids=["2-on-2", "2-on-1", "2-on-3", "1-on-2"])
 def test_a_particle_run_restarts_on_any_number_of_ranks_bit_for_bit(tmp_path, first, then):
     # the pieces hold each rank's particles (their cells in its block's indices); on another
     # decomposition each rank takes those in its cells out of every piece, in the run's order
@@ -933,7 +934,8 @@ SEDOV = ["blast", "--set", "nx=40", "--set", "ny=40", "--set", "size=4.0", "--se
 @pytest.mark.parametrize("case", [
     SEDOV + ["--method", "mpm"],
     SEDOV + ["--method", "mpm", "--particles", "band"],
-    ["square", "--method", "mpm", "--set", "ratio=1e4", "--set", "nx=40", "--set", "ny=40"],
+    pytest.param(["square", "--method", "mpm", "--set", "ratio=1e4", "--set", "nx=40", "--set",
+                  "ny=40"], marks=pytest.mark.slow),
     pytest.param(["square", "--method", "pic", "--set", "ratio=1e4", "--set", "nx=40", "--set",
                   "ny=40"], marks=pytest.mark.slow),
     # the shell's band crosses the block edge from the start (made from the painted fractions
