@@ -501,15 +501,9 @@ def test_a_particle_run_restarts_on_any_number_of_ranks_bit_for_bit(tmp_path, fi
     # decomposition each rank takes those in its cells out of every piece, in the run's order
     case = ["blast", "--method", "mpm", "--set", "nx=40", "--set", "ny=40", "--set", "size=4",
             "--set", "history=peak_pressure"]
-    ref, where = tmp_path / "ref", tmp_path / "run"
-    assert cli("run", *case, "--out", str(ref), "--quiet")[0] == 0
-    a1, m1, s1 = final(ref)
-    code, _, err = mpi_run(first, ["run", *case, "--out", str(where), "--quiet",
-                                   "--max-steps", "30"])
-    assert code == 0, err
-    code, _, err = mpi_run(then, ["run", "--restart", str(where), "--quiet"])
-    assert code == 0, err
-    an, mn, sn = final(where)
+    where = tmp_path / "run"
+    (a1, m1, s1), (an, mn, sn) = _stopped_and_restarted(case, tmp_path / "ref", where, first,
+                                                        then)
     assert mn["step"] == m1["step"] > 30 and "p_seq" in an
     assert_same_arrays(a1, an)
     assert {k: v for k, v in sn.items() if k != FLOOR[1]} == \
@@ -754,6 +748,20 @@ def test_a_two_rank_run_stopped_at_an_output_restarts_bit_for_bit(tmp_path):
     assert_same_series(one, stopped)
 
 
+def _stopped_and_restarted(case, ref, where, first, then):
+    """The case run whole by one process into ref, and into `where` on `first` ranks stopped
+    at step 30, then restarted there on `then` ranks: (final(ref), final(where)); each run's
+    checkpoint of its own kind (one process's checkpoint.npz, N ranks' manifest)."""
+    assert cli("run", *case, "--out", str(ref), "--quiet")[0] == 0
+    code, _, err = mpi_run(first, ["run", *case, "--out", str(where), "--quiet",
+                                   "--max-steps", "30"])
+    assert code == 0, err
+    assert (where / ("checkpoint.json" if first > 1 else "checkpoint.npz")).is_file()
+    code, _, err = mpi_run(then, ["run", "--restart", str(where), "--quiet"])
+    assert code == 0, err
+    return final(ref), final(where)
+
+
 @needs_mpi
 @pytest.mark.parametrize("first,then", [(2, 2), (2, 1), (2, 3), (1, 2)],
                          ids=["2-on-2", "2-on-1", "2-on-3", "1-on-2"])
@@ -763,15 +771,7 @@ def test_a_run_stopped_early_restarts_on_any_number_of_ranks_bit_for_bit(tmp_pat
     # and the manifest, each removing the other kind (final() checks that one is left)
     case = ["cross", "--method", "grid", "--set", "gas_dynamics=on"]
     ref, where = tmp_path / "ref", tmp_path / "run"
-    assert cli("run", *case, "--out", str(ref), "--quiet")[0] == 0
-    a1, m1, s1 = final(ref)
-    code, _, err = mpi_run(first, ["run", *case, "--out", str(where), "--quiet",
-                                   "--max-steps", "30"])
-    assert code == 0, err
-    assert (where / ("checkpoint.json" if first > 1 else "checkpoint.npz")).is_file()
-    code, _, err = mpi_run(then, ["run", "--restart", str(where), "--quiet"])
-    assert code == 0, err
-    an, mn, sn = final(where)
+    (a1, m1, s1), (an, mn, sn) = _stopped_and_restarted(case, ref, where, first, then)
     assert (where / ("checkpoint.json" if then > 1 else "checkpoint.npz")).is_file()
     assert mn["step"] == m1["step"] > 30
     assert_same_arrays(a1, an)
