@@ -93,7 +93,8 @@ def cmd_run(args):
                   on_step=particle_invariants if args.check else None,
                   script=case.path, command=["mmpc"] + list(sys.argv[1:]),
                   threads=args.threads if args.threads is not None else env_threads(),
-                   long_run=args.long_run, ranks=(args.ranks_x, args.ranks_y))
+                  long_run=args.long_run, ranks=(args.ranks_x, args.ranks_y),
+                  gather=False)
     except OSError as e:  # disk full, a folder removed under the run: say what is intact
         raise RunFailed(_write_failure(e, Path(out))) from None
     case_name = case.name

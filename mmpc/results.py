@@ -210,14 +210,35 @@ def totals(solver: Solver, total=None):
     return mass, energy, material_totals(s, total, ke_cell)
 
 
+def end_measures(solver: Solver) -> dict:
+    """What the summary reads of the whole grid besides the case's analysis, made from each
+    rank's block (collective; one process: from its state): the totals (Domain.cell_sum, as
+    the start's), the interior density's extremes and the particle count (None: no
+    particles)."""
+    from .parallel.particles import total
+    s, d = solver.state, solver.domain
+    rho = s.rho[s.geom.interior]
+    return {"totals": totals(solver, d.cell_sum),
+            "density": d.extremes(float(rho.min()), float(rho.max())),
+            "particles": total(solver) if solver.part is not None else None}
+
+
 def summary(solver: Solver, scene: Scene, *, case, wall, interrupted, totals0, n_initial,
-            analyse=None, monitor=None, command=None, stopped_by=None) -> dict:
-    """summary.json's contents (docs: the contract); analyse's failure is recorded, not raised."""
+            analyse=None, monitor=None, command=None, stopped_by=None,
+            measures=None) -> dict:
+    """summary.json's contents (docs: the contract); analyse's failure is recorded, not raised.
+    measures: end_measures(solver) (under MPI made by every rank; solver is then rank 0's
+    whole run); None: from solver's state alone (a run that broke: its rank's own)."""
     s = solver.state
     mass0, energy0, mat0 = totals0
-    mass, energy, mat = totals(solver)
-    part = solver.part
-    pcount = {"initial": n_initial, "final": part.n if part else 0,
+    if measures is None:
+        rho = s.rho[s.geom.interior]
+        measures = {"totals": totals(solver), "density": (float(rho.min()), float(rho.max())),
+                    "particles": solver.part.n if solver.part is not None else None}
+    mass, energy, mat = measures["totals"]
+    n_part = measures["particles"]
+    part = n_part is not None
+    pcount = {"initial": n_initial, "final": n_part if part else 0,
               "max": solver.n_max if part else 0}
     out_m = solver.mass_out_m
     ana, failed = {}, None
@@ -230,8 +251,6 @@ def summary(solver: Solver, scene: Scene, *, case, wall, interrupted, totals0, n
             failed = f"analyse() called sys.exit({e.code!r})"
     if monitor is not None:
         ana.setdefault("diagnostics", {}).update(monitor.diagnostics())
-    g = s.geom
-    rho = s.rho[g.interior]
     summary = {
         "case": case or scene.name, "method": scene.method,
         "geometry": scene.grid.geometry,
@@ -243,7 +262,7 @@ def summary(solver: Solver, scene: Scene, *, case, wall, interrupted, totals0, n
         "materials": [{
             "name": m.name,
             "particles": (scene.particles.coverage
-                          if part is not None and m.name in scene.particles.materials
+                          if part and m.name in scene.particles.materials
                           else "none"),
             "mass0": mat0[j][0], "mass": mat[j][0],
             "energy0": mat0[j][1], "energy": mat[j][1],
@@ -254,7 +273,7 @@ def summary(solver: Solver, scene: Scene, *, case, wall, interrupted, totals0, n
         # energy the kinetic-energy return's floor added (Numerics.ke_floor; cold gas only)
         "energy_floor_added": solver.ke_floor_added,
         "particles": pcount,
-        "density_min": float(rho.min()), "density_max": float(rho.max()),
+        "density_min": measures["density"][0], "density_max": measures["density"][1],
         "errors": ana.get("errors", {}), "diagnostics": ana.get("diagnostics", {}),
         "stages": solver.timer.report(),
         "threads": solver.threads,  # of the line-parallel sweeps (the results do not depend on it)

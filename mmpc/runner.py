@@ -18,7 +18,7 @@ from . import io, parallel
 from .solver import Solver
 from .io import folder
 from .parallel.particles import gathered as pgathered, total as ptotal
-from .results import Output, Result, Snapshot, summary, totals
+from .results import Output, Result, Snapshot, end_measures, summary, totals
 from .scene import Scene, SceneError, with_method
 
 CHECKPOINT = "checkpoint.npz"
@@ -79,7 +79,8 @@ def run(scene: Scene, out=None, *, method: Optional[str] = None,
         analyse: Optional[Callable] = None, on_step: Optional[Callable] = None,
         case: Optional[str] = None, monitor=None, on_output: Optional[Callable] = None,
         overwrite: bool = False, script=None, command=None,
-        threads: Optional[int] = None, long_run: bool = False, ranks=None) -> Result:
+        threads: Optional[int] = None, long_run: bool = False, ranks=None,
+        gather: bool = True) -> Result:
     """Run `scene` to its t_end (or for max_steps steps) and return the final state and summary.
 
     out: run folder for run.pvd, snapshots, checkpoint and summary.json (None: write nothing);
@@ -106,6 +107,10 @@ def run(scene: Scene, out=None, *, method: Optional[str] = None,
     rank 0 holds the folder and writes the series' index, the checkpoint's manifest and
     summary.json, every rank its own pieces of the snapshots and the checkpoint; the other
     ranks return rank 0's summary.
+    gather (under mpiexec): rank 0's Result holds the whole grid's state, gathered at the end
+    (the other ranks' their blocks); False: every rank's Result holds its own block, and the
+    analysis and the summary gather on rank 0 only the fields they read, one at a time (what
+    `mmpc run` does: no rank holds the whole grid's state).
     """
     if not isinstance(scene, Scene):
         hint = (f" (a case by name or script: mmpc.run_case({scene!r}))"
@@ -119,7 +124,7 @@ def run(scene: Scene, out=None, *, method: Optional[str] = None,
             progress=progress, analyse=analyse, on_step=on_step, case=case, monitor=monitor,
             on_output=on_output, script=script, command=command,
             threads=env_threads() if threads is None else threads, long_run=long_run,
-            ranks=ranks)
+            ranks=ranks, gather=gather)
     if out is None:
         return r.go(restart)
     if not parallel.is_root():  # rank 0's folder checks are every rank's
@@ -164,6 +169,7 @@ class Run:
     threads: int = 1
     long_run: bool = False
     ranks: Any = None
+    gather: bool = True
     solver: Optional[Solver] = field(default=None, repr=False)
     writer: Optional[Output] = None
     n_out: int = 0
@@ -329,14 +335,14 @@ class Run:
         self.start(restart)
         solver = self.solver
         if self.monitor is not None:
-            solver.domain.on_root(solver, self.monitor)
+            solver.domain.on_root(solver, self.monitor, lazy=True)
         bar, show = _progress_bar(self.progress, scene, solver)
 
         def after_step(solver, dt, t_before):
             if self.on_step is not None:
                 self.on_step(solver)
             if self.monitor is not None:
-                solver.domain.on_root(solver, self.monitor)
+                solver.domain.on_root(solver, self.monitor, lazy=True)
             show(solver, dt, t_before)
 
         t0 = time.perf_counter()
@@ -359,11 +365,18 @@ class Run:
         d = solver.domain
         if not d.whole:  # (the steps are over: the work arrays go before the grid gathers)
             solver.ws = None
-        whole = d.view(solver)  # the whole grid's state on rank 0, gathered once
-        summ = summary(whole, scene, case=self.case, wall=wall, interrupted=interrupted,
-                       totals0=self.totals0, n_initial=self.n_initial, analyse=self.analyse,
-                       monitor=self.monitor, command=self.command, stopped_by=stopped_by) \
-            if whole is not None else None
+        measures = end_measures(solver)  # (collective)
+
+        def summed(run):
+            return summary(run, scene, case=self.case, wall=wall, interrupted=interrupted,
+                           totals0=self.totals0, n_initial=self.n_initial, analyse=self.analyse,
+                           monitor=self.monitor, command=self.command, stopped_by=stopped_by,
+                           measures=measures)
+        if self.gather or d.whole:
+            whole = d.view(solver)  # the whole grid's state on rank 0, gathered once
+            summ = summed(whole) if whole is not None else None
+        else:  # rank 0 gathers the fields the summary and the analysis read, as they read them
+            whole, summ = None, d.analysed(solver, summed)
         if not d.whole:
             summ = d.cart.bcast(summ, root=0)
         if self.out is not None and d.root:

@@ -307,8 +307,10 @@ sys.exit(code)
 @needs_mpi
 def test_no_rank_holds_the_whole_grid_before_the_steps_end(tmp_path):
     # each rank paints its block, and the start's checks and totals sum one per-cell array at
-    # a time (Domain.cell_sum): no whole-grid geometry or state exists before the last step; the
-    # summary and the case's analysis gather the state at the end (docs/decisions.md)
+    # a time (Domain.cell_sum): no whole-grid geometry or state exists before the last step,
+    # none ever on the other ranks, and no whole state is gathered (at the end rank 0 gathers
+    # the fields the analysis reads; the blast's analysis paints the initial state for the
+    # exact solution's energy, a whole grid of its own: docs/decisions.md, "Runs over MPI")
     script = tmp_path / "whole.py"
     script.write_text(WHOLE_GRID)
     got = tmp_path / "events"
@@ -320,8 +322,8 @@ def test_no_rank_holds_the_whole_grid_before_the_steps_end(tmp_path):
     assert p.returncode == 0, p.stderr
     for r in (0, 1):
         ev = json.loads(Path(f"{got}{r}").read_text())
-        last = len(ev) - 1 - ev[::-1].index("step")
-        assert ev.count("step") > 3 and "whole" not in ev[:last] and "gather" not in ev[:last], ev
+        last = len(ev) - 1 - ev[::-1].index("step") if r == 0 else len(ev)
+        assert ev.count("step") > 3 and "whole" not in ev[:last] and "gather" not in ev, ev
     # a restart on another number of ranks: each rank takes its block's part of each piece
     run = tmp_path / "stopped"
     code, _, err = mpi_run(2, ["run", "blast", "--method", "grid", "--set", "nx=24", "--set",
@@ -334,8 +336,8 @@ def test_no_rank_holds_the_whole_grid_before_the_steps_end(tmp_path):
     assert p.returncode == 0, p.stderr
     for r in (0, 1, 2):
         ev = json.loads(Path(f"{got}r{r}").read_text())
-        last = len(ev) - 1 - ev[::-1].index("step")
-        assert ev.count("step") > 3 and "whole" not in ev[:last] and "gather" not in ev[:last], ev
+        last = len(ev) - 1 - ev[::-1].index("step") if r == 0 else len(ev)
+        assert ev.count("step") > 3 and "whole" not in ev[:last] and "gather" not in ev, ev
 
 
 # ------------------------------------------------------------------ 4 ranks (slow)
@@ -648,21 +650,27 @@ COUNT_GATHERS = """
 import json, sys
 from mmpc import cli
 from mmpc.parallel import domain, world
-calls = []
-gather = domain.Domain.gather
+calls, fetched = [], []
+gather, field = domain.Domain.gather, domain.Domain._gather_field
 domain.Domain.gather = lambda self, state: calls.append(1) or gather(self, state)
+def counted(self, state, name, into=None):
+    if into is not None:  # (rank 0: a field of the whole grid put together)
+        fetched.append(name)
+    return field(self, state, name, into)
+domain.Domain._gather_field = counted
 code = cli.main(sys.argv[2:])
 if world().rank == 0:
-    open(sys.argv[1], "w").write(json.dumps(len(calls)))
+    open(sys.argv[1], "w").write(json.dumps([len(calls), fetched]))
 sys.exit(code)
 """
 
 
 @needs_mpi
-def test_snapshots_and_checkpoints_do_not_gather_the_grid_on_rank_0(tmp_path):
-    # rank 0 gathers the whole grid for the start's checks and totals and for the summary and
-    # the Result at the end (docs/decisions.md), as many times whatever the number of outputs:
-    # the snapshots and checkpoints between are written from each rank's block
+def test_mmpc_run_gathers_only_the_fields_the_analysis_reads(tmp_path):
+    # the snapshots and checkpoints are written from each rank's block, the summary's totals
+    # and extremes are made from the blocks, and at the end rank 0 gathers the one field sod's
+    # analysis reads (its density), as many times whatever the number of outputs: no whole
+    # state is gathered (docs/decisions.md, "Runs over MPI", End)
     script = tmp_path / "count.py"
     script.write_text(COUNT_GATHERS)
     counts = {}
@@ -674,7 +682,35 @@ def test_snapshots_and_checkpoints_do_not_gather_the_grid_on_rank_0(tmp_path):
         assert p.returncode == 0, p.stderr
         assert len(read_series(out)) == outputs + 1
         counts[outputs] = json.loads(got.read_text())
-    assert counts[2] == counts[6] > 0, counts
+    assert counts[2] == counts[6] == [0, ["rho"]], counts
+
+
+API_RESULT = """
+import sys
+import numpy as np
+import mmpc
+from mmpc.parallel import world
+res = mmpc.run_case("cross", method="grid", nx=24, ny=24, gas_dynamics="on")
+if world().rank == 0:
+    np.savez(sys.argv[1], density=res.fields()["density"], errors=repr(res.summary["errors"]))
+"""
+
+
+@needs_mpi
+def test_run_case_over_mpi_returns_the_whole_grid_on_rank_0(tmp_path):
+    # from Python the Result on rank 0 holds the whole grid's state (gathered at the end):
+    # the one process's fields bit for bit
+    import mmpc
+    script = tmp_path / "api.py"
+    script.write_text(API_RESULT)
+    got = tmp_path / "api.npz"
+    p = subprocess.run([str(MPIEXEC), "-n", "2", sys.executable, str(script), str(got)],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    one = mmpc.run_case("cross", method="grid", nx=24, ny=24, gas_dynamics="on")
+    with np.load(got) as z:
+        assert np.array_equal(z["density"], one.fields()["density"])
+        assert str(z["errors"]) == repr(one.summary["errors"])
 
 
 @needs_mpi

@@ -1,8 +1,8 @@
 """One rank's part of a run (Solver.domain): its block of the grid, its neighbours through the
 Cartesian communicator, and the run's collective operations: the global time step, the books
 of the open sides, the halo exchange, the totals (the whole grid's sums, one per-cell array at
-a time on rank 0) and the whole grid's state on rank 0 for the summary and the case's
-analysis, so that they are the one process's bit for bit.
+a time on rank 0) and the whole grid's fields on rank 0 for the case's analysis (those it
+reads) and for the Result, so that they are the one process's bit for bit.
 
 With one process the decomposition is 1 x 1: the block is the whole grid, every side is the
 domain's, nothing is exchanged and every reduction is the value itself."""
@@ -93,12 +93,6 @@ class Domain:
     def _pieces(self, rank, cells: bool):
         return given(self.blocks, rank, cells, ghosts(self.scene))
 
-    def _cell_fields(self, s):
-        out = [s.rho, s.e, s.p, s.cs, s.q]
-        if s.nmat > 1:
-            out += [a[m] for a in (s.vf, s.rho_m, s.e_m) for m in range(s.nmat)]
-        return out
-
     def gather(self, state):
         """The whole grid's state on rank 0 (None on the others; the state itself with one
         process): every block's fields (and band marks, initial pressure) in place, the books
@@ -108,52 +102,81 @@ class Domain:
         if self.whole:
             return state
         from ..state import State
-        # beside the fields, a particle run's band marks (sent as doubles: small integers,
-        # exact) and a history's initial pressure
-        extra = ([state.pband.astype(float)] if hasattr(state, "pband") else []) + \
-            ([state.p0] if hasattr(state, "p0") else [])
-        fields = self._cell_fields(state) + extra + [state.ux, state.uy]
-        ncell = len(fields) - 2
+        floor = self._floor(state)
         if not self.root:
-            for a in fields:
-                self.cart.Send(np.ascontiguousarray(a), dest=0, tag=21)
-            self.cart.Send(np.array([state.books.ke_floor_added]), dest=0, tag=21)
+            for name in gathered_names(state):
+                self._gather_field(state, name)
             return None
         g = State(self.scene, paint=False)
         if hasattr(state, "p0"):
             g.p0 = np.zeros_like(g.rho)
-        whole_extra = ([g.pband] if hasattr(state, "pband") else []) + \
-            ([g.p0] if hasattr(state, "p0") else [])
-        whole = self._cell_fields(g) + whole_extra + [g.ux, g.uy]
-        floor = 0.0
-        for r in range(self.size):
-            k0, i0, ny, nx = self.blocks.block(r)
-            cells, nodes = self._pieces(r, True), self._pieces(r, False)
-            for j, a in enumerate(whole):
-                loc, glob = cells if j < ncell else nodes
-                if r == 0:
-                    a[glob] = fields[j][loc]
-                    continue
-                e = 0 if j < ncell else 1
-                buf = np.empty((ny + 2 * g.geom.G + e, nx + 2 * g.geom.G + e))
-                self.cart.Recv(buf, source=r, tag=21)
-                a[glob] = buf[loc]
-            if r == 0:
-                floor += state.books.ke_floor_added
-            else:
-                buf = np.empty(1)
-                self.cart.Recv(buf, source=r, tag=21)
-                floor += float(buf[0])
+        for name in gathered_names(state):
+            self._gather_field(state, name, field_arrays(g, name, sent=False))
         g.t, g.step, g.dt_prev = state.t, state.step, state.dt_prev
         g.books = copy.deepcopy(state.books)
         g.books.ke_floor_added = floor
         return g
 
-    def on_root(self, solver, fn):
-        """fn(the whole run) on rank 0, its value on every rank (broadcast: not in the step).
-        With one process fn(solver). Collective."""
+    def _floor(self, state):
+        """The ranks' kinetic-energy floor sums added in rank order, on rank 0 (None on the
+        others). Collective."""
+        every = self.cart.gather(state.books.ke_floor_added, root=0)
+        if not self.root:
+            return None
+        floor = 0.0
+        for f in every:
+            floor += f
+        return floor
+
+    def _gather_field(self, state, name, into=None):
+        """One field (gathered_names) of every block in place in `into`, rank 0's arrays of
+        the whole grid's field (field_arrays); the other ranks send theirs. Collective."""
+        mine = field_arrays(state, name)
+        if not self.root:
+            for a in mine:
+                self.cart.Send(np.ascontiguousarray(a), dest=0, tag=21)
+            return
+        cells = name not in NODE_FIELDS
+        e, G = (0 if cells else 1), ghosts(self.scene)
+        for r in range(self.size):
+            k0, i0, ny, nx = self.blocks.block(r)
+            loc, glob = self._pieces(r, cells)
+            for a, m in zip(into, mine):
+                if r == 0:
+                    a[glob] = m[loc]
+                    continue
+                buf = np.empty((ny + 2 * G + e, nx + 2 * G + e))
+                self.cart.Recv(buf, source=r, tag=21)
+                a[glob] = buf[loc]
+
+    def analysed(self, solver, fn):
+        """fn(the whole run) on rank 0 reading the whole grid's fields as it needs them: each
+        field is gathered when fn first reads it (rank 0 names it, every other rank sends its
+        block's), so rank 0 holds the fields fn reads and no others; fn's value on rank 0,
+        None on the others. With one process fn(solver). Collective."""
         if self.whole:
             return fn(solver)
+        state = solver.state
+        floor = self._floor(state)
+        if not self.root:
+            while (name := self.cart.bcast(None, root=0)) is not None:
+                self._gather_field(state, name)
+            return None
+        from .gathered import Gathered
+        g = Gathered(self, state, floor)
+        try:
+            return fn(WholeRun(solver, g))
+        finally:
+            self.cart.bcast(None, root=0)  # (the others stop sending)
+
+    def on_root(self, solver, fn, lazy=False):
+        """fn(the whole run) on rank 0, its value on every rank (broadcast: not in the step).
+        lazy: the fields gathered as fn reads them (`analysed`: fn keeps no field beyond its
+        call), else the whole state first. With one process fn(solver). Collective."""
+        if self.whole:
+            return fn(solver)
+        if lazy:
+            return self.cart.bcast(self.analysed(solver, fn), root=0)
         v = self.view(solver)
         return self.cart.bcast(fn(v) if v is not None else None, root=0)
 
@@ -216,6 +239,13 @@ class Domain:
                 whole[k0:k0 + ny, i0:i0 + nx] = buf
         return float(self.cart.bcast(float(np.sum(whole)), root=0))
 
+    def extremes(self, lo: float, hi: float):
+        """(the smallest lo, the largest hi) over the ranks (exact: no rounding)."""
+        if self.whole:
+            return lo, hi
+        from mpi4py import MPI
+        return self.cart.allreduce(lo, op=MPI.MIN), self.cart.allreduce(hi, op=MPI.MAX)
+
     def all(self, ok: bool) -> bool:
         """True on every rank when it is true on every rank (a non-finite field anywhere
         stops every rank)."""
@@ -255,6 +285,24 @@ def given(blocks, rank, cells: bool, G: int):
 
 
 NODE_FIELDS = ("ux", "uy")  # of State.FIELDS, the node arrays (the others are cells')
+MATERIAL_FIELDS = ("vf", "rho_m", "e_m")  # (nmat, cells), their own arrays with several
+
+
+def gathered_names(state):
+    """The fields of a state the gather puts together, in its order: the cells' (with several
+    materials each material's), a particle run's band marks, a history's initial pressure,
+    the nodes'."""
+    return (["rho", "e", "p", "cs", "q"] + (list(MATERIAL_FIELDS) if state.nmat > 1 else [])
+            + [n for n in ("pband", "p0") if hasattr(state, n)] + list(NODE_FIELDS))
+
+
+def field_arrays(state, name, sent=True):
+    """The arrays of one gathered field of a state: one, or one per material; the band marks
+    sent as doubles (small integers, exact), received into the whole state's own."""
+    a = getattr(state, name)
+    if name in MATERIAL_FIELDS:
+        return [a[m] for m in range(state.nmat)]
+    return [a.astype(float) if sent and name == "pband" else a]
 
 
 # beside State.FIELDS, the checkpoint's per-cell arrays a piece holds for its block
