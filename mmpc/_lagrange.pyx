@@ -53,6 +53,14 @@ cdef inline double corner_max(double[:, ::1] u, Py_ssize_t k, Py_ssize_t i) noex
     return m
 
 
+cdef inline bint surely_not_below(double a, double b, double dt) noexcept nogil:
+    """The quotient a / b (b > 0, a >= 0) as a division rounds it is surely not below dt: a
+    exceeds dt b by more than the roundings of the product and the quotient (1e-12 is some
+    4500 units in the last place), so a limit that cannot win needs no division and the
+    scan's result is the one every quotient makes. Uncertain (or an overflow, a NaN): False."""
+    return a >= (dt * b) * (1.0 + 1e-12)
+
+
 ctypedef struct DtMin:
     # a block of rows' first smallest time-step limit, its cell and which limit it was
     double dt
@@ -102,7 +110,7 @@ cdef void _eos_visc_dt(double[:, ::1] rho, double[:, ::1] e, double[:, ::1] p,
     """eos_visc_dt on the rows [k0, k1): out = the first smallest limit in the scan."""
     cdef Py_ssize_t k, i
     cdef double dt = 1e300, dtc, du, dv, div, dvt, J, L, r, c2, ceff, uxm, uym
-    cdef double dx, dy, vol
+    cdef double dx, dy, vol, dvn
     cdef double gam = eos[0], rho0 = eos[1], c0 = eos[2], nexp = eos[3]
     cdef double cq = prm.q_quad, cl = prm.q_lin, cfl = prm.cfl, dvmax = prm.dvol_max
     cdef bint do_visc = prm.viscosity
@@ -134,21 +142,25 @@ cdef void _eos_visc_dt(double[:, ::1] rho, double[:, ::1] e, double[:, ::1] p,
             ceff = sqrt(c2 + 2.0 * q[k, i] / r) if r > 0.0 else 0.0
             uxm = corner_max(ux, k, i)
             uym = corner_max(uy, k, i)
-            if ceff + uxm > 0.0:
+            # each limit's division only where it may be below dt (surely_not_below)
+            if ceff + uxm > 0.0 and not surely_not_below(cfl * dx, ceff + uxm, dt):
                 dtc = cfl * dx / (ceff + uxm)
                 if dtc < dt:
                     dt = dtc; kmin = k; imin = i
                     control = DT_SOUND if ceff >= uxm else DT_VELOCITY
-            if ceff + uym > 0.0:
+            if ceff + uym > 0.0 and not surely_not_below(cfl * dy, ceff + uym, dt):
                 dtc = cfl * dy / (ceff + uym)
                 if dtc < dt:
                     dt = dtc; kmin = k; imin = i
                     control = DT_SOUND if ceff >= uym else DT_VELOCITY
             # true relative volume change rate (includes the r-z hoop term)
             vol = dx * dy * rc[k]
-            dvt = (0.5 * dy * rc[k] * (ux[k, i + 1] + ux[k + 1, i + 1] - ux[k, i] - ux[k + 1, i])
+            dvn = (0.5 * dy * rc[k] * (ux[k, i + 1] + ux[k + 1, i + 1] - ux[k, i] - ux[k + 1, i])
                    + 0.5 * dx * (ry[k + 1] * (uy[k + 1, i] + uy[k + 1, i + 1])
-                                 - ry[k] * (uy[k, i] + uy[k, i + 1]))) / vol
+                                 - ry[k] * (uy[k, i] + uy[k, i + 1])))
+            if surely_not_below(dvmax * vol, fabs(dvn), dt):
+                continue
+            dvt = dvn / vol
             if dvt != 0.0:
                 dtc = dvmax / fabs(dvt)
                 if dtc < dt:

@@ -223,8 +223,12 @@ cdef inline double defect_bounded(double dk, double kpre, double knew, double fk
     two faces' flux velocities (|a|^2 = 2 fke / f). A defect is a mixing variance, at most
     2 max |u|^2; beyond that it is the round-off of a near-massless node, which the bound keeps
     from reaching the cells' energy (tests/stability/test_hard_cases.py,
-    test_shell_grid_220_near_massless_node). A mixing variance is never clipped."""
+    test_shell_grid_220_near_massless_node). A mixing variance is never clipped. A defect
+    within 2 max(kpre, knew) is within the bound whatever the fluxes add to it: returned
+    without their divisions (the same value)."""
     cdef double u2 = kpre if kpre > knew else knew
+    if -2.0 * u2 <= dk <= 2.0 * u2:
+        return dk
     if fl != 0.0 and 2.0 * fkl / fl > u2:
         u2 = 2.0 * fkl / fl
     if fr != 0.0 and 2.0 * fkr / fr > u2:
