@@ -58,3 +58,56 @@ def test_a_lagrangian_mesh_reports_its_own_cells():
     control, k, i = h.dt_control
     assert control == "sound" and N // 2 <= k < N and 0 <= i < N
     assert dt == pytest.approx(CFL / N / np.sqrt(1.4 * 0.4 * 4.0), rel=1e-14)
+
+
+def full_scan(h):
+    """The stable dt, its kind and cell as a scan that divides every limit out finds them:
+    per interior cell in row order, its x and y Courant limits and its volume-change limit
+    (the kernel's formulas, in its order of operations), the first smallest strictly."""
+    s, g, c = h.state, h.state.geom, h.setup
+    cfl, dvmax, gam = c.dt_params["cfl"], c.dt_params["dvol_max"], 1.4
+    best = (np.inf, None, -1, -1)
+    ux, uy = s.ux, s.uy
+    for k in range(G, G + g.ny):
+        for i in range(G, G + g.nx):
+            r, dx, dy = s.rho[k, i], g.dxc[i], g.dyc[k]
+            c2 = max((gam - 1.0) * (s.e[k, i] + s.p[k, i] / r), 0.0)
+            ceff = np.sqrt(c2 + 2.0 * s.q[k, i] / r)
+            uxm = max(abs(ux[k, i]), abs(ux[k, i + 1]), abs(ux[k + 1, i]), abs(ux[k + 1, i + 1]))
+            uym = max(abs(uy[k, i]), abs(uy[k, i + 1]), abs(uy[k + 1, i]), abs(uy[k + 1, i + 1]))
+            vol = dx * dy * g.rc[k]
+            dvt = (0.5 * dy * g.rc[k] * (ux[k, i + 1] + ux[k + 1, i + 1] - ux[k, i] - ux[k + 1, i])
+                   + 0.5 * dx * (g.ry[k + 1] * (uy[k + 1, i] + uy[k + 1, i + 1])
+                                 - g.ry[k] * (uy[k, i] + uy[k, i + 1]))) / vol
+            for lim, kind in ((cfl * dx / (ceff + uxm), "sound" if ceff >= uxm else "velocity"),
+                              (cfl * dy / (ceff + uym), "sound" if ceff >= uym else "velocity"),
+                              (dvmax / abs(dvt) if dvt != 0.0 else np.inf, "divergence")):
+                if lim < best[0]:
+                    best = (lim, kind, k, i)
+    return best
+
+
+@pytest.mark.parametrize("geometry", ["planar", "axisymmetric"])
+@pytest.mark.parametrize("spread", [0.5, 1e-15])
+def test_the_stable_dt_is_the_full_scans(geometry, spread):
+    # eos_visc_dt divides a limit out only where it may fall below the smallest so far
+    # (docs/decisions.md, "Divisions only where they can change the result"): its dt, kind and
+    # cell are a full scan's exactly, on random states and on states whose limits differ only
+    # in their last bits (spread 1e-15: every limit is near every other, so a skip that took
+    # a limit for the losing one too early would pick another cell)
+    n = 24
+    y0 = 0.5 if geometry == "axisymmetric" else 0.0  # (off the axis: outflow on all sides)
+    sc = Scene(grid=Grid(0.0, 1.0, y0, y0 + 1.0, n, n, geometry),
+               materials=[Material("gas", IdealGas(1.4))],
+               regions=[Region(Everywhere(), "gas", 1.0, 1.0)], control=Control(t_end=1.0),
+               boundaries=Boundaries(*["outflow"] * 4), numerics=Numerics(dvol_max=0.1),
+               effects=Effects(gas_dynamics=True))
+    h = Solver(sc)
+    s, rng = h.state, np.random.default_rng(7)
+    s.rho[...] = 1.0 + spread * rng.random(s.rho.shape)
+    s.e[...] = 1.0 + spread * rng.random(s.e.shape)
+    s.ux[...] = 0.3 + spread * rng.standard_normal(s.ux.shape)
+    s.uy[...] = -0.2 + spread * rng.standard_normal(s.uy.shape)
+    dt = h.stable_dt()
+    want, kind, k, i = full_scan(h)
+    assert (dt, h.dt_control) == (want, (kind, k, i))
