@@ -173,19 +173,31 @@ def _allocate(mb):
     return float(a[-1])
 
 
+MEASURE = """
+import sys
+sys.path[:0] = [{root!r}, {tests!r}]
+from postproc import study
+from test_study import _allocate
+print(study.in_process(_allocate, 50)[1])
+"""
+
+
 def test_each_run_is_measured_in_its_own_process():
     # the memory a run takes shows (50 MB of ones: at least 45 MB above the fork, the page
     # rounding and what the allocator already held aside), and a run that fails names itself.
-    # The kernel's resident-set counters once missed the allocation in a clean-clone CI run on
-    # a loaded machine (1.3 MB measured; docs/defects.md): the best of three runs is asked
-    peaks = []
-    for _ in range(3):
-        out, peak = S.in_process(_allocate, 50)
-        assert out == 1.0
-        peaks.append(peak)
-        if 45 <= peak < 60:
-            break
-    assert any(45 <= p < 60 for p in peaks), peaks
+    # Measured from a fresh interpreter, as the study measures from its own process: forked
+    # from this test process late in a full suite it read 1.3 MB, three times in a row in one
+    # run (docs/defects.md; never in a fresh process)
+    import subprocess
+    import sys
+    from pathlib import Path
+    here = Path(__file__).resolve().parent
+    p = subprocess.run([sys.executable, "-c", MEASURE.format(root=str(here.parent),
+                                                             tests=str(here))],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    peak = float(p.stdout.split()[-1])
+    assert 45 <= peak < 60, peak
     with pytest.raises(RuntimeError, match="_allocate"):
         S.in_process(_allocate, -1)
 
