@@ -54,11 +54,19 @@ cdef inline double corner_max(double[:, ::1] u, Py_ssize_t k, Py_ssize_t i) noex
 
 
 cdef inline bint surely_not_below(double a, double b, double dt) noexcept nogil:
-    """The quotient a / b (b > 0, a >= 0) as a division rounds it is surely not below dt: a
-    exceeds dt b by more than the roundings of the product and the quotient (1e-12 is some
-    4500 units in the last place), so a limit that cannot win needs no division and the
-    scan's result is the one every quotient makes. Uncertain (or an overflow, a NaN): False."""
+    """A limit whose division can be left out: the quotient a / b (a > 0, b >= 0), and for
+    the volume-change limit dvol_max / (dvn / vol) with a = dvol_max vol, b = |dvn|, as its
+    divisions round it, is surely not below dt: a exceeds dt b by more than the few roundings
+    of the products and quotients (1e-12 is some 4500 units in the last place), so the scan's
+    strict < would fail and its result is the one every quotient makes. b = 0 (no volume
+    change) is left out, as the scan leaves it out. Uncertain (or an overflow, a NaN):
+    False, and the division is made."""
     return a >= (dt * b) * (1.0 + 1e-12)
+
+
+def not_below(double a, double b, double dt):
+    """surely_not_below (for tests/test_dt_control.py)."""
+    return surely_not_below(a, b, dt)
 
 
 ctypedef struct DtMin:

@@ -210,16 +210,19 @@ def totals(solver: Solver, total=None):
     return mass, energy, material_totals(s, total, ke_cell)
 
 
-def end_measures(solver: Solver) -> dict:
+def end_measures(solver: Solver, local: bool = False) -> dict:
     """What the summary reads of the whole grid besides the case's analysis, made from each
     rank's block (collective; one process: from its state): the totals (Domain.cell_sum, as
     the start's), the interior density's extremes and the particle count (None: no
-    particles)."""
+    particles). local: this rank's own alone, nothing collective (a run that broke)."""
     from .parallel.particles import total
     s, d = solver.state, solver.domain
     rho = s.rho[s.geom.interior]
-    return {"totals": totals(solver, d.cell_sum),
-            "density": d.extremes(float(rho.min()), float(rho.max())),
+    lo, hi = float(rho.min()), float(rho.max())
+    if local:
+        return {"totals": totals(solver), "density": (lo, hi),
+                "particles": solver.part.n if solver.part is not None else None}
+    return {"totals": totals(solver, d.cell_sum), "density": d.extremes(lo, hi),
             "particles": total(solver) if solver.part is not None else None}
 
 
@@ -232,9 +235,7 @@ def summary(solver: Solver, scene: Scene, *, case, wall, interrupted, totals0, n
     s = solver.state
     mass0, energy0, mat0 = totals0
     if measures is None:
-        rho = s.rho[s.geom.interior]
-        measures = {"totals": totals(solver), "density": (float(rho.min()), float(rho.max())),
-                    "particles": solver.part.n if solver.part is not None else None}
+        measures = end_measures(solver, local=True)
     mass, energy, mat = measures["totals"]
     n_part = measures["particles"]
     part = n_part is not None

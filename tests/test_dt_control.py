@@ -111,3 +111,20 @@ def test_the_stable_dt_is_the_full_scans(geometry, spread):
     dt = h.stable_dt()
     want, kind, k, i = full_scan(h)
     assert (dt, h.dt_control) == (want, (kind, k, i))
+
+
+def test_a_limit_is_left_out_only_where_its_quotient_is_not_below_dt():
+    # surely_not_below, on limits within a few units in the last place of dt (where a
+    # rounding decides): wherever it leaves a division out, the division rounds to >= dt;
+    # and it leaves out the limits that are clearly larger (what saves the divisions)
+    from mmpc._lagrange import not_below
+    rng = np.random.default_rng(3)
+    eps = np.finfo(float).eps
+    wrong = clear = 0
+    for _ in range(20000):
+        b, dt = 10.0 ** rng.uniform(-3, 3), 10.0 ** rng.uniform(-6, 0)
+        a = dt * b * (1.0 + eps * rng.integers(-8, 9))
+        wrong += not_below(a, b, dt) and a / b < dt
+        clear += not_below(2.0 * dt * b, b, dt)
+    assert wrong == 0 and clear == 20000
+    assert not not_below(1.0, 1.0, float("nan")) and not not_below(1.0, 1e300, 1e300)

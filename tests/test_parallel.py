@@ -685,6 +685,55 @@ def test_mmpc_run_gathers_only_the_fields_the_analysis_reads(tmp_path):
     assert counts[2] == counts[6] == [0, ["rho"]], counts
 
 
+EVERY_FIELD = TWO_ON_PARTICLES.replace(
+    'ppc=4)', 'ppc=4, history="peak_pressure")').replace(
+    '"light", 1.0, 0.0,', '"light", 1.0, 1.0,').replace(
+    '"dye", 5.0, 0.0,', '"dye", 5.0, 2.0,') + """
+import numpy as np
+
+def analyse(state, scene):
+    # every field the state holds, a total of each, and the whole-grid volumes and mass
+    g, out = state.geom, {}
+    for name in ("rho", "e", "p", "cs", "q", "ux", "uy", "vf", "rho_m", "e_m", "pband", "p0"):
+        a = np.asarray(getattr(state, name), float)
+        out[name] = float(np.sum(a * np.arange(a.size).reshape(a.shape) % 7))
+    out["vol"], out["mass"] = float(np.sum(g.vol)), state.mass()
+    return {"errors": out}
+
+
+class Count:  # a monitor reading the particles
+    def __init__(self):
+        self.n = []
+    def __call__(self, solver):
+        self.n.append(solver.part.n)
+    def diagnostics(self):
+        return {"particles_seen": self.n}
+
+
+def monitor():
+    return Count()
+"""
+
+
+@needs_mpi
+def test_an_analysis_reads_every_field_and_a_monitor_the_particles_over_mpi(tmp_path):
+    # `mmpc run` over 2 ranks gathers a field when the analysis first reads it and the
+    # particles when a monitor does (docs/decisions.md, "Runs over MPI", End): every field of
+    # a two-material particle run with a history variable (its initial pressure, the band
+    # marks as integers, each material's fractions), ghosts included, and the whole grid's
+    # volumes are the one process's, and the monitor sees the run's particle count each step
+    case = tmp_path / "every.py"
+    case.write_text(EVERY_FIELD)
+    one, two = tmp_path / "one", tmp_path / "two"
+    assert cli("run", str(case), "--out", str(one), "--quiet")[0] == 0
+    code, _, err = mpi_run(2, ["run", str(case), "--out", str(two), "--quiet"])
+    assert code == 0, err
+    a, b = (json.loads((d / "summary.json").read_text()) for d in (one, two))
+    assert a["errors"] == b["errors"] and len(a["errors"]) == 14
+    seen = a["diagnostics"]["particles_seen"]
+    assert seen == b["diagnostics"]["particles_seen"] and len(seen) > 3 and seen[0] > 0
+
+
 API_RESULT = """
 import sys
 import numpy as np

@@ -113,8 +113,7 @@ class Domain:
         for name in gathered_names(state):
             self._gather_field(state, name, field_arrays(g, name, sent=False))
         g.t, g.step, g.dt_prev = state.t, state.step, state.dt_prev
-        g.books = copy.deepcopy(state.books)
-        g.books.ke_floor_added = floor
+        g.books = run_books(state, floor)
         return g
 
     def _floor(self, state):
@@ -139,7 +138,7 @@ class Domain:
         cells = name not in NODE_FIELDS
         e, G = (0 if cells else 1), ghosts(self.scene)
         for r in range(self.size):
-            k0, i0, ny, nx = self.blocks.block(r)
+            ny, nx = self.blocks.block(r)[2:]
             loc, glob = self._pieces(r, cells)
             for a, m in zip(into, mine):
                 if r == 0:
@@ -152,21 +151,28 @@ class Domain:
     def analysed(self, solver, fn):
         """fn(the whole run) on rank 0 reading the whole grid's fields as it needs them: each
         field is gathered when fn first reads it (rank 0 names it, every other rank sends its
-        block's), so rank 0 holds the fields fn reads and no others; fn's value on rank 0,
-        None on the others. With one process fn(solver). Collective."""
+        block's), and the particles when it first reads solver.part, so rank 0 holds what fn
+        reads and nothing else; fn's value on rank 0, None on the others. fn keeps no field
+        to read later (one not read by its return is refused). With one process fn(solver).
+        Collective."""
         if self.whole:
             return fn(solver)
         state = solver.state
         floor = self._floor(state)
+        from .gathered import PARTICLES, Gathered, LazyRun
         if not self.root:
             while (name := self.cart.bcast(None, root=0)) is not None:
-                self._gather_field(state, name)
+                if name == PARTICLES:
+                    from .particles import gathered
+                    gathered(solver)
+                else:
+                    self._gather_field(state, name)
             return None
-        from .gathered import Gathered
         g = Gathered(self, state, floor)
         try:
-            return fn(WholeRun(solver, g))
+            return fn(LazyRun(solver, g))
         finally:
+            g.close()
             self.cart.bcast(None, root=0)  # (the others stop sending)
 
     def on_root(self, solver, fn, lazy=False):
@@ -240,11 +246,12 @@ class Domain:
         return float(self.cart.bcast(float(np.sum(whole)), root=0))
 
     def extremes(self, lo: float, hi: float):
-        """(the smallest lo, the largest hi) over the ranks (exact: no rounding)."""
+        """(the smallest lo, the largest hi) over the ranks, as np.min and np.max take them
+        (a NaN anywhere is the result)."""
         if self.whole:
             return lo, hi
-        from mpi4py import MPI
-        return self.cart.allreduce(lo, op=MPI.MIN), self.cart.allreduce(hi, op=MPI.MAX)
+        every = np.array(self.cart.allgather((lo, hi)))
+        return float(np.min(every[:, 0])), float(np.max(every[:, 1]))
 
     def all(self, ok: bool) -> bool:
         """True on every rank when it is true on every rank (a non-finite field anywhere
@@ -294,6 +301,13 @@ def gathered_names(state):
     the nodes'."""
     return (["rho", "e", "p", "cs", "q"] + (list(MATERIAL_FIELDS) if state.nmat > 1 else [])
             + [n for n in ("pband", "p0") if hasattr(state, n)] + list(NODE_FIELDS))
+
+
+def run_books(state, floor):
+    """The run's books from a rank's (every rank holds them) with the ranks' floor sum."""
+    books = copy.deepcopy(state.books)
+    books.ke_floor_added = floor
+    return books
 
 
 def field_arrays(state, name, sent=True):

@@ -3,13 +3,13 @@ ranks when it is first read (Domain.analysed): the case's analysis and a monitor
 fields they use, and rank 0 holds those alone (docs/decisions.md, "Runs over MPI", End)."""
 from __future__ import annotations
 
-import copy
-
 import numpy as np
 
 from ..geometry import Geometry, ghosts
 from ..state import State
-from .domain import MATERIAL_FIELDS, gathered_names
+from .domain import (MATERIAL_FIELDS, NODE_FIELDS, WholeRun, field_arrays, gathered_names,
+                     run_books)
+from .particles import gathered
 
 
 class WholeGeometry(Geometry):
@@ -30,19 +30,21 @@ class WholeGeometry(Geometry):
 class Gathered(State):
     """A State of the whole grid whose fields (gathered_names) are gathered when first read:
     rank 0 names the field to every rank (they wait in Domain.analysed) and receives each
-    block's. Everything else (t, step, the books with the ranks' floor sums) is at hand."""
+    block's. Everything else (t, step, the books with the ranks' floor sums) is at hand. Once
+    the analysis is over (`close`), a field not read by then is refused: the other ranks no
+    longer wait."""
 
     def __init__(self, domain, state, floor):  # (no State.__init__: nothing is allocated)
-        scene = domain.scene
-        self.geom = WholeGeometry(scene.grid, ghosts(scene))
+        self.geom = WholeGeometry(domain.scene.grid, ghosts(domain.scene))
         self.mesh_xy = None
         self.nmat = state.nmat
         self.t, self.step, self.dt_prev = state.t, state.step, state.dt_prev
-        self.books = copy.deepcopy(state.books)
-        self.books.ke_floor_added = floor
+        self.books = run_books(state, floor)
         self._domain, self._block = domain, state
         self._names = gathered_names(state)
-        self.fetched = []  # the fields gathered, in the order they were read
+
+    def close(self):
+        self._domain = None
 
     def __getattr__(self, name):
         if name.startswith("_") or name not in self._names and \
@@ -53,15 +55,40 @@ class Gathered(State):
                 getattr(self, "rho" if name == "rho_m" else "e")[None]
             setattr(self, name, a)
             return a
+        if self._domain is None:
+            raise RuntimeError(f"the whole grid's {name} is gathered only while the analysis "
+                               "or monitor runs (Domain.analysed)")
         NY, NX = self.geom.shape
-        shape = (NY + 1, NX + 1) if name in ("ux", "uy") else (NY, NX)
+        shape = (NY + 1, NX + 1) if name in NODE_FIELDS else (NY, NX)
         if name in MATERIAL_FIELDS:
             shape = (self.nmat,) + shape
-        a = np.zeros(shape, np.int32 if name == "pband" else float)
+        setattr(self, name, np.zeros(shape, np.int32 if name == "pband" else float))
         self._domain.cart.bcast(name, root=0)
-        into = [a[m] for m in range(self.nmat)] if name in MATERIAL_FIELDS else [a]
-        self._domain._gather_field(self._block, name, into)
-        self.fetched.append(name)
-        setattr(self, name, a)
-        return a
+        self._domain._gather_field(self._block, name, field_arrays(self, name, sent=False))
+        return getattr(self, name)
 
+
+class LazyRun(WholeRun):
+    """The whole run on rank 0 over a Gathered state: the particles, too, gathered when first
+    read (every rank then sends its own: parallel.particles.gathered)."""
+
+    def __init__(self, solver, state):  # (no WholeRun.__init__: part is read when asked)
+        self._solver = solver
+        self.state = state
+        self._part = UNREAD
+
+    @property
+    def part(self):
+        if self._part is UNREAD:
+            self._part = None
+            if self._solver.part is not None:
+                if self.state._domain is None:
+                    raise RuntimeError("the run's particles are gathered only while the "
+                                       "analysis or monitor runs (Domain.analysed)")
+                self._solver.domain.cart.bcast(PARTICLES, root=0)
+                self._part = gathered(self._solver)
+        return self._part
+
+
+UNREAD = object()
+PARTICLES = "(particles)"  # the name rank 0 sends for the particles (no field's name)

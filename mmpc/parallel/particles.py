@@ -194,8 +194,8 @@ def total(solver) -> int:
 def gathered(solver):
     """The run's particles on rank 0 as one store (their cells in the whole grid's indices, in
     the run's order, the history's grid copy put together), None on the other ranks; the
-    store itself on one process. Each rank sends its particles in one buffer. Collective (at
-    the end, and for a monitor or an on_output callback)."""
+    store itself on one process. Each rank sends its particles in one buffer. Collective (the
+    Result from Python at the end, a monitor that reads them, an on_output callback)."""
     d, P, g = solver.domain, solver.part, solver.state.geom
     if d.cart is None:
         return P
