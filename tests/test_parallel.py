@@ -734,6 +734,52 @@ def test_an_analysis_reads_every_field_and_a_monitor_the_particles_over_mpi(tmp_
     assert seen == b["diagnostics"]["particles_seen"] and len(seen) > 3 and seen[0] > 0
 
 
+BREAKING_MONITOR = """
+import mmpc
+PARAMS = {}
+METHOD = "grid"
+
+def scene(p):
+    return mmpc.Scene(
+        name="badmon", grid=mmpc.Grid(0.0, 1.0, 0.0, 1.0, 16, 16),
+        materials=[mmpc.Material("gas", mmpc.IdealGas(1.4))],
+        regions=[mmpc.Region(mmpc.Everywhere(), "gas", 1.0, 1.0),
+                 mmpc.Region(mmpc.Circle(0.5, 0.5, 0.2), "gas", 1.0, 10.0)],
+        control=mmpc.Control(t_end=0.1, outputs=2))
+
+
+class Breaks:  # a monitor that raises in step 3 (rank 0 runs it)
+    def __init__(self):
+        self.calls = 0
+    def __call__(self, solver):
+        self.calls += 1
+        if self.calls > 3:
+            raise ValueError("the monitor broke")
+    def diagnostics(self):
+        return {}
+
+
+def monitor():
+    return Breaks()
+"""
+
+
+@needs_mpi
+def test_a_monitor_that_raises_on_rank_0_ends_every_rank_as_one_process_ends(tmp_path):
+    # the monitor runs on rank 0; its exception is raised on every rank (Domain.on_root), so
+    # no rank waits for rank 0's broadcast: the run ends with the one process's line and
+    # status (it hung until killed before)
+    case = tmp_path / "badmon.py"
+    case.write_text(BREAKING_MONITOR)
+    code1, _, err1 = cli("run", str(case), "--out", str(tmp_path / "one"), "--quiet")
+    code2, _, err2 = mpi_run(2, ["run", str(case), "--out", str(tmp_path / "two"), "--quiet"],
+                             timeout=120)
+    assert code1 == code2 == 1
+    line = err1.strip().replace(str(tmp_path / "one"), "DIR")
+    assert "the monitor broke" in line and "(in step 3" in line
+    assert err2.strip().replace(str(tmp_path / "two"), "DIR") == line
+
+
 API_RESULT = """
 import sys
 import numpy as np

@@ -176,15 +176,19 @@ class Domain:
             self.cart.bcast(None, root=0)  # (the others stop sending)
 
     def on_root(self, solver, fn, lazy=False):
-        """fn(the whole run) on rank 0, its value on every rank (broadcast: not in the step).
+        """fn(the whole run) on rank 0, its value on every rank (pickled: not in the step).
         lazy: the fields gathered as fn reads them (`analysed`: fn keeps no field beyond its
-        call), else the whole state first. With one process fn(solver). Collective."""
+        call), else the whole state first. fn raising on rank 0 raises on every rank (each),
+        so that none waits for it. With one process fn(solver). Collective."""
         if self.whole:
             return fn(solver)
-        if lazy:
-            return self.cart.bcast(self.analysed(solver, fn), root=0)
-        v = self.view(solver)
-        return self.cart.bcast(fn(v) if v is not None else None, root=0)
+
+        def on_rank():
+            if lazy:
+                return self.analysed(solver, fn)
+            v = self.view(solver)
+            return fn(v) if v is not None else None
+        return self.each(on_rank)[0]
 
     def view(self, solver):
         """The whole run as rank 0 sees it (a WholeRun over the gathered state), None on the
