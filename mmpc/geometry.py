@@ -40,7 +40,7 @@ class Geometry:
             self.dyc, self.yc, self.rc = whole.dyc[Yc].copy(), whole.yc[Yc].copy(), whole.rc[Yc].copy()
             # (the whole grid's product, factor by factor: its cells' volumes bit for bit,
             # without the whole grid's array on every rank)
-            self.vol = self.dyc[:, None] * self.rc[:, None] * self.dxc[None, :]
+            self.vol = self.volumes()
             self.origin = (k0, i0)
             self.interior = (slice(G, G + ny), slice(G, G + nx))
             self.interior_nodes = (slice(G, G + ny + 1), slice(G, G + nx + 1))
@@ -64,11 +64,14 @@ class Geometry:
             # mirror-symmetric about the axis: |y| (volume per radian = dx dy rc)
             self.ry = np.abs(self.yn)
             self.rc = 0.5 * (np.abs(self.yn[1:]) + np.abs(self.yn[:-1]))
-        self.vol = (self.dyc[:, None] * self.rc[:, None] * self.dxc[None, :] if volumes
-                    else None)
+        self.vol = self.volumes() if volumes else None
         self.origin = (0, 0)  # the block's first cell (k, i) in the whole grid
         self.interior = (slice(G, G + grid.ny), slice(G, G + grid.nx))
         self.interior_nodes = (slice(G, G + grid.ny + 1), slice(G, G + grid.nx + 1))
+
+    def volumes(self):
+        """The cells' volumes (per radian in r-z), ghosts included: dy r dx."""
+        return self.dyc[:, None] * self.rc[:, None] * self.dxc[None, :]
 
     @property
     def shape(self):

@@ -372,7 +372,7 @@ class Run:
                            totals0=self.totals0, n_initial=self.n_initial, analyse=self.analyse,
                            monitor=self.monitor, command=self.command, stopped_by=stopped_by,
                            measures=measures)
-        if self.gather or d.whole:
+        if self.gather:
             whole = d.view(solver)  # the whole grid's state on rank 0, gathered once
             summ = summed(whole) if whole is not None else None
         else:  # rank 0 gathers the fields the summary and the analysis read, as they read them

@@ -13,8 +13,7 @@ from .particles import gathered
 
 
 class WholeGeometry(Geometry):
-    """The whole grid's geometry, its cells' volumes made when first read (as Geometry makes
-    them: the same product)."""
+    """The whole grid's geometry, its cells' volumes made when first read (Geometry.volumes)."""
 
     def __init__(self, grid, G):
         super().__init__(grid, volumes=False, ghosts=G)
@@ -23,7 +22,7 @@ class WholeGeometry(Geometry):
     def __getattr__(self, name):
         if name != "vol":
             raise AttributeError(name)
-        self.vol = self.dyc[:, None] * self.rc[:, None] * self.dxc[None, :]
+        self.vol = self.volumes()
         return self.vol
 
 
