@@ -38,22 +38,21 @@ BANDWIDTH = 12.5e9  # bytes / s
 CLUSTER_CELLS = 10 ** 8
 CLUSTER_RANKS = (16, 256, 4096)
 
-# what a step sends, counted on each rank at its exit: every halo exchange (its axis, the
-# fields, the rows each layer holds) and every reduction in the step
+# what a step sends, counted on each rank at its exit: every halo exchange (its axis and the
+# fields it carries) and every reduction in the step
 COUNT = """
 import atexit, json, os, sys
 from mmpc import cli
 from mmpc.stages import boundaries
 from mmpc.parallel import domain
 calls = {"exchange": [], "reductions": 0}
-real = boundaries.exchange
-def exchange(cart, neighbours, arrays, rng, axis, nodes, G):
-    k0, k1, i0, i1 = rng
-    rows = (k1 - k0) if axis == "x" else arrays[0].shape[1]
-    calls["exchange"].append([axis, len(arrays), rows])
-    return real(cart, neighbours, arrays, rng, axis, nodes, G)
-boundaries.exchange = exchange
-for name in ("global_dt", "side_sum", "all"):
+real = boundaries.exchange_parts
+def exchange_parts(cart, neighbours, parts, axis, G):
+    if cart is not None and any(arrays for arrays, _, _ in parts):
+        calls["exchange"].append([axis, sum(len(arrays) for arrays, _, _ in parts)])
+    return real(cart, neighbours, parts, axis, G)
+boundaries.exchange_parts = exchange_parts
+for name in ("global_dt", "side_sums", "all"):
     def wrap(f):
         def counted(*a, **k):
             calls["reductions"] += 1
@@ -191,7 +190,7 @@ def main(argv=None):
     steps = a.steps + 1  # (the start's halos and time step too)
     ex = counted["exchange"]
     calls = len(ex) / steps  # exchanges a step, each 2 messages (towards either neighbour)
-    fields = sum(f for _, f, _ in ex) / len(ex)  # fields per exchange, on average
+    fields = sum(f for _, f in ex) / len(ex)  # fields per exchange, on average
     reductions = counted["reductions"] / steps
     grind = s1 / strong ** 2  # one process's seconds per cell-step
     model = ["| ranks (10^8 cells) | block | compute s/step | halo MB/step/rank | "

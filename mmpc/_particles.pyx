@@ -10,6 +10,8 @@
 # original mother's id, or -1 for a particle that is nobody's daughter), seq (its place in the
 # store's order: the id it was made with).
 
+from libc.string cimport memmove
+
 import numpy as np
 
 
@@ -74,6 +76,65 @@ def keep_where(ParticleArrays A, Py_ssize_t n, const unsigned char[::1] mask):
                     A.h[v, k] = A.h[v, p]
             k += 1
     return k
+
+
+ctypedef fused column:
+    double
+    int
+    long
+
+
+cdef void _merge_column(column* a, Py_ssize_t L, Py_ssize_t k, const Py_ssize_t* pos,
+                        column* tail) noexcept nogil:
+    """merge_runs on one column: tail element j (of k, after the L of the prefix) goes before
+    the prefix's element pos[j]; each stretch of the prefix moves up once, by the tail's
+    elements placed before it."""
+    cdef Py_ssize_t j, lo, hi = L
+    for j in range(k):
+        tail[j] = a[L + j]
+    for j in range(k - 1, -1, -1):
+        lo = pos[j]
+        if hi > lo:
+            memmove(&a[lo + j + 1], &a[lo], (hi - lo) * sizeof(column))
+        a[lo + j] = tail[j]
+        hi = lo
+
+
+def merge_runs(ParticleArrays A, Py_ssize_t L, Py_ssize_t n, const Py_ssize_t[::1] pos):
+    """Put particles [L, n) among [0, L) (two runs, each in the order wanted): particle L + j
+    goes before the prefix's particle pos[j] (pos non-decreasing, at most L), every field of
+    the record and the history moved. Moves the particles after pos[0] once each (an ordering
+    that a permutation of the whole store would also give, at a fraction of its traffic)."""
+    cdef Py_ssize_t k = n - L, j, v
+    if pos.shape[0] != k or not 0 <= L <= n <= A.cap:
+        raise ValueError(f"merge_runs: {pos.shape[0]} places for particles [{L}, {n})")
+    for j in range(k):
+        if not (0 <= pos[j] <= L and (j == 0 or pos[j - 1] <= pos[j])):
+            raise ValueError("merge_runs: the places are not in order within [0, L]")
+    if k == 0:
+        return
+    cdef double[::1] fd = np.empty(k)
+    cdef int[::1] fi = np.empty(k, np.intc)
+    cdef long[::1] fl = np.empty(k, np.int_)
+    cdef const Py_ssize_t* at = &pos[0]
+    with nogil:
+        _merge_column(&A.x[0], L, k, at, &fd[0])
+        _merge_column(&A.y[0], L, k, at, &fd[0])
+        _merge_column(&A.wx[0], L, k, at, &fd[0])
+        _merge_column(&A.wy[0], L, k, at, &fd[0])
+        _merge_column(&A.sx[0], L, k, at, &fd[0])
+        _merge_column(&A.sy[0], L, k, at, &fd[0])
+        _merge_column(&A.vol[0], L, k, at, &fd[0])
+        _merge_column(&A.rho[0], L, k, at, &fd[0])
+        _merge_column(&A.e[0], L, k, at, &fd[0])
+        _merge_column(&A.pk[0], L, k, at, &fi[0])
+        _merge_column(&A.pi[0], L, k, at, &fi[0])
+        _merge_column(&A.mat[0], L, k, at, &fi[0])
+        _merge_column(&A.pid[0], L, k, at, &fl[0])
+        _merge_column(&A.lin[0], L, k, at, &fl[0])
+        _merge_column(&A.seq[0], L, k, at, &fl[0])
+        for v in range(A.nh):
+            _merge_column(&A.h[v, 0], L, k, at, &fd[0])
 
 
 SWEEP_ARRAYS = {

@@ -133,8 +133,7 @@ def test_explain_lists_stages():
     assert r.returncode == 0
     lines = r.stdout.splitlines()
     assert lines[0].startswith("# gas dynamics on")
-    assert lines[1:6] == ["eos_viscosity_dt", "halo_p_q: p, q", "pdv_predict", "halo_p: p",
-                          "accelerate"]
+    assert lines[1:5] == ["eos_viscosity_dt", "pdv_predict", "halo_p_q: p, q", "accelerate"]
 
 
 def test_particle_run_writes_particles_and_counts(tmp_path):

@@ -60,8 +60,8 @@ def test_seed_cases_have_different_stage_sets_pinned():
                              "particles_merge", "particles_count"]
     for c in ("shock1d", "blast", "shell"):
         s = sets[c]
-        assert s[:7] == ["eos_viscosity_dt", "halo_p_q: p, q", "pdv_predict", "halo_p: p",
-                         "accelerate", "halo_nodes: ux1, uy1", "particles_move"]
+        assert s[:6] == ["eos_viscosity_dt", "pdv_predict", "halo_p_q: p, q", "accelerate",
+                         "halo_nodes: ux1, uy1", "particles_move"]
         assert "particles_thermo" in s and "particle_sweep_x" in s and "advect_mom_y" in s
     assert len({tuple(v) for v in sets.values()}) >= 2
     # no particle stage under --method grid; the band adds its stage

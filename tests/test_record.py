@@ -105,6 +105,38 @@ def test_what_copies_moves_or_reorders_particles_writes_every_field():
     body = block("_particles.pyx", "def keep_where")
     written = set(re.findall(r"A\.(\w+)\[[^\]]*\] = ", body))
     assert written == set(RECORD) | {"h"}, set(RECORD) ^ written
+    # the merge of two runs into the run's order (parallel.particles.in_order)
+    body = block("_particles.pyx", "def merge_runs")
+    moved = set(re.findall(r"_merge_column\(&A\.(\w+)\[", body))
+    assert moved == set(RECORD) | {"h"}, set(RECORD) ^ moved
+
+
+def test_the_store_is_put_in_the_run_s_order_by_a_merge_of_two_runs_or_a_sort():
+    # over MPI the neighbours' copies come after a rank's own particles: two runs in seq
+    # order merged in place (_particles.merge_runs); any other disorder sorted. Every field of
+    # the record and the history must follow its particle's seq.
+    from mmpc.parallel.particles import COLUMNS, in_order
+    rng = np.random.default_rng(1)
+    for trial in range(120):
+        P = ParticleStore(cap=64, history=("peak_pressure",) if trial % 2 else ())
+        n1, n2 = int(rng.integers(0, 40)), int(rng.integers(0, 20))
+        seqs = rng.permutation(1000)[:n1 + n2]
+        tail = seqs[n1:] if trial % 5 == 0 else np.sort(seqs[n1:])  # (every 5th: a sort)
+        seq = np.concatenate([np.sort(seqs[:n1]), tail])
+        P.ensure(n1 + n2)
+        P.n = n1 + n2
+        for name in COLUMNS:
+            a = getattr(P, name)
+            a[:P.n] = (3 * seq + 1).astype(a.dtype)
+        P.seq[:P.n] = seq
+        P.h[:, :P.n] = 0.5 * seq
+        in_order(P)
+        want = np.sort(seq)
+        assert np.array_equal(P.seq[:P.n], want), trial
+        for name in set(COLUMNS) - {"seq"}:
+            a = getattr(P, name)
+            assert np.array_equal(a[:P.n], (3 * want + 1).astype(a.dtype)), (trial, name)
+        assert np.array_equal(P.h[:, :P.n], np.broadcast_to(0.5 * want, (P.nh, P.n)))
 
 
 def test_the_store_keeps_the_run_s_order_and_the_seeding_makes_its_keys_in_order():

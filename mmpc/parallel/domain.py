@@ -265,21 +265,31 @@ class Domain:
         from mpi4py import MPI
         return bool(self.cart.allreduce(bool(ok), op=MPI.LAND))
 
-    def side_sum(self, side: int, arr, axis, nm: int):
-        """arr.sum(axis) over the whole domain's side `side`, arr: (nm, rows) of this block's
-        faces on that side (ignored off it): the rows of every rank along the side in the
-        grid's order, summed as one process sums them (bit for bit). Collective."""
+    def side_sums(self, items):
+        """arr.sum(axis) over the whole domain's side, for each (side, arr, axis) of items,
+        arr: (nm, rows) of this block's faces on that side (ignored off it): the rows of every
+        rank along the side in the grid's order, summed as one process sums them (bit for
+        bit). One gather for all of them. Collective."""
         if self.whole:
-            return arr.sum(axis=axis)
-        counts = np.zeros(self.size, np.int64)
+            return [arr.sum(axis=axis) for _, arr, axis in items]
+        counts = np.zeros((self.size, len(items)), np.int64)
         for r in range(self.size):
-            if self.blocks.physical(r)[side]:
-                k0, i0, ny, nx = self.blocks.block(r)
-                counts[r] = nm * (ny if side < 2 else nx)
-        mine = (np.ascontiguousarray(arr.T).ravel() if self.physical[side] else np.empty(0))
+            k0, i0, ny, nx = self.blocks.block(r)
+            for j, (side, arr, _) in enumerate(items):
+                if self.blocks.physical(r)[side]:
+                    counts[r, j] = arr.shape[0] * (ny if side < 2 else nx)
+        mine = [np.ascontiguousarray(arr.T).ravel() for side, arr, _ in items
+                if self.physical[side]]
         whole = np.empty(int(counts.sum()))
-        self.cart.Allgatherv(mine, [whole, counts])
-        return np.ascontiguousarray(whole.reshape(-1, nm).T).sum(axis=axis)
+        self.cart.Allgatherv(np.concatenate(mine) if mine else np.empty(0),
+                             [whole, counts.sum(axis=1)])
+        starts = np.concatenate([[0], np.cumsum(counts.ravel())])[:-1].reshape(counts.shape)
+        out = []
+        for j, (side, arr, axis) in enumerate(items):
+            rows = np.concatenate([whole[starts[r, j]:starts[r, j] + counts[r, j]]
+                                   for r in range(self.size)])
+            out.append(np.ascontiguousarray(rows.reshape(-1, arr.shape[0]).T).sum(axis=axis))
+        return out
 
 
 def given(blocks, rank, cells: bool, G: int):

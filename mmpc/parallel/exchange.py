@@ -1,9 +1,10 @@
-"""The halo exchange: the ghost layers of a block that are its neighbours' cells or nodes,
-copied from them through the Cartesian communicator. The fields of one halo stage go in one
-contiguous NumPy buffer per direction (Sendrecv with buffer objects: nothing pickled). The x
-direction first over the block's rows, then y over the whole width, ghosts included, so that
-the corner ghosts are the diagonal neighbour's (as the physical fill, x sides then y sides,
-makes them on one process)."""
+"""The halo exchange: the ghost layers of a block that are its neighbours' cells, nodes or faces,
+copied from them through the Cartesian communicator. Every field of one halo stage goes in one
+contiguous NumPy buffer per neighbour along an axis (nothing pickled), and both neighbours'
+messages are in flight at once (Isend / Irecv, one wait): one synchronisation of the
+neighbours an axis, whatever the stage carries. The x direction first over the block's rows,
+then y over the whole width, ghosts included, so that the corner ghosts are the diagonal
+neighbour's (as the physical fill, x sides then y sides, makes them on one process)."""
 from __future__ import annotations
 
 import numpy as np
@@ -18,41 +19,57 @@ def exchange(cart, neighbours, arrays, rng, axis: str, nodes: bool, G: int):
     nodes: node arrays, whose edge nodes both blocks hold (the layers sent are the G beyond
     it). neighbours = (left, right, bottom, top): a rank, or None for the domain's side; G: the
     ghost layers (mmpc.geometry.ghosts)."""
-    if cart is None or not arrays:
-        return
-    from mpi4py import MPI
+    exchange_parts(cart, neighbours, [(arrays, rng, nodes)], axis, G)
+
+
+def _layers(arrays, rng, axis, nodes, G, which):
+    """Per array the views of its layers along `axis` (exchange's rng and nodes) named in
+    which: 0 sent up, 1 sent down, 2 received from below, 3 received from above."""
     k0, k1, i0, i1 = rng
     e = 1 if nodes else 0
+    a0, a1 = (i0, i1) if axis == "x" else (k0, k1)
+    starts = (a1 - e - G, a0 + e, a0 - G, a1)
     if axis == "x":
-        lo_n, hi_n = neighbours[0], neighbours[1]
-        a0, a1 = i0, i1
-        part = lambda a, s: a[k0:k1, s]
-        shape = (len(arrays), k1 - k0, G)
-    else:
-        lo_n, hi_n = neighbours[2], neighbours[3]
-        a0, a1 = k0, k1
-        part = lambda a, s: a[s, :]
-        shape = (len(arrays), G, arrays[0].shape[1])
+        return [[a[k0:k1, starts[j]:starts[j] + G] for j in which] for a in arrays]
+    return [[a[starts[j]:starts[j] + G] for j in which] for a in arrays]
+
+
+def exchange_parts(cart, neighbours, parts, axis: str, G: int):
+    """exchange() of several groups at once, parts: (arrays, rng, nodes) each (cells, nodes,
+    face arrays with their own ranges), all in one message to each neighbour along `axis`."""
+    if cart is None:
+        return
+    lo_n, hi_n = (neighbours[0], neighbours[1]) if axis == "x" else (neighbours[2], neighbours[3])
     if lo_n is None and hi_n is None:
         return
-    # my layers next to my high edge: the high neighbour's low ghosts
-    send_hi = slice(a1 - e - G, a1 - e)
-    send_lo = slice(a0 + e, a0 + e + G)
-    recv_lo, recv_hi = slice(a0 - G, a0), slice(a1, a1 + G)
-    null = MPI.PROC_NULL
-    for towards_hi in (True, False):
-        dest = hi_n if towards_hi else lo_n
-        src = lo_n if towards_hi else hi_n
-        sbuf = np.empty(shape)
-        if dest is not None:
-            s = send_hi if towards_hi else send_lo
-            for j, a in enumerate(arrays):
-                sbuf[j] = part(a, s)
-        rbuf = np.empty(shape)
-        tag = TAGS[(axis, towards_hi)]
-        cart.Sendrecv(sbuf, dest if dest is not None else null, tag,
-                      rbuf, src if src is not None else null, tag)
-        if src is not None:
-            r = recv_lo if towards_hi else recv_hi
-            for j, a in enumerate(arrays):
-                part(a, r)[...] = rbuf[j]
+    from mpi4py import MPI
+    # (sent, received): towards the high neighbour what it receives from below, and back
+    ways = ([(hi_n, True, 0, 3)] if hi_n is not None else []) + \
+           ([(lo_n, False, 1, 2)] if lo_n is not None else [])
+    which = [j for _, _, s, r in ways for j in (s, r)]
+    views = [v for arrays, rng, nodes in parts if arrays
+             for v in _layers(arrays, rng, axis, nodes, G, which)]
+    if not views:
+        return
+    sends, recvs = [], []
+    for w in range(len(ways)):
+        sent = [v[2 * w] for v in views]
+        buf, at = np.empty(sum(v.size for v in sent)), 0
+        for v in sent:
+            buf[at:at + v.size].reshape(v.shape)[...] = v
+            at += v.size
+        sends.append(buf)
+        recvs.append(np.empty(sum(v[2 * w + 1].size for v in views)))
+    if len(ways) == 1:  # one neighbour: one call both ways
+        (nb, up, _, _), = ways
+        cart.Sendrecv(sends[0], nb, TAGS[(axis, up)], recvs[0], nb, TAGS[(axis, not up)])
+    else:
+        reqs = [cart.Irecv(r, nb, TAGS[(axis, not up)]) for r, (nb, up, _, _) in zip(recvs, ways)]
+        reqs += [cart.Isend(b, nb, TAGS[(axis, up)]) for b, (nb, up, _, _) in zip(sends, ways)]
+        MPI.Request.Waitall(reqs)
+    for w, buf in enumerate(recvs):
+        at = 0
+        for v in views:
+            v = v[2 * w + 1]
+            v[...] = buf[at:at + v.size].reshape(v.shape)
+            at += v.size

@@ -8,12 +8,13 @@ particles it made as one process numbers them, and puts its store in the run's o
 Particles leave a cell only in a sweep, so nothing else migrates. One process: nothing is sent
 and the numbers are the kernel's.
 
-Messages are NumPy buffers (Sendrecv, Allgatherv): every field of the record, the strain and
+Messages are NumPy buffers (Isend / Irecv, Allgatherv): every field of the record, the strain and
 the history as float64 columns (the integers are below 2^53, exact)."""
 from __future__ import annotations
 
 import numpy as np
 
+from .. import _particles
 from ..particles import FIELDS, SCRATCH
 
 TAG = {("x", True): 31, ("x", False): 32, ("y", True): 33, ("y", False): 34}
@@ -71,28 +72,39 @@ def ghost_copies(solver, axis: str):
         lo_n, hi_n, along, N = d.neighbours[2], d.neighbours[3], P.pk, g.ny
     if lo_n is None and hi_n is None:
         return
-    for towards_hi in (True, False):
-        dest, src = (hi_n, lo_n) if towards_hi else (lo_n, hi_n)
-        edge = G + N - 1 if towards_hi else G  # my cells next to the edge dest is beyond
+    # both neighbours at once: the counts, then the buffers (one synchronisation each)
+    ways = [(hi_n, lo_n, G + N - 1, True), (lo_n, hi_n, G, False)]  # (dest, src, my edge, up)
+    bufs, counts, sizes = [], [], []
+    for dest, src, edge, up in ways:
         sel = np.nonzero(along[:n] == edge)[0] if dest is not None else np.zeros(0, int)
-        buf = _pack(P, sel)
-        cnt = np.array([buf.shape[1]], np.int64)
-        rcnt = np.zeros(1, np.int64)
-        null = MPI.PROC_NULL
-        tag = TAG[(axis, towards_hi)]
-        d.cart.Sendrecv(cnt, dest if dest is not None else null, tag,
-                        rcnt, src if src is not None else null, tag)
-        rbuf = np.empty((buf.shape[0], int(rcnt[0]) if src is not None else 0))
-        d.cart.Sendrecv(buf, dest if dest is not None else null, tag + 10,
-                        rbuf, src if src is not None else null, tag + 10)
-        if src is not None and rbuf.shape[1]:
-            # the sender's edge cell is my ghost cell beyond that edge
-            j = COLUMNS.index("pi" if axis == "x" else "pk")
-            rbuf[j] = G - 1 if towards_hi else G + N
-            _append(P, rbuf)
-    # in the run's order among this block's own: a cell's sums over the particles a sweep
-    # carries into it run in that order
-    in_order(P)
+        bufs.append(_pack(P, sel))
+        counts.append(np.zeros(1, np.int64))
+        sizes.append(np.array([len(sel)], np.int64))
+    reqs = []
+    for (dest, src, edge, up), cnt, size in zip(ways, counts, sizes):
+        if src is not None:
+            reqs.append(d.cart.Irecv(cnt, src, TAG[(axis, up)]))
+        if dest is not None:
+            reqs.append(d.cart.Isend(size, dest, TAG[(axis, up)]))
+    MPI.Request.Waitall(reqs)
+    reqs, got = [], []
+    for (dest, src, edge, up), buf, cnt in zip(ways, bufs, counts):
+        if src is not None:
+            got.append((np.empty((buf.shape[0], int(cnt[0]))), up))
+            reqs.append(d.cart.Irecv(got[-1][0], src, TAG[(axis, up)] + 10))
+        if dest is not None:
+            reqs.append(d.cart.Isend(buf, dest, TAG[(axis, up)] + 10))
+    MPI.Request.Waitall(reqs)
+    j = COLUMNS.index("pi" if axis == "x" else "pk")
+    for rbuf, up in got:  # the sender's edge cell is my ghost cell beyond that edge
+        rbuf[j] = G - 1 if up else G + N
+    got = [rbuf for rbuf, _ in got if rbuf.shape[1]]
+    if got:
+        # both neighbours' copies, in the run's order among themselves, then among this
+        # block's own: a cell's sums over the particles a sweep carries into it run in it
+        got = np.concatenate(got, axis=1)
+        _append(P, got[:, np.argsort(got[COLUMNS.index("seq")], kind="stable")])
+        in_order(P)
 
 
 def number_made(solver, axis: str, n_old: int, next_id: int):
@@ -146,10 +158,20 @@ def number_made(solver, axis: str, n_old: int, next_id: int):
 
 
 def in_order(P):
-    """Put the store in the run's order (seq), where it is not."""
+    """Put the store in the run's order (seq), where it is not: two runs in order (the store
+    and the particles added after it) are merged in place (_particles.merge_runs), anything
+    else is sorted."""
     n = P.n
     seq = P.seq[:n]
-    if n < 2 or np.all(seq[1:] > seq[:-1]):
+    if n < 2:
+        return
+    down = np.flatnonzero(seq[1:] < seq[:-1])
+    if len(down) == 0:
+        return
+    if len(down) == 1:
+        L = int(down[0]) + 1
+        pos = np.searchsorted(seq[:L], seq[L:]).astype(np.intp)
+        _particles.merge_runs(P.kernel_arrays(), L, n, pos)
         return
     perm = np.argsort(seq, kind="stable")
     for name in COLUMNS:

@@ -34,26 +34,27 @@ class Stage:
 NEW_VELOCITY = "velocity_new"  # the workspace group of ux1, uy1
 
 
+def halo(name, cells=(), velocity=None, faces=()):
+    """A halo stage: the state's cell fields named (per material: vf, rho_m, e_m of every
+    material), a node velocity (velocity: "state", the state's ux, uy, or "new", the step's
+    ux1, uy1 in the workspace) and a sweep's face arrays ((name, axis) pairs), refreshed
+    together: one message to each neighbour along each axis (boundaries.Halos.refresh)."""
+    vel = {None: (), "state": ("ux", "uy"), "new": ("ux1", "uy1")}[velocity]
+    needs = (((NEW_VELOCITY,) if velocity == "new" else ())
+             + (("face_fluxes",) if faces else ()))
+    return Stage(name, partial(boundaries.refresh, cells=cells, velocity=velocity,
+                               faces=faces), needs, tuple(f for f, _ in faces) + cells + vel)
+
+
 def halo_cells(name, fields):
-    """A halo stage of cell fields (per material: vf, rho_m, e_m of every material)."""
-    return Stage(name, partial(boundaries.refresh_cells, fields=fields), fields=fields)
+    """A halo stage of cell fields."""
+    return halo(name, cells=fields)
 
 
 def halo_nodes(name, new: bool):
     """A halo stage of a node velocity: the state's (ux, uy) or, new, the step's new one (ux1,
     uy1, in the workspace)."""
-    fields = ("ux1", "uy1") if new else ("ux", "uy")
-    return Stage(name, partial(boundaries.refresh_nodes, fields=fields, new=new),
-                 (NEW_VELOCITY,) if new else (), fields)
-
-
-def halo_mass_flux(d):
-    """A halo stage of the sweep's face mass fluxes (mfx in x, mfy in y) beyond a block's edge
-    with a neighbour: the momentum remap of the edge nodes reads two faces past the edge, which
-    a block's own stencils cannot make (one process: nothing to do)."""
-    f = "mf" + d
-    return Stage(f"halo_mass_flux_{d}", partial(boundaries.refresh_faces, field=f, axis=d),
-                 ("face_fluxes",), (f,))
+    return halo(name, velocity="new" if new else "state")
 
 
 def halo_particles(d):
@@ -125,10 +126,10 @@ def plan(scene: Scene, gas: bool) -> Plan:
     pwork = ("particle_work",) if parts else ()
     lag = []
     if gas:
-        dt = (Stage("eos_viscosity_dt", lagrange.eos_viscosity_dt, eos_mm),
-              halo_cells("halo_p_q", ("p", "q")))
+        # (the predictor reads its own cell's p and q alone: one halo after it for both)
+        dt = (Stage("eos_viscosity_dt", lagrange.eos_viscosity_dt, eos_mm),)
         lag += [Stage("pdv_predict", lagrange.pdv_predict, eos_mm),
-                halo_cells("halo_p", ("p",)),
+                halo_cells("halo_p_q", ("p", "q")),
                 Stage("accelerate", lagrange.accelerate, (NEW_VELOCITY,)),
                 new_nodes]
         if parts:
@@ -168,18 +169,21 @@ def plan(scene: Scene, gas: bool) -> Plan:
         else:
             adv = Stage(f"advect_cells_{d}", body["cells"], ("face_fluxes",))
         st = [halo_particles(d), adv] if parts else [adv]
-        if gas:
-            st.append(halo_mass_flux(d))
-        if open_sides:
+        if gas:  # the momentum remap of the edge nodes reads two faces past a block's edge
+            st.append(halo(f"halo_sweep_{d}", cells=cells.fields, faces=(("mf" + d, d),)))
+        if open_sides:  # (the books read the domain's side faces alone)
             st.append(Stage(f"book_{d}", body["book"], book_needs))
-        st.append(cells)
         if gas:
             st.append(Stage(f"advect_mom_{d}", body["momentum"],
                             ("momentum", NEW_VELOCITY, "face_fluxes")))
             if scene.numerics.ke_fix:
                 st += [Stage("ke_to_cells", remap.ke_to_cells, ("momentum",)),
-                       halo_cells("halo_e", ("e",) + (("e_m",) if multi else ()))]
-            st.append(new_nodes)
+                       halo("halo_e_nodes", cells=("e",) + (("e_m",) if multi else ()),
+                            velocity="new")]
+            else:
+                st.append(new_nodes)
+        else:
+            st.append(cells)
         sweeps[d] = tuple(st)
     after = []
     if parts:

@@ -8,7 +8,7 @@ import numpy as np
 
 from .. import _halo
 from ..scene import Scene, pressure
-from ..parallel.exchange import exchange
+from ..parallel.exchange import exchange_parts
 from ..geometry import ghosts
 
 SIDES = ("left", "right", "bottom", "top")
@@ -75,10 +75,11 @@ def _phases(modes, physical, skip):
 
 class Halos:
     """The ghost layers of a block (Setup.cells, Setup.nodes: one rank's, the whole grid's with
-    one process): one refresh per field kind (cells, node velocity components). The x sides
-    first over the block's rows: the neighbours' layers exchanged (mmpc/parallel), the
-    domain's sides filled; then the y sides over the whole width, ghosts included, likewise
-    (corners: the diagonal neighbour's, or the fill's, as one process makes them)."""
+    one process). One refresh takes any cell fields, the node velocity's components and face
+    arrays together: the x sides first over the block's rows (the neighbours' layers exchanged
+    in one message each way, mmpc/parallel; the domain's sides filled), then the y sides over
+    the whole width, ghosts included, likewise (corners: the diagonal neighbour's, or the
+    fill's, as one process makes them)."""
 
     def __init__(self, scene: Scene, domain):
         cell, node = halo_modes(scene)
@@ -90,65 +91,66 @@ class Halos:
                      for c, v in node.items()}
         self.nmat = len(scene.materials)
 
-    def fill_cells(self, state, fields, cells):
-        """The cell fields named (rho, e, p, q; vf, rho_m, e_m: every material's) around the
-        cell ranges (k0, k1, i0, i1)."""
-        arrays, modes = [], []
-        for f in fields:
-            if f in MATERIAL_FIELDS:
-                for m in range(self.nmat):
-                    arrays.append(getattr(state, f)[m])
-                    modes.append(self.cell[(f, m)])
+    def refresh(self, state=None, fields=(), cells=None, velocity=None, nodes=None, faces=()):
+        """The cell fields named (rho, e, p, q; vf, rho_m, e_m: every material's) of state
+        around the cell ranges cells = (k0, k1, i0, i1); a node velocity's two components
+        (velocity: (ux, uy)) around the node ranges; faces: (array, axis) pairs of a sweep's
+        face arrays (the neighbours' values on the G faces beyond each edge along the axis,
+        every line, and on the ghost lines beyond the edges across it; a domain side keeps
+        what the sweep made there)."""
+        d, G = self.domain, self.G
+        parts = {"x": [], "y": []}
+        fills = []  # (kernel, array, modes, ranges)
+        if fields:
+            arrays = []
+            for f in fields:
+                if f in MATERIAL_FIELDS:
+                    for m in range(self.nmat):
+                        arrays.append(getattr(state, f)[m])
+                        fills.append((_halo.halo_cells, arrays[-1], self.cell[(f, m)], cells))
+                else:
+                    arrays.append(getattr(state, f))
+                    fills.append((_halo.halo_cells, arrays[-1], self.cell[f], cells))
+            parts["x"].append((arrays, cells, False))
+            parts["y"].append((arrays, cells, False))
+        if velocity is not None:
+            ux, uy = velocity
+            parts["x"].append(([ux, uy], nodes, True))
+            parts["y"].append(([ux, uy], nodes, True))
+            fills += [(_halo.halo_nodes, ux, self.node["ux"], nodes),
+                      (_halo.halo_nodes, uy, self.node["uy"], nodes)]
+        for a, axis in faces:
+            ny, nx = state.geom.ny, state.geom.nx
+            if axis == "x":
+                parts["x"].append(([a], (0, a.shape[0], G, G + nx + 1), True))
+                parts["y"].append(([a], (G, G + ny, 0, a.shape[1]), False))
             else:
-                arrays.append(getattr(state, f))
-                modes.append(self.cell[f])
-        d = self.domain
-        exchange(d.cart, d.neighbours, arrays, cells, "x", False, self.G)
-        for a, (x, y, vals) in zip(arrays, modes):
-            _halo.halo_cells(a, x, vals, *cells, self.G)
-        exchange(d.cart, d.neighbours, arrays, cells, "y", False, self.G)
-        for a, (x, y, vals) in zip(arrays, modes):
-            _halo.halo_cells(a, y, vals, *cells, self.G)
+                parts["x"].append(([a], (G, G + ny + 1, G, G + nx), False))
+                parts["y"].append(([a], (G, G + ny + 1, 0, a.shape[1]), True))
+        for j, axis in enumerate(("x", "y")):
+            exchange_parts(d.cart, d.neighbours, parts[axis], axis, G)
+            for kernel, a, modes, rng in fills:
+                kernel(a, modes[j], modes[2], *rng, G)
+
+    def fill_cells(self, state, fields, cells):
+        """The cell fields named around the cell ranges (refresh)."""
+        self.refresh(state, fields, cells)
 
     def fill_nodes(self, ux, uy, nodes):
-        """A node velocity's two components around the node ranges (k0, k1, i0, i1)."""
-        d = self.domain
-        pairs = ((ux, self.node["ux"]), (uy, self.node["uy"]))
-        exchange(d.cart, d.neighbours, [ux, uy], nodes, "x", True, self.G)
-        for a, (x, y, vals) in pairs:
-            _halo.halo_nodes(a, x, vals, *nodes, self.G)
-        exchange(d.cart, d.neighbours, [ux, uy], nodes, "y", True, self.G)
-        for a, (x, y, vals) in pairs:
-            _halo.halo_nodes(a, y, vals, *nodes, self.G)
+        """A node velocity's two components around the node ranges (refresh)."""
+        self.refresh(velocity=(ux, uy), nodes=nodes)
 
 
 MATERIAL_FIELDS = ("vf", "rho_m", "e_m")
 
 
-def refresh_cells(solver, dt, first, fields):
-    """The body of a cell halo stage (stages.halo_cells)."""
-    solver.halos.fill_cells(solver.state, fields, solver.setup.cells)
-
-
-def refresh_nodes(solver, dt, first, fields, new):
-    """The body of a node halo stage: the state's velocity (ux, uy) or, new, the step's new
-    one (ux1, uy1, in the workspace)."""
-    holder = solver.ws if new else solver.state
-    solver.halos.fill_nodes(*(getattr(holder, f) for f in fields), solver.setup.nodes)
-
-
-def refresh_faces(solver, dt, first, field, axis):
-    """The body of a face-flux halo stage: the neighbours' values on the G faces beyond each
-    edge of the block along `axis` (every line, ghost lines included), and on the ghost lines
-    beyond the edges across it (the sweep makes them from what a block holds there, which
-    lacks the neighbours' particles; x first, then y over the whole width, so a corner is the
-    diagonal block's); the domain's own sides keep what the sweep made."""
-    d, a = solver.domain, getattr(solver.ws, field)
-    g = solver.state.geom
-    ny, nx, G = g.ny, g.nx, g.G
-    if axis == "x":
-        exchange(d.cart, d.neighbours, [a], (0, a.shape[0], G, G + nx + 1), "x", True, G)
-        exchange(d.cart, d.neighbours, [a], (G, G + ny, 0, a.shape[1]), "y", False, G)
-    else:
-        exchange(d.cart, d.neighbours, [a], (G, G + ny + 1, G, G + nx), "x", False, G)
-        exchange(d.cart, d.neighbours, [a], (G, G + ny + 1, 0, a.shape[1]), "y", True, G)
+def refresh(solver, dt, first, cells=(), velocity=None, faces=()):
+    """The body of a halo stage (stages.halo): the state's cell fields named; velocity: the
+    node velocity, "state" (ux, uy) or "new" (the step's ux1, uy1, in the workspace); faces:
+    the workspace's face arrays named with their sweep's axis ((name, axis) pairs); all in one
+    refresh (Halos.refresh)."""
+    holder = solver.ws if velocity == "new" else solver.state
+    vel = None if velocity is None else (
+        (holder.ux1, holder.uy1) if velocity == "new" else (holder.ux, holder.uy))
+    solver.halos.refresh(solver.state, cells, solver.setup.cells, vel, solver.setup.nodes,
+                         [(getattr(solver.ws, f), axis) for f, axis in faces])

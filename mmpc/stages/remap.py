@@ -55,16 +55,18 @@ def _book(solver, direction):
         fm = ws.fy[1] if solver.setup.per_material else ws.mfy[None]
         pf = ws.pfy if parts else None
         fe = ws.efy[None]
-    d, nm = solver.domain, fm.shape[0]
-    for side, sign, idx in sides:
-        if side not in solver.setup.open_sides:
-            continue
-        # the whole side's rows, in the grid's order, on every rank (mmpc/parallel)
-        side_fm = fm[idx] + pf[idx] if parts else fm[idx]
-        per_mat = sign * d.side_sum(side, side_fm, 1, nm)
+    sides = [(side, sign, idx) for side, sign, idx in sides if side in solver.setup.open_sides]
+    if not sides:
+        return
+    # the whole side's rows, in the grid's order, on every rank (mmpc/parallel: one gather)
+    sums = solver.domain.side_sums(
+        [item for side, sign, idx in sides
+         for item in ((side, fm[idx] + pf[idx] if parts else fm[idx], 1), (side, fe[idx], None))])
+    for j, (side, sign, idx) in enumerate(sides):
+        per_mat = sign * sums[2 * j]
         b.mass_out_m[:, side] += per_mat
         b.mass_out[side] += per_mat.sum()
-        b.ie_out[side] += sign * d.side_sum(side, fe[idx], None, 1)
+        b.ie_out[side] += sign * sums[2 * j + 1]
 
 
 def advect_mom_x(solver, dt, first):
