@@ -220,8 +220,8 @@ class Solver:
         return out
 
     def _stable_dt(self):
-        """The plan's dt stages (the first returns the stable dt; then the halos of what it
-        made); the smallest of the ranks'."""
+        """The plan's dt stages (the first returns the stable dt; then any others); the
+        smallest of the ranks'."""
         dt = self.domain.global_dt(self, self._run(self.plan.dt[0], None))
         for st in self.plan.dt[1:]:
             self._run(st, None)

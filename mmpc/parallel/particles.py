@@ -99,7 +99,7 @@ def ghost_copies(solver, axis: str):
     for rbuf, up in got:  # the sender's edge cell is my ghost cell beyond that edge
         rbuf[j] = G - 1 if up else G + N
     got = [rbuf for rbuf, _ in got if rbuf.shape[1]]
-    if got:
+    if got:  # (the store is in the run's order here: each stage leaves it so)
         # both neighbours' copies, in the run's order among themselves, then among this
         # block's own: a cell's sums over the particles a sweep carries into it run in it
         got = np.concatenate(got, axis=1)
@@ -158,9 +158,10 @@ def number_made(solver, axis: str, n_old: int, next_id: int):
 
 
 def in_order(P):
-    """Put the store in the run's order (seq), where it is not: two runs in order (the store
-    and the particles added after it) are merged in place (_particles.merge_runs), anything
-    else is sorted."""
+    """Put the store in the run's order (seq, every particle's own), where it is not: two runs
+    in order (the store and the particles added after it) are merged in place
+    (_particles.merge_runs; of equal seqs the earlier first, as the sort), anything else is
+    sorted."""
     n = P.n
     seq = P.seq[:n]
     if n < 2:
@@ -170,7 +171,7 @@ def in_order(P):
         return
     if len(down) == 1:
         L = int(down[0]) + 1
-        pos = np.searchsorted(seq[:L], seq[L:]).astype(np.intp)
+        pos = np.searchsorted(seq[:L], seq[L:], side="right").astype(np.intp)
         _particles.merge_runs(P.kernel_arrays(), L, n, pos)
         return
     perm = np.argsort(seq, kind="stable")

@@ -68,9 +68,9 @@ def halo_particles(d):
 @dataclass(frozen=True)
 class Plan:
     """dt: the stages that make the stable dt at time n (the first returns it; with gas
-    dynamics it makes EOS and viscosity, then their halos); lagrange: the stages before the
-    remap; sweeps: per direction the remap's stages (x then y on even steps, y then x on odd
-    ones); after: the stages that close the step."""
+    dynamics it makes EOS and viscosity, whose halos follow the predictor); lagrange: the
+    stages before the remap; sweeps: per direction the remap's stages (x then y on even steps,
+    y then x on odd ones); after: the stages that close the step."""
     dt: tuple
     lagrange: tuple
     sweeps: dict
