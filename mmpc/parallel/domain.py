@@ -274,9 +274,10 @@ class Domain:
             return [arr.sum(axis=axis) for _, arr, axis in items]
         counts = np.zeros((self.size, len(items)), np.int64)
         for r in range(self.size):
-            k0, i0, ny, nx = self.blocks.block(r)
+            ny, nx = self.blocks.block(r)[2:]
+            physical = self.blocks.physical(r)
             for j, (side, arr, _) in enumerate(items):
-                if self.blocks.physical(r)[side]:
+                if physical[side]:
                     counts[r, j] = arr.shape[0] * (ny if side < 2 else nx)
         mine = [np.ascontiguousarray(arr.T).ravel() for side, arr, _ in items
                 if self.physical[side]]

@@ -42,7 +42,6 @@ def exchange_parts(cart, neighbours, parts, axis: str, G: int):
     lo_n, hi_n = (neighbours[0], neighbours[1]) if axis == "x" else (neighbours[2], neighbours[3])
     if lo_n is None and hi_n is None:
         return
-    from mpi4py import MPI
     # (sent, received): towards the high neighbour what it receives from below, and back
     ways = ([(hi_n, True, 0, 3)] if hi_n is not None else []) + \
            ([(lo_n, False, 1, 2)] if lo_n is not None else [])
@@ -60,16 +59,25 @@ def exchange_parts(cart, neighbours, parts, axis: str, G: int):
             at += v.size
         sends.append(buf)
         recvs.append(np.empty(sum(v[2 * w + 1].size for v in views)))
-    if len(ways) == 1:  # one neighbour: one call both ways
-        (nb, up, _, _), = ways
-        cart.Sendrecv(sends[0], nb, TAGS[(axis, up)], recvs[0], nb, TAGS[(axis, not up)])
-    else:
-        reqs = [cart.Irecv(r, nb, TAGS[(axis, not up)]) for r, (nb, up, _, _) in zip(recvs, ways)]
-        reqs += [cart.Isend(b, nb, TAGS[(axis, up)]) for b, (nb, up, _, _) in zip(sends, ways)]
-        MPI.Request.Waitall(reqs)
+    swap(cart, [(nb, b, TAGS[(axis, up)], r, TAGS[(axis, not up)])
+                for (nb, up, _, _), b, r in zip(ways, sends, recvs)])
     for w, buf in enumerate(recvs):
         at = 0
         for v in views:
             v = v[2 * w + 1]
             v[...] = buf[at:at + v.size].reshape(v.shape)
             at += v.size
+
+
+def swap(cart, pairs):
+    """The messages with a block's neighbours along an axis, all in flight at once: pairs of
+    (neighbour, buffer sent, its tag, buffer received into, its tag); with one neighbour one
+    Sendrecv both ways."""
+    if len(pairs) == 1:
+        (nb, sent, stag, into, rtag), = pairs
+        cart.Sendrecv(sent, nb, stag, into, nb, rtag)
+        return
+    from mpi4py import MPI
+    reqs = [cart.Irecv(into, nb, rtag) for nb, _, _, into, rtag in pairs]
+    reqs += [cart.Isend(sent, nb, stag) for nb, sent, stag, _, _ in pairs]
+    MPI.Request.Waitall(reqs)

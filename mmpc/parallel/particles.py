@@ -55,8 +55,7 @@ def ghost_copies(solver, axis: str):
     d = solver.domain
     if d.cart is None:
         return
-    from mpi4py import MPI
-    from .exchange import exchange
+    from .exchange import exchange, swap
     P, g = solver.part, solver.state.geom
     G, n = g.G, P.n
     if P.nh:  # (along x every row, the ghost rows too: a sweep walks one ghost line each side;
@@ -72,33 +71,22 @@ def ghost_copies(solver, axis: str):
         lo_n, hi_n, along, N = d.neighbours[2], d.neighbours[3], P.pk, g.ny
     if lo_n is None and hi_n is None:
         return
-    # both neighbours at once: the counts, then the buffers (one synchronisation each)
-    ways = [(hi_n, lo_n, G + N - 1, True), (lo_n, hi_n, G, False)]  # (dest, src, my edge, up)
-    bufs, counts, sizes = [], [], []
-    for dest, src, edge, up in ways:
-        sel = np.nonzero(along[:n] == edge)[0] if dest is not None else np.zeros(0, int)
-        bufs.append(_pack(P, sel))
-        counts.append(np.zeros(1, np.int64))
-        sizes.append(np.array([len(sel)], np.int64))
-    reqs = []
-    for (dest, src, edge, up), cnt, size in zip(ways, counts, sizes):
-        if src is not None:
-            reqs.append(d.cart.Irecv(cnt, src, TAG[(axis, up)]))
-        if dest is not None:
-            reqs.append(d.cart.Isend(size, dest, TAG[(axis, up)]))
-    MPI.Request.Waitall(reqs)
-    reqs, got = [], []
-    for (dest, src, edge, up), buf, cnt in zip(ways, bufs, counts):
-        if src is not None:
-            got.append((np.empty((buf.shape[0], int(cnt[0]))), up))
-            reqs.append(d.cart.Irecv(got[-1][0], src, TAG[(axis, up)] + 10))
-        if dest is not None:
-            reqs.append(d.cart.Isend(buf, dest, TAG[(axis, up)] + 10))
-    MPI.Request.Waitall(reqs)
+    # both neighbours at once: the counts, then the buffers (one synchronisation each).
+    # Per neighbour: its rank, my cells next to it, the ghost cells its copies go in, whether
+    # it is above
+    nbs = [(nb, G + N - 1 if up else G, G + N if up else G - 1, up)
+           for nb, up in ((hi_n, True), (lo_n, False)) if nb is not None]
+    bufs = [_pack(P, np.nonzero(along[:n] == edge)[0]) for _, edge, _, _ in nbs]
+    counts = [np.zeros(1, np.int64) for _ in nbs]
+    swap(d.cart, [(nb, np.array([b.shape[1]], np.int64), TAG[(axis, up)], c,
+                   TAG[(axis, not up)]) for (nb, _, _, up), b, c in zip(nbs, bufs, counts)])
+    got = [np.empty((b.shape[0], int(c[0]))) for b, c in zip(bufs, counts)]
+    swap(d.cart, [(nb, b, TAG[(axis, up)] + 10, r, TAG[(axis, not up)] + 10)
+                  for (nb, _, _, up), b, r in zip(nbs, bufs, got)])
     j = COLUMNS.index("pi" if axis == "x" else "pk")
-    for rbuf, up in got:  # the sender's edge cell is my ghost cell beyond that edge
-        rbuf[j] = G - 1 if up else G + N
-    got = [rbuf for rbuf, _ in got if rbuf.shape[1]]
+    for rbuf, (_, _, ghost, _) in zip(got, nbs):  # the sender's edge cell: my ghost cell
+        rbuf[j] = ghost
+    got = [rbuf for rbuf in got if rbuf.shape[1]]
     if got:  # (the store is in the run's order here: each stage leaves it so)
         # both neighbours' copies, in the run's order among themselves, then among this
         # block's own: a cell's sums over the particles a sweep carries into it run in it

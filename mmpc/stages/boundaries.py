@@ -119,8 +119,8 @@ class Halos:
             parts["y"].append(([ux, uy], nodes, True))
             fills += [(_halo.halo_nodes, ux, self.node["ux"], nodes),
                       (_halo.halo_nodes, uy, self.node["uy"], nodes)]
+        ny, nx = (state.geom.ny, state.geom.nx) if faces else (0, 0)
         for a, axis in faces:
-            ny, nx = state.geom.ny, state.geom.nx
             if axis == "x":
                 parts["x"].append(([a], (0, a.shape[0], G, G + nx + 1), True))
                 parts["y"].append(([a], (G, G + ny, 0, a.shape[1]), False))
